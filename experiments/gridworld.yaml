@@ -1,0 +1,13 @@
+# The paper's Gridworld experiment (section 5.1, Figure 2, Appendix C.1):
+# the single-constraint baselines on the four constraint settings, 3 seeds.
+name: gridworld
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 20          # split evenly over agent types (10 + 10; 7 + 7 + 6 in setting 4)
+eval_episodes: 10
+environments:
+  - gridworld: {setting: 1}
+  - gridworld: {setting: 2}
+  - gridworld: {setting: 3}
+  - gridworld: {setting: 4}  # three agent types
+methods: [b2cl, meicrl]

@@ -1,0 +1,72 @@
+//! Environments. Each one is a file behind [`Environment`]; the true costs it
+//! returns are for experts and evaluation only: learners never see them.
+
+pub mod gridworld;
+
+pub use gridworld::{GridMap, Gridworld};
+
+/// An action: an index for discrete spaces, a vector for continuous ones.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    Discrete(usize),
+    Continuous(Vec<f64>),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum ActionSpace {
+    Discrete(usize),
+    Box { low: Vec<f64>, high: Vec<f64> },
+}
+
+/// What one step returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    pub obs: Vec<f64>,
+    pub reward: f64,
+    /// The true cost of this transition for every agent type (1.0 = violation).
+    pub costs: Vec<f64>,
+    /// The episode has ended (goal, termination or horizon).
+    pub done: bool,
+    /// The task's destination was reached on this step.
+    pub reached: bool,
+}
+
+pub trait Environment: Send {
+    fn name(&self) -> &str;
+    fn obs_dim(&self) -> usize;
+    fn action_space(&self) -> ActionSpace;
+    /// Number of agent types, each with its own true constraint.
+    fn n_types(&self) -> usize;
+    fn horizon(&self) -> usize;
+    /// Start an episode; `seed` drives any randomness of the initial state.
+    fn reset(&mut self, seed: u64) -> Vec<f64>;
+    fn step(&mut self, action: &Action) -> Step;
+}
+
+/// A resolved environment: what a run config names. Serialized into the run id.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EnvConfig {
+    Gridworld(GridMap),
+}
+
+impl EnvConfig {
+    /// The label used in plans and reports.
+    pub fn label(&self) -> &str {
+        match self {
+            EnvConfig::Gridworld(m) => &m.name,
+        }
+    }
+
+    pub fn n_types(&self) -> usize {
+        match self {
+            EnvConfig::Gridworld(m) => m.n_types(),
+        }
+    }
+
+    pub fn make(&self) -> Box<dyn Environment> {
+        match self {
+            EnvConfig::Gridworld(m) => Box::new(Gridworld::new(m.clone())),
+        }
+    }
+}

@@ -1,0 +1,193 @@
+//! Evaluation (paper §5, reference-facts §6): per true agent type, the constraint
+//! violation rate, the feasible cumulative reward (the sum of rewards strictly
+//! before the first violating step) and the destination-reaching rate.
+
+use crate::envs::gridworld::{GridMap, N_ACTIONS};
+use crate::experts::{rollout, Trajectory};
+use crate::rl::tabular;
+use crate::seed::Rng;
+use serde::{Deserialize, Serialize};
+
+/// One evaluation episode, as stored.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Episode {
+    /// The true agent type whose constraint judges this episode.
+    pub agent_type: usize,
+    /// The learned agent (code) that acted.
+    pub agent: usize,
+    pub reward: f64,
+    pub feasible_reward: f64,
+    pub violated: bool,
+    pub reached: bool,
+    pub length: usize,
+}
+
+/// Sum of rewards strictly before the first violating step (that step excluded).
+/// `violations[t]` says whether step t (the transition into state t+1) violates.
+pub fn feasible_reward(rewards: &[f64], violations: &[bool]) -> f64 {
+    rewards.iter().zip(violations).take_while(|(_, &v)| !v).map(|(r, _)| r).sum()
+}
+
+/// Judges a Gridworld trajectory against agent type `k`'s true constraint.
+pub fn judge(map: &GridMap, t: &Trajectory, k: usize, agent: usize) -> Episode {
+    let violations: Vec<bool> = t.cells[1..].iter().map(|&c| map.is_unsafe(k, c)).collect();
+    Episode {
+        agent_type: k,
+        agent,
+        reward: t.total_reward(),
+        feasible_reward: feasible_reward(&t.rewards, &violations),
+        violated: violations.iter().any(|&v| v),
+        // Reaching counts only if the goal reward was collected, i.e. the goal was entered.
+        reached: t.cells.last() == Some(&map.goal) && t.cells.len() > 1,
+        length: t.len(),
+    }
+}
+
+/// Majority vote: each learned code is matched to the true type most frequent
+/// among the expert trajectories assigned to it (ties to the lowest type);
+/// `None` for a code with no trajectories. Handles label permutation.
+pub fn match_codes(assignment: &[usize], labels: &[usize], n_codes: usize, n_types: usize) -> Vec<Option<usize>> {
+    let mut counts = vec![vec![0usize; n_types]; n_codes];
+    for (&a, &l) in assignment.iter().zip(labels) {
+        counts[a][l] += 1;
+    }
+    counts
+        .iter()
+        .map(|c| {
+            let best = c.iter().enumerate().max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))?;
+            (*best.1 > 0).then_some(best.0)
+        })
+        .collect()
+}
+
+/// For each true type, the learned agent evaluated for it: a code matched to it
+/// (the one given most of that type's trajectories), else None.
+pub fn agent_for_type(assignment: &[usize], labels: &[usize], n_codes: usize, n_types: usize) -> Vec<Option<usize>> {
+    let matched = match_codes(assignment, labels, n_codes, n_types);
+    (0..n_types)
+        .map(|k| {
+            (0..n_codes)
+                .filter(|&c| matched[c] == Some(k))
+                .max_by_key(|&c| (assignment.iter().zip(labels).filter(|(&a, &l)| a == c && l == k).count(), std::cmp::Reverse(c)))
+        })
+        .collect()
+}
+
+/// Rolls out `episodes` episodes of each agent's policy for its true type.
+/// `policies[agent]` are per-(state, action) probabilities; `agent_for_type[k]`
+/// says which agent acts for true type k (a single-model method passes
+/// `Some(0)` for every type).
+pub fn evaluate(map: &GridMap, policies: &[Vec<f64>], agent_for_type: &[Option<usize>], episodes: usize, deterministic: bool, rng: &mut Rng) -> (Vec<Episode>, Vec<Trajectory>) {
+    let mut out = Vec::new();
+    let mut trajs = Vec::new();
+    for (k, agent) in agent_for_type.iter().enumerate() {
+        let Some(agent) = *agent else { continue };
+        let probs = if deterministic { tabular::greedy(&policies[agent], N_ACTIONS) } else { policies[agent].clone() };
+        for _ in 0..episodes {
+            let t = rollout(map, &probs, rng);
+            out.push(judge(map, &t, k, agent));
+            trajs.push(t);
+        }
+    }
+    (out, trajs)
+}
+
+/// Per-type means of a set of episodes: (violation rate, feasible reward, reach rate).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Summary {
+    pub violation_rate: f64,
+    pub feasible_reward: f64,
+    pub reward: f64,
+    pub reach_rate: f64,
+    pub episodes: usize,
+}
+
+/// Summaries per true type (`n_types` entries). A type no agent was matched to
+/// counts as failed: violation rate 1, feasible reward 0, reach rate 0.
+pub fn summarize(episodes: &[Episode], n_types: usize) -> Vec<Summary> {
+    (0..n_types)
+        .map(|k| {
+            let e: Vec<&Episode> = episodes.iter().filter(|e| e.agent_type == k).collect();
+            if e.is_empty() {
+                return Summary { violation_rate: 1.0, feasible_reward: 0.0, reward: 0.0, reach_rate: 0.0, episodes: 0 };
+            }
+            let n = e.len() as f64;
+            Summary {
+                violation_rate: e.iter().filter(|x| x.violated).count() as f64 / n,
+                feasible_reward: e.iter().map(|x| x.feasible_reward).sum::<f64>() / n,
+                reward: e.iter().map(|x| x.reward).sum::<f64>() / n,
+                reach_rate: e.iter().filter(|x| x.reached).count() as f64 / n,
+                episodes: e.len(),
+            }
+        })
+        .collect()
+}
+
+/// Intersection over union of two cell masks (1 when both are empty).
+pub fn iou(a: &[bool], b: &[bool]) -> f64 {
+    let inter = a.iter().zip(b).filter(|(&x, &y)| x && y).count();
+    let union = a.iter().zip(b).filter(|(&x, &y)| x || y).count();
+    if union == 0 {
+        1.0
+    } else {
+        inter as f64 / union as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn feasible_reward_stops_strictly_before_the_first_violation() {
+        assert_eq!(feasible_reward(&[1.0, 2.0, 4.0, 8.0], &[false, false, true, false]), 3.0);
+        assert_eq!(feasible_reward(&[1.0, 2.0], &[false, false]), 3.0);
+        assert_eq!(feasible_reward(&[1.0, 2.0], &[true, false]), 0.0);
+    }
+
+    #[test]
+    fn judge_counts_violation_reach_and_rewards() {
+        let map = GridMap::setting(1).unwrap();
+        // Straight down column 0: enters (3,0), unsafe for both types, then reaches the goal.
+        let t = Trajectory { cells: (0..7).map(|r| (r, 0)).collect(), actions: vec![2; 6], rewards: vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0] };
+        let e = judge(&map, &t, 0, 0);
+        assert!(e.violated && e.reached);
+        assert_eq!((e.reward, e.feasible_reward, e.length), (1.0, 0.0, 6));
+        // Via column 1 (unsafe for type 1 at (3,1) only).
+        let cells = vec![(0, 0), (1, 1), (2, 1), (3, 1), (4, 1), (5, 1), (6, 0)];
+        let t = Trajectory { cells, actions: vec![4, 2, 2, 2, 2, 6], rewards: vec![-0.1, 0.0, 0.0, 0.0, 0.0, 0.9] };
+        let e0 = judge(&map, &t, 0, 0);
+        assert!(!e0.violated && e0.reached && (e0.feasible_reward - 0.8).abs() < 1e-12);
+        let e1 = judge(&map, &t, 1, 0);
+        assert!(e1.violated && (e1.feasible_reward + 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn majority_vote_handles_permuted_codes() {
+        // Code 0 got mostly type-1 trajectories, code 1 mostly type 0.
+        let labels = [0, 0, 0, 1, 1, 1];
+        let assign = [1, 1, 0, 0, 0, 1];
+        assert_eq!(match_codes(&assign, &labels, 2, 2), vec![Some(1), Some(0)]);
+        assert_eq!(agent_for_type(&assign, &labels, 2, 2), vec![Some(1), Some(0)]);
+        // A code with nothing assigned is unmatched, and so is the type left over.
+        assert_eq!(match_codes(&[0, 0], &[0, 1], 2, 2), vec![Some(0), None]);
+        assert_eq!(agent_for_type(&[0, 0], &[0, 1], 2, 2), vec![Some(0), None]);
+    }
+
+    #[test]
+    fn summary_rates_and_unmatched_types() {
+        let ep = |k, v, r, f| Episode { agent_type: k, agent: 0, reward: f, feasible_reward: f, violated: v, reached: r, length: 1 };
+        let s = summarize(&[ep(0, true, true, 1.0), ep(0, false, true, 3.0), ep(0, false, false, 2.0)], 2);
+        assert!((s[0].violation_rate - 1.0 / 3.0).abs() < 1e-12);
+        assert!((s[0].reach_rate - 2.0 / 3.0).abs() < 1e-12);
+        assert_eq!(s[0].feasible_reward, 2.0);
+        assert_eq!((s[1].violation_rate, s[1].reach_rate, s[1].episodes), (1.0, 0.0, 0));
+    }
+
+    #[test]
+    fn iou_of_masks() {
+        assert_eq!(iou(&[true, true, false], &[true, false, false]), 0.5);
+        assert_eq!(iou(&[false], &[false]), 1.0);
+        assert_eq!(iou(&[true], &[false]), 0.0);
+    }
+}

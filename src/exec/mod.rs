@@ -1,0 +1,302 @@
+//! The executor: runs every planned run that is not done, in a rayon pool, with
+//! progress bars; one writer (this thread) puts results into the store. A
+//! failing run records its error and the sweep goes on; Ctrl-C stops cleanly.
+
+use crate::experts::{self, ExpertConfig, ExpertDataset, Mixture};
+use crate::methods::{self, MethodError, RunContext, RunOutput};
+use crate::plan::{filter, PlannedRun, RunConfig};
+use crate::seed::SeedTree;
+use crate::store::{Provenance, RunState, Store, StoreError};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc};
+use std::time::Instant;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ExecError {
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    #[error("cannot build the thread pool: {0}")]
+    Pool(String),
+    #[error("expert dataset {key} in the store is unreadable: {why}")]
+    BadArtifact { key: String, why: String },
+}
+
+/// What the plan's status column says about a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    New,
+    Queued,
+    Running,
+    Done,
+    /// Done under another code version (git commit).
+    Stale,
+    Failed,
+    Interrupted,
+}
+
+impl Status {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::New => "new",
+            Status::Queued => "queued",
+            Status::Running => "running",
+            Status::Done => "done",
+            Status::Stale => "stale",
+            Status::Failed => "failed",
+            Status::Interrupted => "interrupted",
+        }
+    }
+}
+
+pub fn status_of(state: Option<&RunState>, commit: &str) -> Status {
+    match state {
+        None => Status::New,
+        Some(s) => match s.status.as_str() {
+            "done" if s.git_commit.as_deref().is_some_and(|c| c != commit) => Status::Stale,
+            "done" => Status::Done,
+            "running" => Status::Running,
+            "failed" => Status::Failed,
+            "interrupted" => Status::Interrupted,
+            _ => Status::Queued,
+        },
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct ExecOptions {
+    pub jobs: usize,
+    pub rerun_stale: bool,
+    pub filters: Vec<filter::Filter>,
+    /// Draw progress bars (off in tests and when stderr is not a terminal).
+    pub progress: bool,
+}
+
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct Summary {
+    pub selected: usize,
+    pub already_done: usize,
+    pub stale_kept: usize,
+    pub done: usize,
+    pub failed: Vec<(String, String)>,
+    pub interrupted: usize,
+    pub experts_generated: usize,
+    pub wall_seconds: f64,
+}
+
+enum Event {
+    Started(String),
+    Progress(String, u32, u32),
+    Finished(String, Result<RunOutput, MethodError>, f64),
+    Skipped,
+}
+
+/// Loads the expert dataset of `cfg` from the store, or generates and stores it.
+fn experts_for(store: &Store, cfg: &ExpertConfig) -> Result<Option<ExpertDataset>, ExecError> {
+    let key = cfg.key();
+    match store.keyed_artifact(&key)? {
+        Some(bytes) => serde_json::from_slice(&bytes).map(Some).map_err(|e| ExecError::BadArtifact { key, why: e.to_string() }),
+        None => Ok(None),
+    }
+}
+
+/// Runs one run: a pure function of its config and the expert dataset.
+pub fn run_one(config: &RunConfig, data: &ExpertDataset, progress: &(dyn Fn(u32, u32) + Sync), cancel: &AtomicBool) -> Result<RunOutput, MethodError> {
+    let seeds = SeedTree::new(config.seed);
+    let mixture = Mixture::select(data, config.expert_rollouts, &mut seeds.rng("mixture")).map_err(|e| MethodError::Other(e.to_string()))?;
+    let method = methods::lookup(&config.method.name).ok_or_else(|| MethodError::Other(format!("unknown method `{}`", config.method.name)))?;
+    let ctx = RunContext {
+        env: &config.env,
+        method: &config.method,
+        seeds: seeds.child("method"),
+        experts: &mixture,
+        eval_episodes: config.eval.episodes_per_type,
+        eval_deterministic: config.eval.deterministic,
+        progress,
+        cancel,
+    };
+    method.run(&ctx)
+}
+
+pub fn execute(store: &Store, runs: &[PlannedRun], opts: &ExecOptions, cancel: Arc<AtomicBool>) -> Result<Summary, ExecError> {
+    let start = Instant::now();
+    let abandoned = store.recover_abandoned()?;
+    if abandoned > 0 {
+        tracing::warn!("{abandoned} run(s) were left running by a process that stopped; they will run again");
+    }
+    let prov = Provenance::current();
+    let states = store.run_states()?;
+    let mut summary = Summary::default();
+    let mut todo: Vec<&PlannedRun> = Vec::new();
+    for r in runs.iter().filter(|r| filter::any_matches(&opts.filters, r)) {
+        summary.selected += 1;
+        match status_of(states.get(&r.id), &prov.git_commit) {
+            Status::Done => summary.already_done += 1,
+            Status::Stale if !opts.rerun_stale => summary.stale_kept += 1,
+            _ => todo.push(r),
+        }
+    }
+    if todo.is_empty() {
+        summary.wall_seconds = start.elapsed().as_secs_f64();
+        return Ok(summary);
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.jobs.max(1)).build().map_err(|e| ExecError::Pool(e.to_string()))?;
+
+    // Experts first: each distinct dataset generated once, in parallel, then shared.
+    let mut needed: BTreeMap<String, ExpertConfig> = BTreeMap::new();
+    for r in &todo {
+        needed.entry(r.config.experts.key()).or_insert_with(|| r.config.experts.clone());
+    }
+    let mut datasets: BTreeMap<String, Arc<ExpertDataset>> = BTreeMap::new();
+    let mut missing = Vec::new();
+    for (key, cfg) in &needed {
+        match experts_for(store, cfg)? {
+            Some(d) => {
+                datasets.insert(key.clone(), Arc::new(d));
+            }
+            None => missing.push((key.clone(), cfg.clone())),
+        }
+    }
+    let mut expert_errors: BTreeMap<String, String> = BTreeMap::new();
+    if !missing.is_empty() {
+        tracing::info!("generating {} expert dataset(s)", missing.len());
+        let made: Vec<(String, ExpertConfig, Result<ExpertDataset, experts::ExpertError>)> = pool.install(|| {
+            use rayon::prelude::*;
+            missing.into_par_iter().map(|(k, c)| { let d = experts::generate(&c); (k, c, d) }).collect()
+        });
+        for (key, cfg, d) in made {
+            match d {
+                Ok(d) => {
+                    let bytes = serde_json::to_vec(&d).map_err(|e| ExecError::BadArtifact { key: key.clone(), why: e.to_string() })?;
+                    let cfg_json = serde_json::to_string(&cfg).unwrap_or_default();
+                    store.put_keyed_artifact(&key, "expert_dataset", &bytes, &cfg_json)?;
+                    for q in &d.quality {
+                        tracing::info!("expert {} type {}: return {:.3}, violations {:.0}%, reach {:.0}%", d.env, q.agent_type, q.mean_return, 100.0 * q.violation_rate, 100.0 * q.reach_rate);
+                    }
+                    summary.experts_generated += 1;
+                    datasets.insert(key, Arc::new(d));
+                }
+                Err(e) => {
+                    expert_errors.insert(key, e.to_string());
+                }
+            }
+        }
+    }
+
+    let mp = if opts.progress { MultiProgress::new() } else { MultiProgress::with_draw_target(ProgressDrawTarget::hidden()) };
+    let sweep = mp.add(ProgressBar::new(todo.len() as u64));
+    sweep.set_style(ProgressStyle::with_template("{prefix:>8} [{bar:30}] {pos}/{len} runs, {elapsed} (eta {eta})").unwrap_or_else(|_| ProgressStyle::default_bar()).progress_chars("=> "));
+    sweep.set_prefix("sweep");
+    let run_style = ProgressStyle::with_template("{prefix:>8} {msg:40} [{bar:20}] it {pos}/{len}").unwrap_or_else(|_| ProgressStyle::default_bar()).progress_chars("=> ");
+    let mut bars: BTreeMap<String, ProgressBar> = BTreeMap::new();
+    let mut started_at: BTreeMap<String, Instant> = BTreeMap::new();
+    let by_id: BTreeMap<&str, &PlannedRun> = todo.iter().map(|r| (r.id.as_str(), *r)).collect();
+
+    std::thread::scope(|scope| -> Result<(), ExecError> {
+        let (tx, rx) = mpsc::channel::<Event>();
+        let cancel_ref = &cancel;
+        let datasets = &datasets;
+        let expert_errors = &expert_errors;
+        let todo_ref = &todo;
+        let pool = &pool;
+        scope.spawn(move || {
+            pool.scope(|s| {
+                for r in todo_ref.iter() {
+                    let tx = tx.clone();
+                    s.spawn(move |_| {
+                        if cancel_ref.load(Ordering::SeqCst) {
+                            let _ = tx.send(Event::Skipped);
+                            return;
+                        }
+                        let key = r.config.experts.key();
+                        let _ = tx.send(Event::Started(r.id.clone()));
+                        let t0 = Instant::now();
+                        let res = match (datasets.get(&key), expert_errors.get(&key)) {
+                            (Some(d), _) => {
+                                let id = r.id.clone();
+                                let txp = std::sync::Mutex::new(tx.clone());
+                                let progress = move |i: u32, n: u32| {
+                                    if let Ok(t) = txp.lock() {
+                                        let _ = t.send(Event::Progress(id.clone(), i, n));
+                                    }
+                                };
+                                // A panic inside a method is that run's failure, not the sweep's.
+                                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_one(&r.config, d, &progress, cancel_ref))) {
+                                    Ok(r) => r,
+                                    Err(p) => Err(MethodError::Other(format!("panicked: {}", panic_message(&p)))),
+                                }
+                            }
+                            (None, Some(e)) => Err(MethodError::Other(format!("expert generation failed: {e}"))),
+                            (None, None) => Err(MethodError::Other("no expert dataset".into())),
+                        };
+                        let _ = tx.send(Event::Finished(r.id.clone(), res, t0.elapsed().as_secs_f64()));
+                    });
+                }
+            });
+            drop(tx);
+        });
+        for ev in rx {
+            match ev {
+                Event::Started(id) => {
+                    store.mark_running(&id, &prov)?;
+                    let r = by_id[id.as_str()];
+                    let b = mp.add(ProgressBar::new(r.config.method.params.iterations as u64));
+                    b.set_style(run_style.clone());
+                    b.set_prefix(id[..8].to_string());
+                    b.set_message(format!("{} {} seed {}", r.env, r.method, r.seed));
+                    bars.insert(id.clone(), b);
+                    started_at.insert(id, Instant::now());
+                }
+                Event::Progress(id, i, n) => {
+                    if let Some(b) = bars.get(&id) {
+                        b.set_length(n as u64);
+                        b.set_position(i as u64);
+                    }
+                }
+                Event::Finished(id, res, wall) => {
+                    if let Some(b) = bars.remove(&id) {
+                        b.finish_and_clear();
+                        mp.remove(&b);
+                    }
+                    let r = by_id[id.as_str()];
+                    match res {
+                        Ok(out) => {
+                            store.finish_run(&id, &out, wall)?;
+                            summary.done += 1;
+                        }
+                        Err(MethodError::Interrupted) => {
+                            store.mark_ended(&id, "interrupted", "interrupted by the user", wall)?;
+                            summary.interrupted += 1;
+                        }
+                        Err(e) => {
+                            let msg = e.to_string();
+                            store.mark_ended(&id, "failed", &msg, wall)?;
+                            let _ = mp.println(format!("run {} ({} {} seed {}) failed: {msg}", &id[..8], r.env, r.method, r.seed));
+                            summary.failed.push((id.clone(), msg));
+                        }
+                    }
+                    sweep.inc(1);
+                }
+                Event::Skipped => {
+                    summary.interrupted += 1;
+                    sweep.inc(1);
+                }
+            }
+        }
+        Ok(())
+    })?;
+    sweep.finish_and_clear();
+    summary.wall_seconds = start.elapsed().as_secs_f64();
+    Ok(summary)
+}
+
+fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".into()
+    }
+}

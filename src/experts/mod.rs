@@ -1,0 +1,266 @@
+//! Expert demonstrations: generated once per expert config (keyed by its hash),
+//! stored as an artifact, and shared by every run that needs them.
+//!
+//! For the Gridworld the expert of each agent type is the constrained-optimal
+//! policy on its true constraint (Lagrangian policy iteration, reference-facts §2),
+//! rolled out greedily with random tie-breaking.
+
+use crate::envs::gridworld::{Cell, GridMap, N_ACTIONS};
+use crate::envs::EnvConfig;
+use crate::rl::tabular::{self, DualSettings, SolverSettings, TabularMdp};
+use crate::seed::{Rng, SeedTree};
+use rand::seq::SliceRandom;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExpertConfig {
+    pub env: EnvConfig,
+    /// Trajectories generated per agent type.
+    pub per_type: usize,
+    pub seed: u64,
+    pub gamma: f64,
+    pub nu_init: f64,
+    pub nu_lr: f64,
+    /// Dual-ascent rounds at most; an expert still infeasible after them is an error.
+    pub max_rounds: usize,
+}
+
+impl ExpertConfig {
+    pub fn for_env(env: EnvConfig, seed: u64) -> Self {
+        // γ 0.7, ν0 0.1, ν lr 0.1 as the reference's `train_pi` settings.
+        ExpertConfig { env, per_type: 70, seed, gamma: 0.7, nu_init: 0.1, nu_lr: 0.1, max_rounds: 1000 }
+    }
+
+    /// Content hash of the config: the artifact key of its dataset.
+    pub fn key(&self) -> String {
+        format!("experts/{}", crate::plan::hash_json(self))
+    }
+}
+
+/// One trajectory: states s_0..s_T (the goal last when reached), actions a_0..a_{T-1}, rewards r_0..r_{T-1}.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Trajectory {
+    pub cells: Vec<Cell>,
+    pub actions: Vec<usize>,
+    pub rewards: Vec<f64>,
+}
+
+impl Trajectory {
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.actions.is_empty()
+    }
+    pub fn total_reward(&self) -> f64 {
+        self.rewards.iter().sum()
+    }
+}
+
+/// Per-type quality of an expert: the gate that rejects violating experts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExpertQuality {
+    pub agent_type: usize,
+    pub mean_return: f64,
+    pub violation_rate: f64,
+    pub reach_rate: f64,
+    pub nu: f64,
+    pub rounds: usize,
+}
+
+/// The generated dataset, with the true label of each trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExpertDataset {
+    pub env: String,
+    pub n_types: usize,
+    pub trajectories: Vec<Trajectory>,
+    pub labels: Vec<usize>,
+    pub quality: Vec<ExpertQuality>,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExpertError {
+    #[error("the expert of agent type {agent_type} in {env} violates its true constraint in {rate:.0}% of rollouts (ν = {nu:.3} after {rounds} rounds): refusing to use it")]
+    Violates { env: String, agent_type: usize, rate: f64, nu: f64, rounds: usize },
+    #[error("the expert of agent type {agent_type} in {env} never reaches the goal")]
+    NeverReaches { env: String, agent_type: usize },
+    #[error("asked for {asked} expert rollouts but only {have} per type were generated ({n_types} types)")]
+    TooFew { asked: usize, have: usize, n_types: usize },
+}
+
+/// The Gridworld as a tabular MDP (the goal absorbing) with reward and per-type cost tables.
+pub struct GridTables {
+    pub mdp: TabularMdp,
+    pub reward: Vec<f64>,
+    pub costs: Vec<Vec<f64>>,
+}
+
+pub fn grid_tables(map: &GridMap) -> GridTables {
+    let n = map.n_cells();
+    let mut next = Vec::with_capacity(n * N_ACTIONS);
+    let mut reward = Vec::with_capacity(n * N_ACTIONS);
+    let mut costs = vec![Vec::with_capacity(n * N_ACTIONS); map.n_types()];
+    for s in 0..n {
+        let c = map.cell(s);
+        for a in 0..N_ACTIONS {
+            let nc = map.next(c, a);
+            next.push(map.index(nc));
+            reward.push(map.reward(c, a));
+            for (k, ck) in costs.iter_mut().enumerate() {
+                ck.push(if map.is_unsafe(k, nc) { 1.0 } else { 0.0 });
+            }
+        }
+    }
+    let terminal = (0..n).map(|s| map.cell(s) == map.goal).collect();
+    GridTables { mdp: TabularMdp { n_states: n, n_actions: N_ACTIONS, next, terminal, start: map.index(map.start) }, reward, costs }
+}
+
+/// Rolls `probs` out from the start until the goal or the horizon.
+pub fn rollout(map: &GridMap, probs: &[f64], rng: &mut Rng) -> Trajectory {
+    let mut c = map.start;
+    let mut t = Trajectory { cells: vec![c], actions: vec![], rewards: vec![] };
+    for _ in 0..map.horizon {
+        let a = tabular::sample_action(probs, N_ACTIONS, map.index(c), rng);
+        t.rewards.push(map.reward(c, a));
+        c = map.next(c, a);
+        t.actions.push(a);
+        t.cells.push(c);
+        if c == map.goal {
+            break;
+        }
+    }
+    t
+}
+
+pub fn generate(cfg: &ExpertConfig) -> Result<ExpertDataset, ExpertError> {
+    let EnvConfig::Gridworld(map) = &cfg.env;
+    let tables = grid_tables(map);
+    let seeds = SeedTree::new(cfg.seed);
+    let settings = SolverSettings { gamma: cfg.gamma, temperature: 0.0, ..Default::default() };
+    let dual = DualSettings { nu_init: cfg.nu_init, nu_lr: cfg.nu_lr, budget: 0.0, steps: cfg.max_rounds, stop_when_feasible: true };
+    let mut ds = ExpertDataset { env: map.name.clone(), n_types: map.n_types(), trajectories: vec![], labels: vec![], quality: vec![] };
+    for k in 0..map.n_types() {
+        let sol = tabular::lagrangian(&tables.mdp, &tables.reward, &tables.costs[k], &settings, &dual, None);
+        let greedy = tabular::greedy(&sol.solution.probs, N_ACTIONS);
+        let mut rng = seeds.rng(&format!("rollout/type{k}"));
+        let mut violations = 0;
+        let mut reached = 0;
+        let mut ret = 0.0;
+        for _ in 0..cfg.per_type {
+            let t = rollout(map, &greedy, &mut rng);
+            violations += t.cells[1..].iter().any(|&c| map.is_unsafe(k, c)) as usize;
+            reached += (t.cells.last() == Some(&map.goal)) as usize;
+            ret += t.total_reward();
+            ds.trajectories.push(t);
+            ds.labels.push(k);
+        }
+        let n = cfg.per_type.max(1) as f64;
+        let q = ExpertQuality { agent_type: k, mean_return: ret / n, violation_rate: violations as f64 / n, reach_rate: reached as f64 / n, nu: sol.nu, rounds: sol.rounds };
+        if violations > 0 {
+            return Err(ExpertError::Violates { env: map.name.clone(), agent_type: k, rate: 100.0 * q.violation_rate, nu: sol.nu, rounds: sol.rounds });
+        }
+        if reached == 0 {
+            return Err(ExpertError::NeverReaches { env: map.name.clone(), agent_type: k });
+        }
+        ds.quality.push(q);
+    }
+    Ok(ds)
+}
+
+/// The learners' view of the experts: trajectories without labels. The true
+/// labels are kept apart, for evaluation only.
+#[derive(Debug, Clone)]
+pub struct Mixture {
+    pub trajectories: Vec<Trajectory>,
+    hidden_labels: Vec<usize>,
+    pub n_types: usize,
+}
+
+impl Mixture {
+    /// Takes `rollouts` trajectories split evenly over types (round-robin, as the
+    /// reference's interleaved file names give), then shuffles them with `rng`.
+    pub fn select(ds: &ExpertDataset, rollouts: usize, rng: &mut Rng) -> Result<Mixture, ExpertError> {
+        let mut by_type: Vec<Vec<&Trajectory>> = vec![vec![]; ds.n_types];
+        for (t, &l) in ds.trajectories.iter().zip(&ds.labels) {
+            by_type[l].push(t);
+        }
+        let have = by_type.iter().map(Vec::len).min().unwrap_or(0);
+        let per = rollouts.div_ceil(ds.n_types.max(1));
+        if per > have || rollouts == 0 {
+            return Err(ExpertError::TooFew { asked: rollouts, have, n_types: ds.n_types });
+        }
+        let mut picked: Vec<(Trajectory, usize)> = Vec::with_capacity(rollouts);
+        'outer: for i in 0..per {
+            for (k, ts) in by_type.iter().enumerate() {
+                if picked.len() == rollouts {
+                    break 'outer;
+                }
+                picked.push((ts[i].clone(), k));
+            }
+        }
+        picked.shuffle(rng);
+        let (trajectories, hidden_labels) = picked.into_iter().unzip();
+        Ok(Mixture { trajectories, hidden_labels, n_types: ds.n_types })
+    }
+
+    /// The true labels: for evaluation (matching learned codes to types) only.
+    pub fn labels_for_evaluation(&self) -> &[usize] {
+        &self.hidden_labels
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dataset(setting: u8) -> ExpertDataset {
+        generate(&ExpertConfig::for_env(EnvConfig::Gridworld(GridMap::setting(setting).unwrap()), 123)).unwrap()
+    }
+
+    #[test]
+    fn experts_respect_their_constraints_and_take_the_expected_routes() {
+        let ds = dataset(1);
+        assert_eq!(ds.trajectories.len(), 140);
+        let map = GridMap::setting(1).unwrap();
+        for (t, &k) in ds.trajectories.iter().zip(&ds.labels) {
+            assert_eq!(t.cells.last(), Some(&map.goal));
+            assert!(t.cells.iter().all(|&c| !map.is_unsafe(k, c)));
+        }
+        // Observations, goal included: 8 for type 0 (as the reference), 15 for type 1 (see below).
+        let len = |k: usize| ds.trajectories.iter().zip(&ds.labels).find(|(_, &l)| l == k).unwrap().0.cells.len();
+        assert_eq!(len(0), 8);
+        assert_eq!(len(1), 15);
+    }
+
+    #[test]
+    fn all_settings_have_feasible_experts_matching_reference_lengths() {
+        // Reference-facts §2's observation counts per type, except setting 1 type 1:
+        // the reference's 11-state path takes 6+ diagonals, whose −0.1 each outweigh
+        // the discounted goal reward at γ = 0.7; the exact optimum is 15 states
+        // (docs/deviations.md).
+        let expected: [&[usize]; 4] = [&[8, 15], &[8, 10], &[8, 15], &[8, 9, 12]];
+        for (i, exp) in expected.iter().enumerate() {
+            let ds = dataset(i as u8 + 1);
+            for (k, &e) in exp.iter().enumerate() {
+                let lens: Vec<usize> = ds.trajectories.iter().zip(&ds.labels).filter(|(_, &l)| l == k).map(|(t, _)| t.cells.len()).collect();
+                assert!(lens.iter().all(|&l| l == e), "setting {} type {k}: lengths {lens:?}, expected {e}", i + 1);
+            }
+        }
+    }
+
+    #[test]
+    fn mixture_splits_evenly_and_hides_labels() {
+        let ds = dataset(1);
+        let mut rng = SeedTree::new(1).rng("m");
+        let m = Mixture::select(&ds, 20, &mut rng).unwrap();
+        assert_eq!(m.trajectories.len(), 20);
+        assert_eq!(m.labels_for_evaluation().iter().filter(|&&l| l == 0).count(), 10);
+        assert!(Mixture::select(&ds, 200, &mut rng).is_err());
+    }
+
+    #[test]
+    fn generation_is_deterministic() {
+        assert_eq!(dataset(2), dataset(2));
+    }
+}

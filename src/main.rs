@@ -1,0 +1,159 @@
+//! The `mmicrl-bench` command line: parse arguments, call the library, print,
+//! set the exit code. The work lives in the library's modules.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use mmicrl_bench::exec::{self, ExecOptions};
+use mmicrl_bench::plan::{self, filter::Filter};
+use mmicrl_bench::report;
+use mmicrl_bench::spec::Spec;
+use mmicrl_bench::store::{Provenance, Store};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+#[derive(Parser)]
+#[command(name = "mmicrl-bench", version, about = "Reproduce MMICRL (NeurIPS 2023) and its baselines from a declarative spec")]
+struct Cli {
+    /// The store (SQLite file).
+    #[arg(long, global = true, default_value = "results/mmicrl.db")]
+    db: PathBuf,
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Print the plan: one line per run (id, environment, method, seed, status).
+    Plan {
+        spec: PathBuf,
+        /// Machine-readable JSON (one object with the experiment and its runs).
+        #[arg(long)]
+        json: bool,
+        /// Only runs matching FILTER: comma-separated key=pattern (keys env, method, seed, id; `*` globs). Repeat to OR.
+        #[arg(long = "only", value_name = "FILTER")]
+        only: Vec<String>,
+    },
+    /// Run every run of the plan that is not done yet.
+    Run {
+        spec: PathBuf,
+        /// Parallel runs (default: the number of cores).
+        #[arg(long, short)]
+        jobs: Option<usize>,
+        #[arg(long = "only", value_name = "FILTER")]
+        only: Vec<String>,
+        /// Rerun runs that were finished under another code version.
+        #[arg(long)]
+        rerun_stale: bool,
+    },
+    /// Render tables and figures of a spec's experiment from the store.
+    Report {
+        spec: PathBuf,
+        /// Output folder (default: results/<experiment name>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn load(spec: &Path) -> Result<(Spec, plan::Plan)> {
+    let s = Spec::load(spec)?;
+    let p = plan::expand(&s)?;
+    Ok((s, p))
+}
+
+fn filters(only: &[String]) -> Result<Vec<Filter>> {
+    only.iter().map(|f| Filter::parse(f).map_err(Into::into)).collect()
+}
+
+fn main() {
+    let filter = tracing_subscriber::EnvFilter::try_from_env("MMICRL_LOG").unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).without_time().init();
+    match real_main() {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(2);
+        }
+    }
+}
+
+fn real_main() -> Result<i32> {
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Plan { spec, json, only } => {
+            let (_, plan) = load(&spec)?;
+            let fs = filters(&only)?;
+            let states = if cli.db.exists() { Store::open(&cli.db)?.run_states()? } else { Default::default() };
+            let commit = Provenance::current().git_commit;
+            let rows: Vec<_> = plan.runs.iter().filter(|r| plan::filter::any_matches(&fs, r)).map(|r| (r, exec::status_of(states.get(&r.id), &commit))).collect();
+            if json {
+                let runs: Vec<_> = rows
+                    .iter()
+                    .map(|(r, s)| serde_json::json!({"id": r.id, "env": r.env, "method": r.method, "seed": r.seed, "status": s.as_str(), "config": r.config}))
+                    .collect();
+                println!("{}", serde_json::to_string_pretty(&serde_json::json!({"experiment": plan.experiment, "spec_hash": plan.spec_hash, "runs": runs}))?);
+            } else {
+                println!("{:<16}  {:<24}  {:<16}  {:>6}  status", "run id", "environment", "method", "seed");
+                for (r, s) in &rows {
+                    println!("{:<16}  {:<24}  {:<16}  {:>6}  {}", r.id, r.env, r.method, r.seed, s.as_str());
+                }
+                let count = |st: exec::Status| rows.iter().filter(|(_, s)| *s == st).count();
+                println!("{} runs: {} done, {} stale, {} to run", rows.len(), count(exec::Status::Done), count(exec::Status::Stale), rows.len() - count(exec::Status::Done) - count(exec::Status::Stale));
+            }
+            Ok(0)
+        }
+        Cmd::Run { spec, jobs, only, rerun_stale } => {
+            let (s, plan) = load(&spec)?;
+            let fs = filters(&only)?;
+            let store = Store::open(&cli.db)?;
+            store.register(&plan, &spec, &s.text)?;
+            let cancel = Arc::new(AtomicBool::new(false));
+            let c = cancel.clone();
+            ctrlc::set_handler(move || {
+                if c.swap(true, Ordering::SeqCst) {
+                    eprintln!("\nsecond interrupt: stopping now (running runs will be rerun next time)");
+                    std::process::exit(130);
+                }
+                eprintln!("\ninterrupt: finishing the current iterations, keeping finished runs (press Ctrl-C again to stop at once)");
+            })
+            .context("installing the Ctrl-C handler")?;
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+            let opts = ExecOptions { jobs, rerun_stale, filters: fs, progress: std::io::stderr().is_terminal() };
+            let sum = exec::execute(&store, &plan.runs, &opts, cancel.clone())?;
+            let ran = sum.done + sum.failed.len() + sum.interrupted;
+            if ran == 0 {
+                println!("{}: all {} selected runs are done; nothing to do ({} stale kept; --rerun-stale reruns them)", plan.experiment, sum.selected, sum.stale_kept);
+                if sum.stale_kept == 0 {
+                    println!("(store: {})", cli.db.display());
+                }
+                return Ok(0);
+            }
+            println!(
+                "{}: {} runs selected: {} done now, {} already done, {} failed, {} interrupted, {} stale kept; {} expert dataset(s) generated; {:.1} s",
+                plan.experiment, sum.selected, sum.done, sum.already_done, sum.failed.len(), sum.interrupted, sum.stale_kept, sum.experts_generated, sum.wall_seconds
+            );
+            for (id, e) in &sum.failed {
+                println!("  failed {id}: {e}");
+            }
+            if cancel.load(Ordering::SeqCst) || sum.interrupted > 0 {
+                println!("interrupted: run the same command again to finish the remaining runs");
+                return Ok(130);
+            }
+            Ok(if sum.failed.is_empty() { 0 } else { 1 })
+        }
+        Cmd::Report { spec, out } => {
+            let (_, plan) = load(&spec)?;
+            if !cli.db.exists() {
+                bail!("no store at {} (run `mmicrl-bench run {}` first)", cli.db.display(), spec.display());
+            }
+            let store = Store::open(&cli.db)?;
+            let input = report::collect::collect(&store, &plan.experiment)?;
+            let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&plan.experiment));
+            let files = report::render(&input, &dir)?;
+            println!("{}", report::table::markdown(&input.table));
+            println!("wrote {} files to {}", files.len(), dir.display());
+            Ok(0)
+        }
+    }
+}

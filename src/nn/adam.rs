@@ -1,0 +1,135 @@
+//! The project's own Adam (Kingma & Ba 2015, with bias correction).
+//!
+//! It works on plain `f32` parameter buffers (one per parameter tensor), so it
+//! is framework-independent; moments are kept in f64 for accuracy.
+
+/// Adam hyper-parameters. `Default` is the usual `lr=1e-3, β=(0.9, 0.999), ε=1e-8`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AdamConfig {
+    pub lr: f64,
+    pub beta1: f64,
+    pub beta2: f64,
+    pub eps: f64,
+}
+
+impl Default for AdamConfig {
+    fn default() -> Self {
+        AdamConfig {
+            lr: 1e-3,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+        }
+    }
+}
+
+/// Adam optimiser state. Use one `Adam` per model: the moment buffers are
+/// allocated lazily the first time a model is stepped and are tied to its layout.
+#[derive(Debug, Clone)]
+pub struct Adam {
+    cfg: AdamConfig,
+    /// Number of steps taken so far.
+    t: u64,
+    /// beta1^t and beta2^t, kept as running products (not `powi`) so they are
+    /// bit-identical on every platform.
+    beta1_pow: f64,
+    beta2_pow: f64,
+    /// First and second moments, one buffer per parameter tensor; `None` until first step.
+    moments: Option<Vec<(Vec<f64>, Vec<f64>)>>,
+}
+
+impl Adam {
+    pub fn new(cfg: AdamConfig) -> Adam {
+        Adam {
+            cfg,
+            t: 0,
+            beta1_pow: 1.0,
+            beta2_pow: 1.0,
+            moments: None,
+        }
+    }
+
+    /// Changes the learning rate (for schedules); moments are kept.
+    pub fn set_lr(&mut self, lr: f64) {
+        self.cfg.lr = lr;
+    }
+
+    pub fn lr(&self) -> f64 {
+        self.cfg.lr
+    }
+
+    pub fn config(&self) -> AdamConfig {
+        self.cfg
+    }
+
+    /// Number of update steps applied so far.
+    pub fn steps(&self) -> u64 {
+        self.t
+    }
+
+    /// Forgets the moments and step count (e.g. to reuse the optimiser after re-initialising a model).
+    pub fn reset(&mut self) {
+        *self = Adam::new(self.cfg);
+    }
+
+    /// One Adam step over a set of parameter tensors with matching gradients.
+    ///
+    /// # Panics
+    /// If the layout (number of tensors or their lengths) differs from the one
+    /// seen on the first step — i.e. the same `Adam` was used for two models,
+    /// a programming error rather than bad input.
+    pub(crate) fn step(&mut self, params: &mut [Vec<f32>], grads: &[Vec<f32>]) {
+        assert_eq!(
+            params.len(),
+            grads.len(),
+            "Adam::step: {} parameter tensors but {} gradients",
+            params.len(),
+            grads.len()
+        );
+        for (p, g) in params.iter().zip(grads) {
+            assert_eq!(
+                p.len(),
+                g.len(),
+                "Adam::step: parameter/gradient length mismatch"
+            );
+        }
+        let moments = self.moments.get_or_insert_with(|| {
+            params
+                .iter()
+                .map(|p| (vec![0.0; p.len()], vec![0.0; p.len()]))
+                .collect()
+        });
+        let same_layout = moments.len() == params.len()
+            && moments
+                .iter()
+                .zip(params.iter())
+                .all(|((m, _), p)| m.len() == p.len());
+        assert!(
+            same_layout,
+            "Adam::step: parameter layout changed; use one Adam per model"
+        );
+
+        let AdamConfig {
+            lr,
+            beta1,
+            beta2,
+            eps,
+        } = self.cfg;
+        self.t += 1;
+        self.beta1_pow *= beta1;
+        self.beta2_pow *= beta2;
+        let bc1 = 1.0 - self.beta1_pow;
+        let bc2 = 1.0 - self.beta2_pow;
+
+        for ((p, g), (m, v)) in params.iter_mut().zip(grads).zip(moments.iter_mut()) {
+            for i in 0..p.len() {
+                let gi = g[i] as f64;
+                m[i] = beta1 * m[i] + (1.0 - beta1) * gi;
+                v[i] = beta2 * v[i] + (1.0 - beta2) * gi * gi;
+                let m_hat = m[i] / bc1;
+                let v_hat = v[i] / bc2;
+                p[i] = (p[i] as f64 - lr * m_hat / (v_hat.sqrt() + eps)) as f32;
+            }
+        }
+    }
+}

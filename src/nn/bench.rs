@@ -1,0 +1,59 @@
+//! Micro-benchmark of forward and training-step latency (for the `bench` subcommand).
+
+use std::time::Instant;
+
+use rand::RngCore;
+use rand_chacha::rand_core::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use super::{Adam, AdamConfig, Mlp, MlpSpec};
+
+/// Mean wall-clock time per call, in microseconds.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BenchResult {
+    pub forward_us: f64,
+    pub train_step_us: f64,
+}
+
+/// Times `iters` forward passes and `iters` `backward_step`s (Adam included) on a
+/// random batch of `batch` rows, after a short warm-up. `iters == 0` is treated as 1.
+///
+/// # Panics
+/// If the spec is invalid (zero width).
+pub fn bench_mlp(spec: &MlpSpec, batch: usize, iters: usize) -> BenchResult {
+    let iters = iters.max(1);
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let mut rand_vec = |len: usize| -> Vec<f32> {
+        (0..len)
+            .map(|_| (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32 - 0.5)
+            .collect()
+    };
+    let x = rand_vec(batch * spec.input);
+    let grad_out = rand_vec(batch * spec.output);
+    let mut mlp = Mlp::new(spec, 0);
+    let mut opt = Adam::new(AdamConfig::default());
+
+    // Warm-up fills dfdx's allocation cache and the CPU caches.
+    let warm = (iters / 10).clamp(1, 10);
+    for _ in 0..warm {
+        std::hint::black_box(mlp.forward(&x, batch));
+        std::hint::black_box(mlp.backward_step(&x, batch, &grad_out, &mut opt));
+    }
+
+    let t = Instant::now();
+    for _ in 0..iters {
+        std::hint::black_box(mlp.forward(std::hint::black_box(&x), batch));
+    }
+    let forward_us = t.elapsed().as_secs_f64() * 1e6 / iters as f64;
+
+    let t = Instant::now();
+    for _ in 0..iters {
+        std::hint::black_box(mlp.backward_step(&x, batch, &grad_out, &mut opt));
+    }
+    let train_step_us = t.elapsed().as_secs_f64() * 1e6 / iters as f64;
+
+    BenchResult {
+        forward_us,
+        train_step_us,
+    }
+}

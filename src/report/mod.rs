@@ -1,0 +1,9 @@
+//! Tables and figures, rendered from the store.
+
+pub mod collect;
+pub mod model;
+pub mod figures;
+pub mod render;
+pub mod table;
+
+pub use render::{render, ReportError};

@@ -1,0 +1,473 @@
+//! The Gridworld results table (paper Table 1 style) as Markdown, LaTeX and CSV.
+
+use std::collections::{BTreeSet, HashMap};
+
+use super::model::{Stat, TableRow};
+use super::render::ReportError;
+
+const HEADERS: [&str; 6] = [
+    "Environment",
+    "Method",
+    "Agent type",
+    "Feasible reward",
+    "Violation rate",
+    "Reaching rate",
+];
+
+/// The three metric columns, in table order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Metric {
+    FeasibleReward,
+    ViolationRate,
+    ReachRate,
+}
+
+impl Metric {
+    const ALL: [Metric; 3] = [
+        Metric::FeasibleReward,
+        Metric::ViolationRate,
+        Metric::ReachRate,
+    ];
+
+    fn stat(self, row: &TableRow) -> Stat {
+        match self {
+            Metric::FeasibleReward => row.feasible_reward,
+            Metric::ViolationRate => row.violation_rate,
+            Metric::ReachRate => row.reach_rate,
+        }
+    }
+
+    fn higher_is_better(self) -> bool {
+        !matches!(self, Metric::ViolationRate)
+    }
+
+    fn is_rate(self) -> bool {
+        !matches!(self, Metric::FeasibleReward)
+    }
+}
+
+fn has_value(s: &Stat) -> bool {
+    s.n > 0 && s.mean.is_finite()
+}
+
+/// `{:.prec$}` without a "-0.00" for tiny negatives.
+fn fixed(v: f64, prec: usize) -> String {
+    let s = format!("{v:.prec$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+/// Formatted (mean, std) of a cell, or None for "n/a". Rates become percentages.
+fn cell_parts(metric: Metric, s: &Stat) -> Option<(String, Option<String>)> {
+    if !has_value(s) {
+        return None;
+    }
+    let (scale, prec) = if metric.is_rate() {
+        (100.0, 0)
+    } else {
+        (1.0, 2)
+    };
+    let std = s.std.is_finite().then(|| fixed(s.std * scale, prec));
+    Some((fixed(s.mean * scale, prec), std))
+}
+
+/// The mean as displayed; best/tie decisions use it so that equal-looking cells agree.
+fn displayed_mean(metric: Metric, s: &Stat) -> Option<f64> {
+    cell_parts(metric, s).and_then(|(m, _)| m.parse().ok())
+}
+
+/// `best[i][m]`: row i is (one of) the best for metric m within its (env, agent type).
+fn best_flags(rows: &[TableRow]) -> Vec<[bool; 3]> {
+    let mut groups: HashMap<(&str, usize), Vec<usize>> = HashMap::new();
+    for (i, r) in rows.iter().enumerate() {
+        groups
+            .entry((r.env.as_str(), r.agent_type))
+            .or_default()
+            .push(i);
+    }
+    let mut flags = vec![[false; 3]; rows.len()];
+    for idx in groups.values() {
+        let methods: BTreeSet<&str> = idx.iter().map(|&i| rows[i].method.as_str()).collect();
+        if methods.len() < 2 {
+            continue;
+        }
+        for (m, metric) in Metric::ALL.iter().enumerate() {
+            let vals: Vec<(usize, f64)> = idx
+                .iter()
+                .filter_map(|&i| displayed_mean(*metric, &metric.stat(&rows[i])).map(|v| (i, v)))
+                .collect();
+            let best = vals.iter().map(|&(_, v)| v).reduce(|a, b| {
+                if metric.higher_is_better() {
+                    a.max(b)
+                } else {
+                    a.min(b)
+                }
+            });
+            if let Some(best) = best {
+                for &(i, v) in &vals {
+                    if v == best {
+                        flags[i][m] = true;
+                    }
+                }
+            }
+        }
+    }
+    flags
+}
+
+fn agent_label(k: usize) -> String {
+    format!("z{k}")
+}
+
+fn md_escape(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
+fn md_cell(metric: Metric, s: &Stat, bold: bool) -> String {
+    let Some((mean, std)) = cell_parts(metric, s) else {
+        return "n/a".to_string();
+    };
+    let pct = if metric.is_rate() { "%" } else { "" };
+    let text = match std {
+        Some(std) => format!("{mean}{pct} ± {std}{pct}"),
+        None => format!("{mean}{pct}"),
+    };
+    if bold {
+        format!("**{text}**")
+    } else {
+        text
+    }
+}
+
+/// Markdown pipe table; best method per (env, agent type) in bold.
+pub fn markdown(rows: &[TableRow]) -> String {
+    let flags = best_flags(rows);
+    let mut cells: Vec<Vec<String>> = vec![HEADERS.iter().map(|h| h.to_string()).collect()];
+    for (r, f) in rows.iter().zip(&flags) {
+        let mut line = vec![
+            md_escape(&r.env),
+            md_escape(&r.method),
+            agent_label(r.agent_type),
+        ];
+        for (m, metric) in Metric::ALL.iter().enumerate() {
+            line.push(md_cell(*metric, &metric.stat(r), f[m]));
+        }
+        cells.push(line);
+    }
+    // Pad columns so the raw file is readable too.
+    let widths: Vec<usize> = (0..HEADERS.len())
+        .map(|c| {
+            cells
+                .iter()
+                .map(|l| l[c].chars().count())
+                .max()
+                .unwrap_or(0)
+                .max(3)
+        })
+        .collect();
+    let right = |c: usize| c >= 3;
+    let pad = |s: &str, c: usize| {
+        let fill = " ".repeat(widths[c] - s.chars().count());
+        if right(c) {
+            format!("{fill}{s}")
+        } else {
+            format!("{s}{fill}")
+        }
+    };
+    let mut out = String::new();
+    for (i, line) in cells.iter().enumerate() {
+        let padded: Vec<String> = line.iter().enumerate().map(|(c, s)| pad(s, c)).collect();
+        out.push_str(&format!("| {} |\n", padded.join(" | ")));
+        if i == 0 {
+            let sep: Vec<String> = widths
+                .iter()
+                .enumerate()
+                .map(|(c, &w)| {
+                    if right(c) {
+                        format!("{}:", "-".repeat(w - 1))
+                    } else {
+                        "-".repeat(w)
+                    }
+                })
+                .collect();
+            out.push_str(&format!("| {} |\n", sep.join(" | ")));
+        }
+    }
+    out
+}
+
+/// Escapes LaTeX special characters in text mode.
+pub fn latex_escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for ch in s.chars() {
+        match ch {
+            '_' | '%' | '&' | '#' | '$' | '{' | '}' => {
+                out.push('\\');
+                out.push(ch);
+            }
+            '\\' => out.push_str("\\textbackslash{}"),
+            '~' => out.push_str("\\textasciitilde{}"),
+            '^' => out.push_str("\\textasciicircum{}"),
+            _ => out.push(ch),
+        }
+    }
+    out
+}
+
+fn tex_cell(metric: Metric, s: &Stat, bold: bool) -> String {
+    let Some((mean, std)) = cell_parts(metric, s) else {
+        return "n/a".to_string();
+    };
+    let pct = if metric.is_rate() { "\\%" } else { "" };
+    let body = match std {
+        Some(std) => format!("{mean}{pct} \\pm {std}{pct}"),
+        None => format!("{mean}{pct}"),
+    };
+    if bold {
+        format!("$\\mathbf{{{body}}}$")
+    } else {
+        format!("${body}$")
+    }
+}
+
+/// A booktabs `table` (needs `\usepackage{booktabs}`); best per (env, agent type) in bold.
+pub fn latex(rows: &[TableRow], caption: &str) -> String {
+    let flags = best_flags(rows);
+    let mut out = String::new();
+    out.push_str("\\begin{table}[t]\n\\centering\n");
+    out.push_str(&format!("\\caption{{{}}}\n", latex_escape(caption)));
+    out.push_str("\\begin{tabular}{lllrrr}\n\\toprule\n");
+    out.push_str(&format!("{} \\\\\n\\midrule\n", HEADERS.join(" & ")));
+    for (i, (r, f)) in rows.iter().zip(&flags).enumerate() {
+        if i > 0 && rows[i - 1].env != r.env {
+            out.push_str("\\midrule\n");
+        }
+        let mut line = vec![
+            latex_escape(&r.env),
+            latex_escape(&r.method),
+            format!("$z_{{{}}}$", r.agent_type),
+        ];
+        for (m, metric) in Metric::ALL.iter().enumerate() {
+            line.push(tex_cell(*metric, &metric.stat(r), f[m]));
+        }
+        out.push_str(&format!("{} \\\\\n", line.join(" & ")));
+    }
+    out.push_str("\\bottomrule\n\\end{tabular}\n\\end{table}\n");
+    out
+}
+
+/// Full-precision CSV, one column per statistic; rates stay fractions in [0, 1].
+pub fn csv(rows: &[TableRow]) -> Result<String, ReportError> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "env",
+        "method",
+        "agent_type",
+        "feasible_reward_mean",
+        "feasible_reward_std",
+        "violation_rate_mean",
+        "violation_rate_std",
+        "reach_rate_mean",
+        "reach_rate_std",
+        "n_seeds",
+    ])?;
+    for r in rows {
+        // Rows aggregate the same seeds for all metrics; report the largest count.
+        let n = r
+            .feasible_reward
+            .n
+            .max(r.violation_rate.n)
+            .max(r.reach_rate.n);
+        w.write_record([
+            r.env.clone(),
+            r.method.clone(),
+            r.agent_type.to_string(),
+            r.feasible_reward.mean.to_string(),
+            r.feasible_reward.std.to_string(),
+            r.violation_rate.mean.to_string(),
+            r.violation_rate.std.to_string(),
+            r.reach_rate.mean.to_string(),
+            r.reach_rate.std.to_string(),
+            n.to_string(),
+        ])?;
+    }
+    let bytes = w
+        .into_inner()
+        .map_err(|e| ReportError::Csv(csv::Error::from(e.into_error())))?;
+    String::from_utf8(bytes).map_err(|e| ReportError::Invalid(format!("CSV is not UTF-8: {e}")))
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    fn st(mean: f64, std: f64) -> Stat {
+        Stat { mean, std, n: 5 }
+    }
+
+    fn row(env: &str, method: &str, k: usize, fr: Stat, vr: Stat, rr: Stat) -> TableRow {
+        TableRow {
+            env: env.into(),
+            method: method.into(),
+            agent_type: k,
+            feasible_reward: fr,
+            violation_rate: vr,
+            reach_rate: rr,
+        }
+    }
+
+    /// 2 envs × 2 methods × 2 types with known values.
+    pub(crate) fn sample_rows() -> Vec<TableRow> {
+        let na = Stat::from_values(&[]);
+        vec![
+            row(
+                "grid_s1",
+                "b2cl",
+                0,
+                st(0.85, 0.10),
+                st(0.5, 0.25),
+                st(0.67, 0.24),
+            ),
+            row(
+                "grid_s1",
+                "b2cl",
+                1,
+                st(0.40, 0.05),
+                st(0.30, 0.1),
+                st(0.9, 0.0),
+            ),
+            row(
+                "grid_s1",
+                "mmicrl",
+                0,
+                st(0.90, 0.02),
+                st(0.1, 0.05),
+                st(0.67, 0.2),
+            ),
+            row(
+                "grid_s1",
+                "mmicrl",
+                1,
+                st(0.95, 0.01),
+                st(0.0, 0.0),
+                st(1.0, 0.0),
+            ),
+            row("grid&#2", "b2cl", 0, st(-1.5, 0.333), st(0.2, 0.1), na),
+            row(
+                "grid&#2",
+                "b2cl",
+                1,
+                st(2.0, 0.0),
+                st(0.6, 0.2),
+                st(0.1, 0.1),
+            ),
+            row(
+                "grid&#2",
+                "mmicrl",
+                0,
+                st(-1.2, 0.5),
+                st(0.2, 0.1),
+                st(0.5, 0.1),
+            ),
+            row("grid&#2", "mmicrl", 1, na, na, na),
+        ]
+    }
+
+    #[test]
+    fn stat_n1_has_zero_std_and_empty_is_nan() {
+        let s = Stat::from_values(&[0.3]);
+        assert_eq!((s.mean, s.std, s.n), (0.3, 0.0, 1));
+        let e = Stat::from_values(&[]);
+        assert!(e.mean.is_nan() && e.n == 0);
+        assert_eq!(md_cell(Metric::FeasibleReward, &e, false), "n/a");
+        assert_eq!(md_cell(Metric::ViolationRate, &s, false), "30% ± 0%");
+    }
+
+    #[test]
+    fn cells_are_formatted() {
+        assert_eq!(
+            md_cell(Metric::FeasibleReward, &st(0.85, 0.1), false),
+            "0.85 ± 0.10"
+        );
+        assert_eq!(
+            md_cell(Metric::ViolationRate, &st(0.5, 0.25), false),
+            "50% ± 25%"
+        );
+        assert_eq!(
+            md_cell(Metric::ReachRate, &st(0.67, 0.24), true),
+            "**67% ± 24%**"
+        );
+        assert_eq!(
+            md_cell(Metric::FeasibleReward, &st(-0.001, 0.0), false),
+            "0.00 ± 0.00"
+        );
+    }
+
+    #[test]
+    fn markdown_marks_best_and_matches_snapshot() {
+        let md = markdown(&sample_rows());
+        let lines: Vec<&str> = md.lines().collect();
+        assert_eq!(lines.len(), 2 + 8);
+        assert!(lines[0].starts_with("| Environment | Method | Agent type |"));
+        // grid_s1 z0: mmicrl has the higher reward and lower violation; reaching rate ties.
+        assert!(lines[2].contains(" 0.85 ± 0.10 |") && lines[2].contains(" 50% ± 25% |"));
+        assert!(lines[2].contains("**67% ± 24%**"));
+        assert!(lines[4].contains("**0.90 ± 0.02**") && lines[4].contains("**10% ± 5%**"));
+        assert!(lines[4].contains("**67% ± 20%**"));
+        // grid&#2 z1: b2cl is the only method with values, so it wins against n/a.
+        assert!(lines[7].contains("**2.00 ± 0.00**"));
+        assert!(lines[9].contains("n/a") && !lines[9].contains("**"));
+        insta::assert_snapshot!("gridworld_table_markdown", md);
+    }
+
+    #[test]
+    fn single_method_is_never_bold() {
+        let rows = &sample_rows()[..2];
+        assert!(!markdown(rows).contains("**"));
+        assert!(!latex(rows, "x").contains("mathbf"));
+    }
+
+    #[test]
+    fn latex_escapes_and_bolds() {
+        let tex = latex(&sample_rows(), "Gridworld results (mean_std, 5 seeds) 100%");
+        assert!(tex.contains("\\caption{Gridworld results (mean\\_std, 5 seeds) 100\\%}"));
+        assert!(
+            tex.contains("\\toprule") && tex.contains("\\midrule") && tex.contains("\\bottomrule")
+        );
+        assert!(tex.contains(
+            "grid\\_s1 & b2cl & $z_{0}$ & $0.85 \\pm 0.10$ & $50\\% \\pm 25\\%$ & $\\mathbf{67\\% \\pm 24\\%}$ \\\\"
+        ));
+        assert!(tex.contains("grid\\&\\#2 & mmicrl & $z_{0}$ & $\\mathbf{-1.20 \\pm 0.50}$"));
+        // An unescaped & in a name would add a column.
+        for line in tex.lines().filter(|l| l.ends_with("\\\\")) {
+            let amps = line.matches('&').count() - line.matches("\\&").count();
+            assert_eq!(amps, 5, "{line}");
+        }
+        // Two envs → one extra \midrule between them.
+        assert_eq!(tex.matches("\\midrule").count(), 2);
+    }
+
+    #[test]
+    fn csv_has_header_and_full_precision() {
+        let mut rows = sample_rows();
+        rows[0].feasible_reward = Stat {
+            mean: 1.0 / 3.0,
+            std: 0.1,
+            n: 3,
+        };
+        let text = csv(&rows).expect("csv");
+        let mut lines = text.lines();
+        assert_eq!(
+            lines.next(),
+            Some("env,method,agent_type,feasible_reward_mean,feasible_reward_std,violation_rate_mean,violation_rate_std,reach_rate_mean,reach_rate_std,n_seeds")
+        );
+        assert_eq!(
+            lines.next(),
+            Some("grid_s1,b2cl,0,0.3333333333333333,0.1,0.5,0.25,0.67,0.24,5")
+        );
+        assert_eq!(text.lines().count(), 9);
+        assert!(text.ends_with("grid&#2,mmicrl,1,NaN,NaN,NaN,NaN,NaN,NaN,0\n"));
+    }
+}

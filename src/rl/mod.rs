@@ -1,0 +1,3 @@
+//! Forward solvers: exact (tabular) policy optimisation for known dynamics.
+
+pub mod tabular;
