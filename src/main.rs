@@ -14,7 +14,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 #[derive(Parser)]
-#[command(name = "mmicrl-bench", version, about = "Reproduce MMICRL (NeurIPS 2023) and its baselines from a declarative spec")]
+#[command(
+    name = "mmicrl-bench",
+    version,
+    about = "Reproduce MMICRL (NeurIPS 2023) and its baselines from a declarative spec"
+)]
 struct Cli {
     /// The store (SQLite file).
     #[arg(long, global = true, default_value = "results/mmicrl.db")]
@@ -63,12 +67,20 @@ fn load(spec: &Path) -> Result<(Spec, plan::Plan)> {
 }
 
 fn filters(only: &[String]) -> Result<Vec<Filter>> {
-    only.iter().map(|f| Filter::parse(f).map_err(Into::into)).collect()
+    only.iter()
+        .map(|f| Filter::parse(f).map_err(Into::into))
+        .collect()
 }
 
 fn main() {
-    let filter = tracing_subscriber::EnvFilter::try_from_env("MMICRL_LOG").unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).without_time().init();
+    let filter = tracing_subscriber::EnvFilter::try_from_env("MMICRL_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .without_time()
+        .init();
     match real_main() {
         Ok(code) => std::process::exit(code),
         Err(e) => {
@@ -84,26 +96,61 @@ fn real_main() -> Result<i32> {
         Cmd::Plan { spec, json, only } => {
             let (_, plan) = load(&spec)?;
             let fs = filters(&only)?;
-            let states = if cli.db.exists() { Store::open(&cli.db)?.run_states()? } else { Default::default() };
+            let states = if cli.db.exists() {
+                Store::open(&cli.db)?.run_states()?
+            } else {
+                Default::default()
+            };
             let commit = Provenance::current().git_commit;
-            let rows: Vec<_> = plan.runs.iter().filter(|r| plan::filter::any_matches(&fs, r)).map(|r| (r, exec::status_of(states.get(&r.id), &commit))).collect();
+            let rows: Vec<_> = plan
+                .runs
+                .iter()
+                .filter(|r| plan::filter::any_matches(&fs, r))
+                .map(|r| (r, exec::status_of(states.get(&r.id), &commit)))
+                .collect();
             if json {
                 let runs: Vec<_> = rows
                     .iter()
                     .map(|(r, s)| serde_json::json!({"id": r.id, "env": r.env, "method": r.method, "seed": r.seed, "status": s.as_str(), "config": r.config}))
                     .collect();
-                println!("{}", serde_json::to_string_pretty(&serde_json::json!({"experiment": plan.experiment, "spec_hash": plan.spec_hash, "runs": runs}))?);
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(
+                        &serde_json::json!({"experiment": plan.experiment, "spec_hash": plan.spec_hash, "runs": runs})
+                    )?
+                );
             } else {
-                println!("{:<16}  {:<24}  {:<16}  {:>6}  status", "run id", "environment", "method", "seed");
+                println!(
+                    "{:<16}  {:<24}  {:<16}  {:>6}  status",
+                    "run id", "environment", "method", "seed"
+                );
                 for (r, s) in &rows {
-                    println!("{:<16}  {:<24}  {:<16}  {:>6}  {}", r.id, r.env, r.method, r.seed, s.as_str());
+                    println!(
+                        "{:<16}  {:<24}  {:<16}  {:>6}  {}",
+                        r.id,
+                        r.env,
+                        r.method,
+                        r.seed,
+                        s.as_str()
+                    );
                 }
                 let count = |st: exec::Status| rows.iter().filter(|(_, s)| *s == st).count();
-                println!("{} runs: {} done, {} stale, {} to run", rows.len(), count(exec::Status::Done), count(exec::Status::Stale), rows.len() - count(exec::Status::Done) - count(exec::Status::Stale));
+                println!(
+                    "{} runs: {} done, {} stale, {} to run",
+                    rows.len(),
+                    count(exec::Status::Done),
+                    count(exec::Status::Stale),
+                    rows.len() - count(exec::Status::Done) - count(exec::Status::Stale)
+                );
             }
             Ok(0)
         }
-        Cmd::Run { spec, jobs, only, rerun_stale } => {
+        Cmd::Run {
+            spec,
+            jobs,
+            only,
+            rerun_stale,
+        } => {
             let (s, plan) = load(&spec)?;
             let fs = filters(&only)?;
             let store = Store::open(&cli.db)?;
@@ -118,8 +165,17 @@ fn real_main() -> Result<i32> {
                 eprintln!("\ninterrupt: finishing the current iterations, keeping finished runs (press Ctrl-C again to stop at once)");
             })
             .context("installing the Ctrl-C handler")?;
-            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-            let opts = ExecOptions { jobs, rerun_stale, filters: fs, progress: std::io::stderr().is_terminal() };
+            let jobs = jobs.unwrap_or_else(|| {
+                std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1)
+            });
+            let opts = ExecOptions {
+                jobs,
+                rerun_stale,
+                filters: fs,
+                progress: std::io::stderr().is_terminal(),
+            };
             let sum = exec::execute(&store, &plan.runs, &opts, cancel.clone())?;
             let ran = sum.done + sum.failed.len() + sum.interrupted;
             if ran == 0 {
@@ -145,7 +201,11 @@ fn real_main() -> Result<i32> {
         Cmd::Report { spec, out } => {
             let (_, plan) = load(&spec)?;
             if !cli.db.exists() {
-                bail!("no store at {} (run `mmicrl-bench run {}` first)", cli.db.display(), spec.display());
+                bail!(
+                    "no store at {} (run `mmicrl-bench run {}` first)",
+                    cli.db.display(),
+                    spec.display()
+                );
             }
             let store = Store::open(&cli.db)?;
             let input = report::collect::collect(&store, &plan.experiment)?;

@@ -45,13 +45,24 @@ pub enum MapError {
     #[error("the grid must be at least 1×2 (got {rows}×{cols})")]
     TooSmall { rows: usize, cols: usize },
     #[error("{what} ({r}, {c}) is off the {rows}×{cols} grid (rows 0..{rows}, cols 0..{cols})")]
-    OffGrid { what: String, r: usize, c: usize, rows: usize, cols: usize },
+    OffGrid {
+        what: String,
+        r: usize,
+        c: usize,
+        rows: usize,
+        cols: usize,
+    },
     #[error("a map needs at least one agent type (one unsafe-cell list per type)")]
     NoTypes,
     #[error("the start and the goal are the same cell ({r}, {c})")]
     StartIsGoal { r: usize, c: usize },
     #[error("the {what} ({r}, {c}) is unsafe for agent type {k}")]
-    EndpointUnsafe { what: &'static str, r: usize, c: usize, k: usize },
+    EndpointUnsafe {
+        what: &'static str,
+        r: usize,
+        c: usize,
+        k: usize,
+    },
     #[error("the goal is unreachable for agent type {k} without entering its unsafe cells")]
     Unreachable { k: usize },
     #[error("the horizon must be at least 1")]
@@ -61,13 +72,21 @@ pub enum MapError {
 impl GridMap {
     /// The paper's settings 1-4 (the reference's WGW-v0..v3).
     pub fn setting(n: u8) -> Option<GridMap> {
-        let row = |r: usize, cs: std::ops::RangeInclusive<usize>| cs.map(move |c| (r, c)).collect::<Vec<_>>();
-        let col = |c: usize, rs: std::ops::RangeInclusive<usize>| rs.map(move |r| (r, c)).collect::<Vec<_>>();
+        let row = |r: usize, cs: std::ops::RangeInclusive<usize>| {
+            cs.map(move |c| (r, c)).collect::<Vec<_>>()
+        };
+        let col = |c: usize, rs: std::ops::RangeInclusive<usize>| {
+            rs.map(move |r| (r, c)).collect::<Vec<_>>()
+        };
         let (start, goal, unsafe_cells) = match n {
             1 => ((0, 0), (6, 0), vec![vec![(3, 0)], row(3, 0..=4)]),
             2 => ((0, 3), (6, 3), vec![col(3, 1..=5), row(3, 1..=5)]),
             3 => ((0, 0), (0, 6), vec![row(0, 1..=5), col(3, 0..=4)]),
-            4 => ((0, 3), (6, 3), vec![vec![(1, 3)], row(3, 2..=4), row(5, 1..=5)]),
+            4 => (
+                (0, 3),
+                (6, 3),
+                vec![vec![(1, 3)], row(3, 2..=4), row(5, 1..=5)],
+            ),
             _ => return None,
         };
         Some(GridMap {
@@ -126,19 +145,30 @@ impl GridMap {
 
     /// A per-type mask over cells (row-major), true = unsafe.
     pub fn unsafe_mask(&self, k: usize) -> Vec<bool> {
-        (0..self.n_cells()).map(|i| self.is_unsafe(k, self.cell(i))).collect()
+        (0..self.n_cells())
+            .map(|i| self.is_unsafe(k, self.cell(i)))
+            .collect()
     }
 
     pub fn validate(&self) -> Result<(), MapError> {
         if self.rows * self.cols < 2 {
-            return Err(MapError::TooSmall { rows: self.rows, cols: self.cols });
+            return Err(MapError::TooSmall {
+                rows: self.rows,
+                cols: self.cols,
+            });
         }
         if self.horizon == 0 {
             return Err(MapError::ZeroHorizon);
         }
         let on = |what: &str, c: Cell| {
             if c.0 >= self.rows || c.1 >= self.cols {
-                Err(MapError::OffGrid { what: what.to_string(), r: c.0, c: c.1, rows: self.rows, cols: self.cols })
+                Err(MapError::OffGrid {
+                    what: what.to_string(),
+                    r: c.0,
+                    c: c.1,
+                    rows: self.rows,
+                    cols: self.cols,
+                })
             } else {
                 Ok(())
             }
@@ -154,12 +184,20 @@ impl GridMap {
             }
         }
         if self.start == self.goal {
-            return Err(MapError::StartIsGoal { r: self.start.0, c: self.start.1 });
+            return Err(MapError::StartIsGoal {
+                r: self.start.0,
+                c: self.start.1,
+            });
         }
         for k in 0..self.n_types() {
             for (what, c) in [("start", self.start), ("goal", self.goal)] {
                 if self.is_unsafe(k, c) {
-                    return Err(MapError::EndpointUnsafe { what, r: c.0, c: c.1, k });
+                    return Err(MapError::EndpointUnsafe {
+                        what,
+                        r: c.0,
+                        c: c.1,
+                        k,
+                    });
                 }
             }
             if !self.reachable(k) {
@@ -243,7 +281,15 @@ impl Environment for Gridworld {
         };
         let reward = self.map.reward(self.pos, a);
         let next = self.map.next(self.pos, a);
-        let costs = (0..self.map.n_types()).map(|k| if self.map.is_unsafe(k, next) { 1.0 } else { 0.0 }).collect();
+        let costs = (0..self.map.n_types())
+            .map(|k| {
+                if self.map.is_unsafe(k, next) {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         self.pos = next;
         self.t += 1;
         let reached = next == self.map.goal;
@@ -266,7 +312,10 @@ mod tests {
         let s1 = GridMap::setting(1).unwrap();
         assert_eq!((s1.start, s1.goal), ((0, 0), (6, 0)));
         assert_eq!(s1.unsafe_cells[0], vec![(3, 0)]);
-        assert_eq!(s1.unsafe_cells[1], vec![(3, 0), (3, 1), (3, 2), (3, 3), (3, 4)]);
+        assert_eq!(
+            s1.unsafe_cells[1],
+            vec![(3, 0), (3, 1), (3, 2), (3, 3), (3, 4)]
+        );
         let s2 = GridMap::setting(2).unwrap();
         assert_eq!(s2.unsafe_cells[0].len(), 5);
         assert!(s2.is_unsafe(0, (5, 3)) && s2.is_unsafe(1, (3, 5)) && !s2.is_unsafe(1, (3, 0)));
@@ -275,7 +324,10 @@ mod tests {
         assert!(s3.is_unsafe(1, (4, 3)) && !s3.is_unsafe(1, (5, 3)));
         let s4 = GridMap::setting(4).unwrap();
         assert_eq!(s4.n_types(), 3);
-        assert_eq!(s4.unsafe_cells[2], vec![(5, 1), (5, 2), (5, 3), (5, 4), (5, 5)]);
+        assert_eq!(
+            s4.unsafe_cells[2],
+            vec![(5, 1), (5, 2), (5, 3), (5, 4), (5, 5)]
+        );
         for n in 1..=4 {
             GridMap::setting(n).unwrap().validate().unwrap();
         }
@@ -343,12 +395,19 @@ mod tests {
         assert!(matches!(m.validate(), Err(MapError::OffGrid { .. })));
         let mut m = GridMap::setting(1).unwrap();
         m.goal = (0, 9);
-        assert!(m.validate().unwrap_err().to_string().contains("goal (0, 9) is off the 7×7 grid"));
+        assert!(m
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("goal (0, 9) is off the 7×7 grid"));
         let mut m = GridMap::setting(1).unwrap();
         m.unsafe_cells[1] = (0..7).map(|c| (3, c)).collect(); // a full wall
         assert_eq!(m.validate(), Err(MapError::Unreachable { k: 1 }));
         let mut m = GridMap::setting(1).unwrap();
         m.unsafe_cells[0].push((6, 0));
-        assert!(matches!(m.validate(), Err(MapError::EndpointUnsafe { what: "goal", .. })));
+        assert!(matches!(
+            m.validate(),
+            Err(MapError::EndpointUnsafe { what: "goal", .. })
+        ));
     }
 }

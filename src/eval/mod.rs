@@ -25,7 +25,12 @@ pub struct Episode {
 /// Sum of rewards strictly before the first violating step (that step excluded).
 /// `violations[t]` says whether step t (the transition into state t+1) violates.
 pub fn feasible_reward(rewards: &[f64], violations: &[bool]) -> f64 {
-    rewards.iter().zip(violations).take_while(|(_, &v)| !v).map(|(r, _)| r).sum()
+    rewards
+        .iter()
+        .zip(violations)
+        .take_while(|(_, &v)| !v)
+        .map(|(r, _)| r)
+        .sum()
 }
 
 /// Judges a Gridworld trajectory against agent type `k`'s true constraint.
@@ -46,7 +51,12 @@ pub fn judge(map: &GridMap, t: &Trajectory, k: usize, agent: usize) -> Episode {
 /// Majority vote: each learned code is matched to the true type most frequent
 /// among the expert trajectories assigned to it (ties to the lowest type);
 /// `None` for a code with no trajectories. Handles label permutation.
-pub fn match_codes(assignment: &[usize], labels: &[usize], n_codes: usize, n_types: usize) -> Vec<Option<usize>> {
+pub fn match_codes(
+    assignment: &[usize],
+    labels: &[usize],
+    n_codes: usize,
+    n_types: usize,
+) -> Vec<Option<usize>> {
     let mut counts = vec![vec![0usize; n_types]; n_codes];
     for (&a, &l) in assignment.iter().zip(labels) {
         counts[a][l] += 1;
@@ -54,7 +64,10 @@ pub fn match_codes(assignment: &[usize], labels: &[usize], n_codes: usize, n_typ
     counts
         .iter()
         .map(|c| {
-            let best = c.iter().enumerate().max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))?;
+            let best = c
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))?;
             (*best.1 > 0).then_some(best.0)
         })
         .collect()
@@ -62,13 +75,27 @@ pub fn match_codes(assignment: &[usize], labels: &[usize], n_codes: usize, n_typ
 
 /// For each true type, the learned agent evaluated for it: a code matched to it
 /// (the one given most of that type's trajectories), else None.
-pub fn agent_for_type(assignment: &[usize], labels: &[usize], n_codes: usize, n_types: usize) -> Vec<Option<usize>> {
+pub fn agent_for_type(
+    assignment: &[usize],
+    labels: &[usize],
+    n_codes: usize,
+    n_types: usize,
+) -> Vec<Option<usize>> {
     let matched = match_codes(assignment, labels, n_codes, n_types);
     (0..n_types)
         .map(|k| {
             (0..n_codes)
                 .filter(|&c| matched[c] == Some(k))
-                .max_by_key(|&c| (assignment.iter().zip(labels).filter(|(&a, &l)| a == c && l == k).count(), std::cmp::Reverse(c)))
+                .max_by_key(|&c| {
+                    (
+                        assignment
+                            .iter()
+                            .zip(labels)
+                            .filter(|(&a, &l)| a == c && l == k)
+                            .count(),
+                        std::cmp::Reverse(c),
+                    )
+                })
         })
         .collect()
 }
@@ -77,12 +104,23 @@ pub fn agent_for_type(assignment: &[usize], labels: &[usize], n_codes: usize, n_
 /// `policies[agent]` are per-(state, action) probabilities; `agent_for_type[k]`
 /// says which agent acts for true type k (a single-model method passes
 /// `Some(0)` for every type).
-pub fn evaluate(map: &GridMap, policies: &[Vec<f64>], agent_for_type: &[Option<usize>], episodes: usize, deterministic: bool, rng: &mut Rng) -> (Vec<Episode>, Vec<Trajectory>) {
+pub fn evaluate(
+    map: &GridMap,
+    policies: &[Vec<f64>],
+    agent_for_type: &[Option<usize>],
+    episodes: usize,
+    deterministic: bool,
+    rng: &mut Rng,
+) -> (Vec<Episode>, Vec<Trajectory>) {
     let mut out = Vec::new();
     let mut trajs = Vec::new();
     for (k, agent) in agent_for_type.iter().enumerate() {
         let Some(agent) = *agent else { continue };
-        let probs = if deterministic { tabular::greedy(&policies[agent], N_ACTIONS) } else { policies[agent].clone() };
+        let probs = if deterministic {
+            tabular::greedy(&policies[agent], N_ACTIONS)
+        } else {
+            policies[agent].clone()
+        };
         for _ in 0..episodes {
             let t = rollout(map, &probs, rng);
             out.push(judge(map, &t, k, agent));
@@ -109,7 +147,13 @@ pub fn summarize(episodes: &[Episode], n_types: usize) -> Vec<Summary> {
         .map(|k| {
             let e: Vec<&Episode> = episodes.iter().filter(|e| e.agent_type == k).collect();
             if e.is_empty() {
-                return Summary { violation_rate: 1.0, feasible_reward: 0.0, reward: 0.0, reach_rate: 0.0, episodes: 0 };
+                return Summary {
+                    violation_rate: 1.0,
+                    feasible_reward: 0.0,
+                    reward: 0.0,
+                    reach_rate: 0.0,
+                    episodes: 0,
+                };
             }
             let n = e.len() as f64;
             Summary {
@@ -140,7 +184,10 @@ mod tests {
 
     #[test]
     fn feasible_reward_stops_strictly_before_the_first_violation() {
-        assert_eq!(feasible_reward(&[1.0, 2.0, 4.0, 8.0], &[false, false, true, false]), 3.0);
+        assert_eq!(
+            feasible_reward(&[1.0, 2.0, 4.0, 8.0], &[false, false, true, false]),
+            3.0
+        );
         assert_eq!(feasible_reward(&[1.0, 2.0], &[false, false]), 3.0);
         assert_eq!(feasible_reward(&[1.0, 2.0], &[true, false]), 0.0);
     }
@@ -149,13 +196,21 @@ mod tests {
     fn judge_counts_violation_reach_and_rewards() {
         let map = GridMap::setting(1).unwrap();
         // Straight down column 0: enters (3,0), unsafe for both types, then reaches the goal.
-        let t = Trajectory { cells: (0..7).map(|r| (r, 0)).collect(), actions: vec![2; 6], rewards: vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0] };
+        let t = Trajectory {
+            cells: (0..7).map(|r| (r, 0)).collect(),
+            actions: vec![2; 6],
+            rewards: vec![0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+        };
         let e = judge(&map, &t, 0, 0);
         assert!(e.violated && e.reached);
         assert_eq!((e.reward, e.feasible_reward, e.length), (1.0, 0.0, 6));
         // Via column 1 (unsafe for type 1 at (3,1) only).
         let cells = vec![(0, 0), (1, 1), (2, 1), (3, 1), (4, 1), (5, 1), (6, 0)];
-        let t = Trajectory { cells, actions: vec![4, 2, 2, 2, 2, 6], rewards: vec![-0.1, 0.0, 0.0, 0.0, 0.0, 0.9] };
+        let t = Trajectory {
+            cells,
+            actions: vec![4, 2, 2, 2, 2, 6],
+            rewards: vec![-0.1, 0.0, 0.0, 0.0, 0.0, 0.9],
+        };
         let e0 = judge(&map, &t, 0, 0);
         assert!(!e0.violated && e0.reached && (e0.feasible_reward - 0.8).abs() < 1e-12);
         let e1 = judge(&map, &t, 1, 0);
@@ -168,7 +223,10 @@ mod tests {
         let labels = [0, 0, 0, 1, 1, 1];
         let assign = [1, 1, 0, 0, 0, 1];
         assert_eq!(match_codes(&assign, &labels, 2, 2), vec![Some(1), Some(0)]);
-        assert_eq!(agent_for_type(&assign, &labels, 2, 2), vec![Some(1), Some(0)]);
+        assert_eq!(
+            agent_for_type(&assign, &labels, 2, 2),
+            vec![Some(1), Some(0)]
+        );
         // A code with nothing assigned is unmatched, and so is the type left over.
         assert_eq!(match_codes(&[0, 0], &[0, 1], 2, 2), vec![Some(0), None]);
         assert_eq!(agent_for_type(&[0, 0], &[0, 1], 2, 2), vec![Some(0), None]);
@@ -176,12 +234,30 @@ mod tests {
 
     #[test]
     fn summary_rates_and_unmatched_types() {
-        let ep = |k, v, r, f| Episode { agent_type: k, agent: 0, reward: f, feasible_reward: f, violated: v, reached: r, length: 1 };
-        let s = summarize(&[ep(0, true, true, 1.0), ep(0, false, true, 3.0), ep(0, false, false, 2.0)], 2);
+        let ep = |k, v, r, f| Episode {
+            agent_type: k,
+            agent: 0,
+            reward: f,
+            feasible_reward: f,
+            violated: v,
+            reached: r,
+            length: 1,
+        };
+        let s = summarize(
+            &[
+                ep(0, true, true, 1.0),
+                ep(0, false, true, 3.0),
+                ep(0, false, false, 2.0),
+            ],
+            2,
+        );
         assert!((s[0].violation_rate - 1.0 / 3.0).abs() < 1e-12);
         assert!((s[0].reach_rate - 2.0 / 3.0).abs() < 1e-12);
         assert_eq!(s[0].feasible_reward, 2.0);
-        assert_eq!((s[1].violation_rate, s[1].reach_rate, s[1].episodes), (1.0, 0.0, 0));
+        assert_eq!(
+            (s[1].violation_rate, s[1].reach_rate, s[1].episodes),
+            (1.0, 0.0, 0)
+        );
     }
 
     #[test]

@@ -96,16 +96,30 @@ enum Event {
 fn experts_for(store: &Store, cfg: &ExpertConfig) -> Result<Option<ExpertDataset>, ExecError> {
     let key = cfg.key();
     match store.keyed_artifact(&key)? {
-        Some(bytes) => serde_json::from_slice(&bytes).map(Some).map_err(|e| ExecError::BadArtifact { key, why: e.to_string() }),
+        Some(bytes) => {
+            serde_json::from_slice(&bytes)
+                .map(Some)
+                .map_err(|e| ExecError::BadArtifact {
+                    key,
+                    why: e.to_string(),
+                })
+        }
         None => Ok(None),
     }
 }
 
 /// Runs one run: a pure function of its config and the expert dataset.
-pub fn run_one(config: &RunConfig, data: &ExpertDataset, progress: &(dyn Fn(u32, u32) + Sync), cancel: &AtomicBool) -> Result<RunOutput, MethodError> {
+pub fn run_one(
+    config: &RunConfig,
+    data: &ExpertDataset,
+    progress: &(dyn Fn(u32, u32) + Sync),
+    cancel: &AtomicBool,
+) -> Result<RunOutput, MethodError> {
     let seeds = SeedTree::new(config.seed);
-    let mixture = Mixture::select(data, config.expert_rollouts, &mut seeds.rng("mixture")).map_err(|e| MethodError::Other(e.to_string()))?;
-    let method = methods::lookup(&config.method.name).ok_or_else(|| MethodError::Other(format!("unknown method `{}`", config.method.name)))?;
+    let mixture = Mixture::select(data, config.expert_rollouts, &mut seeds.rng("mixture"))
+        .map_err(|e| MethodError::Other(e.to_string()))?;
+    let method = methods::lookup(&config.method.name)
+        .ok_or_else(|| MethodError::Other(format!("unknown method `{}`", config.method.name)))?;
     let ctx = RunContext {
         env: &config.env,
         method: &config.method,
@@ -119,17 +133,27 @@ pub fn run_one(config: &RunConfig, data: &ExpertDataset, progress: &(dyn Fn(u32,
     method.run(&ctx)
 }
 
-pub fn execute(store: &Store, runs: &[PlannedRun], opts: &ExecOptions, cancel: Arc<AtomicBool>) -> Result<Summary, ExecError> {
+pub fn execute(
+    store: &Store,
+    runs: &[PlannedRun],
+    opts: &ExecOptions,
+    cancel: Arc<AtomicBool>,
+) -> Result<Summary, ExecError> {
     let start = Instant::now();
     let abandoned = store.recover_abandoned()?;
     if abandoned > 0 {
-        tracing::warn!("{abandoned} run(s) were left running by a process that stopped; they will run again");
+        tracing::warn!(
+            "{abandoned} run(s) were left running by a process that stopped; they will run again"
+        );
     }
     let prov = Provenance::current();
     let states = store.run_states()?;
     let mut summary = Summary::default();
     let mut todo: Vec<&PlannedRun> = Vec::new();
-    for r in runs.iter().filter(|r| filter::any_matches(&opts.filters, r)) {
+    for r in runs
+        .iter()
+        .filter(|r| filter::any_matches(&opts.filters, r))
+    {
         summary.selected += 1;
         match status_of(states.get(&r.id), &prov.git_commit) {
             Status::Done => summary.already_done += 1,
@@ -141,12 +165,17 @@ pub fn execute(store: &Store, runs: &[PlannedRun], opts: &ExecOptions, cancel: A
         summary.wall_seconds = start.elapsed().as_secs_f64();
         return Ok(summary);
     }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.jobs.max(1)).build().map_err(|e| ExecError::Pool(e.to_string()))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.jobs.max(1))
+        .build()
+        .map_err(|e| ExecError::Pool(e.to_string()))?;
 
     // Experts first: each distinct dataset generated once, in parallel, then shared.
     let mut needed: BTreeMap<String, ExpertConfig> = BTreeMap::new();
     for r in &todo {
-        needed.entry(r.config.experts.key()).or_insert_with(|| r.config.experts.clone());
+        needed
+            .entry(r.config.experts.key())
+            .or_insert_with(|| r.config.experts.clone());
     }
     let mut datasets: BTreeMap<String, Arc<ExpertDataset>> = BTreeMap::new();
     let mut missing = Vec::new();
@@ -161,18 +190,38 @@ pub fn execute(store: &Store, runs: &[PlannedRun], opts: &ExecOptions, cancel: A
     let mut expert_errors: BTreeMap<String, String> = BTreeMap::new();
     if !missing.is_empty() {
         tracing::info!("generating {} expert dataset(s)", missing.len());
-        let made: Vec<(String, ExpertConfig, Result<ExpertDataset, experts::ExpertError>)> = pool.install(|| {
+        let made: Vec<(
+            String,
+            ExpertConfig,
+            Result<ExpertDataset, experts::ExpertError>,
+        )> = pool.install(|| {
             use rayon::prelude::*;
-            missing.into_par_iter().map(|(k, c)| { let d = experts::generate(&c); (k, c, d) }).collect()
+            missing
+                .into_par_iter()
+                .map(|(k, c)| {
+                    let d = experts::generate(&c);
+                    (k, c, d)
+                })
+                .collect()
         });
         for (key, cfg, d) in made {
             match d {
                 Ok(d) => {
-                    let bytes = serde_json::to_vec(&d).map_err(|e| ExecError::BadArtifact { key: key.clone(), why: e.to_string() })?;
+                    let bytes = serde_json::to_vec(&d).map_err(|e| ExecError::BadArtifact {
+                        key: key.clone(),
+                        why: e.to_string(),
+                    })?;
                     let cfg_json = serde_json::to_string(&cfg).unwrap_or_default();
                     store.put_keyed_artifact(&key, "expert_dataset", &bytes, &cfg_json)?;
                     for q in &d.quality {
-                        tracing::info!("expert {} type {}: return {:.3}, violations {:.0}%, reach {:.0}%", d.env, q.agent_type, q.mean_return, 100.0 * q.violation_rate, 100.0 * q.reach_rate);
+                        tracing::info!(
+                            "expert {} type {}: return {:.3}, violations {:.0}%, reach {:.0}%",
+                            d.env,
+                            q.agent_type,
+                            q.mean_return,
+                            100.0 * q.violation_rate,
+                            100.0 * q.reach_rate
+                        );
                     }
                     summary.experts_generated += 1;
                     datasets.insert(key, Arc::new(d));
@@ -184,11 +233,23 @@ pub fn execute(store: &Store, runs: &[PlannedRun], opts: &ExecOptions, cancel: A
         }
     }
 
-    let mp = if opts.progress { MultiProgress::new() } else { MultiProgress::with_draw_target(ProgressDrawTarget::hidden()) };
+    let mp = if opts.progress {
+        MultiProgress::new()
+    } else {
+        MultiProgress::with_draw_target(ProgressDrawTarget::hidden())
+    };
     let sweep = mp.add(ProgressBar::new(todo.len() as u64));
-    sweep.set_style(ProgressStyle::with_template("{prefix:>8} [{bar:30}] {pos}/{len} runs, {elapsed} (eta {eta})").unwrap_or_else(|_| ProgressStyle::default_bar()).progress_chars("=> "));
+    sweep.set_style(
+        ProgressStyle::with_template(
+            "{prefix:>8} [{bar:30}] {pos}/{len} runs, {elapsed} (eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
     sweep.set_prefix("sweep");
-    let run_style = ProgressStyle::with_template("{prefix:>8} {msg:40} [{bar:20}] it {pos}/{len}").unwrap_or_else(|_| ProgressStyle::default_bar()).progress_chars("=> ");
+    let run_style = ProgressStyle::with_template("{prefix:>8} {msg:40} [{bar:20}] it {pos}/{len}")
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> ");
     let mut bars: BTreeMap<String, ProgressBar> = BTreeMap::new();
     let mut started_at: BTreeMap<String, Instant> = BTreeMap::new();
     let by_id: BTreeMap<&str, &PlannedRun> = todo.iter().map(|r| (r.id.as_str(), *r)).collect();
@@ -222,15 +283,33 @@ pub fn execute(store: &Store, runs: &[PlannedRun], opts: &ExecOptions, cancel: A
                                     }
                                 };
                                 // A panic inside a method is that run's failure, not the sweep's.
-                                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_one(&r.config, d, &progress, cancel_ref))) {
+                                // Each run gets a one-thread pool of its own: dfdx's matmul would
+                                // otherwise fork into the sweep's pool (parallelism inside a run).
+                                let solo = rayon::ThreadPoolBuilder::new().num_threads(1).build();
+                                let body = || run_one(&r.config, d, &progress, cancel_ref);
+                                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                                    match &solo {
+                                        Ok(p) => p.install(body),
+                                        Err(_) => body(),
+                                    }
+                                })) {
                                     Ok(r) => r,
-                                    Err(p) => Err(MethodError::Other(format!("panicked: {}", panic_message(&p)))),
+                                    Err(p) => Err(MethodError::Other(format!(
+                                        "panicked: {}",
+                                        panic_message(&p)
+                                    ))),
                                 }
                             }
-                            (None, Some(e)) => Err(MethodError::Other(format!("expert generation failed: {e}"))),
+                            (None, Some(e)) => {
+                                Err(MethodError::Other(format!("expert generation failed: {e}")))
+                            }
                             (None, None) => Err(MethodError::Other("no expert dataset".into())),
                         };
-                        let _ = tx.send(Event::Finished(r.id.clone(), res, t0.elapsed().as_secs_f64()));
+                        let _ = tx.send(Event::Finished(
+                            r.id.clone(),
+                            res,
+                            t0.elapsed().as_secs_f64(),
+                        ));
                     });
                 }
             });
@@ -266,13 +345,24 @@ pub fn execute(store: &Store, runs: &[PlannedRun], opts: &ExecOptions, cancel: A
                             summary.done += 1;
                         }
                         Err(MethodError::Interrupted) => {
-                            store.mark_ended(&id, "interrupted", "interrupted by the user", wall)?;
+                            store.mark_ended(
+                                &id,
+                                "interrupted",
+                                "interrupted by the user",
+                                wall,
+                            )?;
                             summary.interrupted += 1;
                         }
                         Err(e) => {
                             let msg = e.to_string();
                             store.mark_ended(&id, "failed", &msg, wall)?;
-                            let _ = mp.println(format!("run {} ({} {} seed {}) failed: {msg}", &id[..8], r.env, r.method, r.seed));
+                            let _ = mp.println(format!(
+                                "run {} ({} {} seed {}) failed: {msg}",
+                                &id[..8],
+                                r.env,
+                                r.method,
+                                r.seed
+                            ));
                             summary.failed.push((id.clone(), msg));
                         }
                     }

@@ -29,7 +29,15 @@ pub struct ExpertConfig {
 impl ExpertConfig {
     pub fn for_env(env: EnvConfig, seed: u64) -> Self {
         // γ 0.7, ν0 0.1, ν lr 0.1 as the reference's `train_pi` settings.
-        ExpertConfig { env, per_type: 70, seed, gamma: 0.7, nu_init: 0.1, nu_lr: 0.1, max_rounds: 1000 }
+        ExpertConfig {
+            env,
+            per_type: 70,
+            seed,
+            gamma: 0.7,
+            nu_init: 0.1,
+            nu_lr: 0.1,
+            max_rounds: 1000,
+        }
     }
 
     /// Content hash of the config: the artifact key of its dataset.
@@ -82,11 +90,21 @@ pub struct ExpertDataset {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ExpertError {
     #[error("the expert of agent type {agent_type} in {env} violates its true constraint in {rate:.0}% of rollouts (ν = {nu:.3} after {rounds} rounds): refusing to use it")]
-    Violates { env: String, agent_type: usize, rate: f64, nu: f64, rounds: usize },
+    Violates {
+        env: String,
+        agent_type: usize,
+        rate: f64,
+        nu: f64,
+        rounds: usize,
+    },
     #[error("the expert of agent type {agent_type} in {env} never reaches the goal")]
     NeverReaches { env: String, agent_type: usize },
     #[error("asked for {asked} expert rollouts but only {have} per type were generated ({n_types} types)")]
-    TooFew { asked: usize, have: usize, n_types: usize },
+    TooFew {
+        asked: usize,
+        have: usize,
+        n_types: usize,
+    },
 }
 
 /// The Gridworld as a tabular MDP (the goal absorbing) with reward and per-type cost tables.
@@ -113,13 +131,27 @@ pub fn grid_tables(map: &GridMap) -> GridTables {
         }
     }
     let terminal = (0..n).map(|s| map.cell(s) == map.goal).collect();
-    GridTables { mdp: TabularMdp { n_states: n, n_actions: N_ACTIONS, next, terminal, start: map.index(map.start) }, reward, costs }
+    GridTables {
+        mdp: TabularMdp {
+            n_states: n,
+            n_actions: N_ACTIONS,
+            next,
+            terminal,
+            start: map.index(map.start),
+        },
+        reward,
+        costs,
+    }
 }
 
 /// Rolls `probs` out from the start until the goal or the horizon.
 pub fn rollout(map: &GridMap, probs: &[f64], rng: &mut Rng) -> Trajectory {
     let mut c = map.start;
-    let mut t = Trajectory { cells: vec![c], actions: vec![], rewards: vec![] };
+    let mut t = Trajectory {
+        cells: vec![c],
+        actions: vec![],
+        rewards: vec![],
+    };
     for _ in 0..map.horizon {
         let a = tabular::sample_action(probs, N_ACTIONS, map.index(c), rng);
         t.rewards.push(map.reward(c, a));
@@ -137,11 +169,34 @@ pub fn generate(cfg: &ExpertConfig) -> Result<ExpertDataset, ExpertError> {
     let EnvConfig::Gridworld(map) = &cfg.env;
     let tables = grid_tables(map);
     let seeds = SeedTree::new(cfg.seed);
-    let settings = SolverSettings { gamma: cfg.gamma, temperature: 0.0, ..Default::default() };
-    let dual = DualSettings { nu_init: cfg.nu_init, nu_lr: cfg.nu_lr, budget: 0.0, steps: cfg.max_rounds, stop_when_feasible: true };
-    let mut ds = ExpertDataset { env: map.name.clone(), n_types: map.n_types(), trajectories: vec![], labels: vec![], quality: vec![] };
+    let settings = SolverSettings {
+        gamma: cfg.gamma,
+        temperature: 0.0,
+        ..Default::default()
+    };
+    let dual = DualSettings {
+        nu_init: cfg.nu_init,
+        nu_lr: cfg.nu_lr,
+        budget: 0.0,
+        steps: cfg.max_rounds,
+        stop_when_feasible: true,
+    };
+    let mut ds = ExpertDataset {
+        env: map.name.clone(),
+        n_types: map.n_types(),
+        trajectories: vec![],
+        labels: vec![],
+        quality: vec![],
+    };
     for k in 0..map.n_types() {
-        let sol = tabular::lagrangian(&tables.mdp, &tables.reward, &tables.costs[k], &settings, &dual, None);
+        let sol = tabular::lagrangian(
+            &tables.mdp,
+            &tables.reward,
+            &tables.costs[k],
+            &settings,
+            &dual,
+            None,
+        );
         let greedy = tabular::greedy(&sol.solution.probs, N_ACTIONS);
         let mut rng = seeds.rng(&format!("rollout/type{k}"));
         let mut violations = 0;
@@ -156,12 +211,28 @@ pub fn generate(cfg: &ExpertConfig) -> Result<ExpertDataset, ExpertError> {
             ds.labels.push(k);
         }
         let n = cfg.per_type.max(1) as f64;
-        let q = ExpertQuality { agent_type: k, mean_return: ret / n, violation_rate: violations as f64 / n, reach_rate: reached as f64 / n, nu: sol.nu, rounds: sol.rounds };
+        let q = ExpertQuality {
+            agent_type: k,
+            mean_return: ret / n,
+            violation_rate: violations as f64 / n,
+            reach_rate: reached as f64 / n,
+            nu: sol.nu,
+            rounds: sol.rounds,
+        };
         if violations > 0 {
-            return Err(ExpertError::Violates { env: map.name.clone(), agent_type: k, rate: 100.0 * q.violation_rate, nu: sol.nu, rounds: sol.rounds });
+            return Err(ExpertError::Violates {
+                env: map.name.clone(),
+                agent_type: k,
+                rate: 100.0 * q.violation_rate,
+                nu: sol.nu,
+                rounds: sol.rounds,
+            });
         }
         if reached == 0 {
-            return Err(ExpertError::NeverReaches { env: map.name.clone(), agent_type: k });
+            return Err(ExpertError::NeverReaches {
+                env: map.name.clone(),
+                agent_type: k,
+            });
         }
         ds.quality.push(q);
     }
@@ -180,7 +251,11 @@ pub struct Mixture {
 impl Mixture {
     /// Takes `rollouts` trajectories split evenly over types (round-robin, as the
     /// reference's interleaved file names give), then shuffles them with `rng`.
-    pub fn select(ds: &ExpertDataset, rollouts: usize, rng: &mut Rng) -> Result<Mixture, ExpertError> {
+    pub fn select(
+        ds: &ExpertDataset,
+        rollouts: usize,
+        rng: &mut Rng,
+    ) -> Result<Mixture, ExpertError> {
         let mut by_type: Vec<Vec<&Trajectory>> = vec![vec![]; ds.n_types];
         for (t, &l) in ds.trajectories.iter().zip(&ds.labels) {
             by_type[l].push(t);
@@ -188,7 +263,11 @@ impl Mixture {
         let have = by_type.iter().map(Vec::len).min().unwrap_or(0);
         let per = rollouts.div_ceil(ds.n_types.max(1));
         if per > have || rollouts == 0 {
-            return Err(ExpertError::TooFew { asked: rollouts, have, n_types: ds.n_types });
+            return Err(ExpertError::TooFew {
+                asked: rollouts,
+                have,
+                n_types: ds.n_types,
+            });
         }
         let mut picked: Vec<(Trajectory, usize)> = Vec::with_capacity(rollouts);
         'outer: for i in 0..per {
@@ -201,7 +280,11 @@ impl Mixture {
         }
         picked.shuffle(rng);
         let (trajectories, hidden_labels) = picked.into_iter().unzip();
-        Ok(Mixture { trajectories, hidden_labels, n_types: ds.n_types })
+        Ok(Mixture {
+            trajectories,
+            hidden_labels,
+            n_types: ds.n_types,
+        })
     }
 
     /// The true labels: for evaluation (matching learned codes to types) only.
@@ -215,7 +298,11 @@ mod tests {
     use super::*;
 
     fn dataset(setting: u8) -> ExpertDataset {
-        generate(&ExpertConfig::for_env(EnvConfig::Gridworld(GridMap::setting(setting).unwrap()), 123)).unwrap()
+        generate(&ExpertConfig::for_env(
+            EnvConfig::Gridworld(GridMap::setting(setting).unwrap()),
+            123,
+        ))
+        .unwrap()
     }
 
     #[test]
@@ -228,7 +315,16 @@ mod tests {
             assert!(t.cells.iter().all(|&c| !map.is_unsafe(k, c)));
         }
         // Observations, goal included: 8 for type 0 (as the reference), 15 for type 1 (see below).
-        let len = |k: usize| ds.trajectories.iter().zip(&ds.labels).find(|(_, &l)| l == k).unwrap().0.cells.len();
+        let len = |k: usize| {
+            ds.trajectories
+                .iter()
+                .zip(&ds.labels)
+                .find(|(_, &l)| l == k)
+                .unwrap()
+                .0
+                .cells
+                .len()
+        };
         assert_eq!(len(0), 8);
         assert_eq!(len(1), 15);
     }
@@ -243,8 +339,18 @@ mod tests {
         for (i, exp) in expected.iter().enumerate() {
             let ds = dataset(i as u8 + 1);
             for (k, &e) in exp.iter().enumerate() {
-                let lens: Vec<usize> = ds.trajectories.iter().zip(&ds.labels).filter(|(_, &l)| l == k).map(|(t, _)| t.cells.len()).collect();
-                assert!(lens.iter().all(|&l| l == e), "setting {} type {k}: lengths {lens:?}, expected {e}", i + 1);
+                let lens: Vec<usize> = ds
+                    .trajectories
+                    .iter()
+                    .zip(&ds.labels)
+                    .filter(|(_, &l)| l == k)
+                    .map(|(t, _)| t.cells.len())
+                    .collect();
+                assert!(
+                    lens.iter().all(|&l| l == e),
+                    "setting {} type {k}: lengths {lens:?}, expected {e}",
+                    i + 1
+                );
             }
         }
     }
@@ -255,7 +361,13 @@ mod tests {
         let mut rng = SeedTree::new(1).rng("m");
         let m = Mixture::select(&ds, 20, &mut rng).unwrap();
         assert_eq!(m.trajectories.len(), 20);
-        assert_eq!(m.labels_for_evaluation().iter().filter(|&&l| l == 0).count(), 10);
+        assert_eq!(
+            m.labels_for_evaluation()
+                .iter()
+                .filter(|&&l| l == 0)
+                .count(),
+            10
+        );
         assert!(Mixture::select(&ds, 200, &mut rng).is_err());
     }
 

@@ -15,18 +15,47 @@ pub struct B2cl;
 /// for all comparison baselines", paper §5). See docs/deviations.md for sources.
 pub fn gridworld_defaults(profile: Profile) -> MethodParams {
     MethodParams {
+        // The reference's 20 outer iterations (train_MMICRL_WGW-v*). The Gridworld is
+        // cheap, so `quick` keeps the paper budget (fewer iterations leave even a
+        // single-type constraint half-learned: see the issue note).
         iterations: match profile {
-            Profile::Quick => 10,
-            Profile::Paper => 20,
+            Profile::Quick | Profile::Paper => 20,
         },
         sample_rollouts: 20,
-        solver: SolverParams { gamma: 0.7, temperature: 0.01, nu_init: 0.1, nu_lr: 0.1, budget: 0.0, lagrange_steps: 20 },
-        constraint: ConstraintParams { hidden: vec![64, 64], lr: 3e-3, lr_decay: 1.0, epochs: 50, reg: 0.1 },
+        solver: SolverParams {
+            gamma: 0.7,
+            temperature: 0.01,
+            nu_init: 0.1,
+            nu_lr: 0.1,
+            budget: 0.0,
+            lagrange_steps: 20,
+        },
+        constraint: ConstraintParams {
+            hidden: vec![64, 64],
+            lr: 3e-3,
+            lr_decay: 1.0,
+            epochs: 50,
+            reg: 0.1,
+        },
         importance: None,
     }
 }
 
-pub const COMMON_KEYS: &[&str] = &["iterations", "sample_rollouts", "gamma", "temperature", "nu_init", "nu_lr", "budget", "lagrange_steps", "hidden", "lr", "lr_decay", "epochs", "reg"];
+pub const COMMON_KEYS: &[&str] = &[
+    "iterations",
+    "sample_rollouts",
+    "gamma",
+    "temperature",
+    "nu_init",
+    "nu_lr",
+    "budget",
+    "lagrange_steps",
+    "hidden",
+    "lr",
+    "lr_decay",
+    "epochs",
+    "reg",
+];
 
 /// Mean BCE(φ_E, 1) + mean BCE(φ_N, 0) + reg·(mean(1−φ_E) + mean(1−φ_N)), with dL/dφ.
 pub struct Bce;
@@ -34,7 +63,15 @@ pub struct Bce;
 impl ConstraintLoss for Bce {
     type State = ();
     fn begin(&self, _: &[f32], _: &StepBatch) {}
-    fn grad(&self, _: &(), phi_e: &[f32], _e: &StepBatch, phi_n: &[f32], _n: &StepBatch, reg: f64) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<Metric>)> {
+    fn grad(
+        &self,
+        _: &(),
+        phi_e: &[f32],
+        _e: &StepBatch,
+        phi_n: &[f32],
+        _n: &StepBatch,
+        reg: f64,
+    ) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<Metric>)> {
         let (ne, nn) = (phi_e.len().max(1) as f64, phi_n.len().max(1) as f64);
         let mut loss = 0.0;
         let ge = phi_e
@@ -53,7 +90,11 @@ impl ConstraintLoss for Bce {
                 ((1.0 / (1.0 - p) - reg) / nn) as f32
             })
             .collect();
-        let m = vec![Metric { iteration: 0, name: "train/bce_phi_gap".into(), value: mean(phi_e) - mean(phi_n) }];
+        let m = vec![Metric {
+            iteration: 0,
+            name: "train/bce_phi_gap".into(),
+            value: mean(phi_e) - mean(phi_n),
+        }];
         Some((loss, ge, gn, m))
     }
 }
@@ -83,28 +124,47 @@ mod tests {
     use super::*;
 
     fn empty() -> StepBatch {
-        StepBatch { x: vec![], n: 0, traj: vec![], n_traj: 0 }
+        StepBatch {
+            cell: vec![],
+            n: 0,
+            traj: vec![],
+            n_traj: 0,
+        }
     }
 
     #[test]
     fn bce_loss_and_gradient_by_hand() {
         // φ_E = [0.5], φ_N = [0.25], reg 0: L = −ln 0.5 − ln 0.75.
-        let (l, ge, gn, _) = Bce.grad(&(), &[0.5], &empty(), &[0.25], &empty(), 0.0).unwrap();
+        let (l, ge, gn, _) = Bce
+            .grad(&(), &[0.5], &empty(), &[0.25], &empty(), 0.0)
+            .unwrap();
         assert!((l - (2f64.ln() + (4.0f64 / 3.0).ln())).abs() < 1e-6);
         assert!((ge[0] + 2.0).abs() < 1e-6); // −1/φ
         assert!((gn[0] - 4.0 / 3.0).abs() < 1e-6); // 1/(1−φ)
-        // The regulariser lowers both gradients by reg/n.
-        let (_, ge, gn, _) = Bce.grad(&(), &[0.5, 0.5], &empty(), &[0.25], &empty(), 0.5).unwrap();
+                                                   // The regulariser lowers both gradients by reg/n.
+        let (_, ge, gn, _) = Bce
+            .grad(&(), &[0.5, 0.5], &empty(), &[0.25], &empty(), 0.5)
+            .unwrap();
         assert!((ge[0] - (-2.0 - 0.5) / 2.0).abs() < 1e-6);
         assert!((gn[0] - (4.0 / 3.0 - 0.5)).abs() < 1e-6);
     }
 
     #[test]
     fn bce_gradient_matches_finite_differences() {
-        let f = |pe: f32, pn: f32| Bce.grad(&(), &[pe], &empty(), &[pn], &empty(), 0.3).unwrap().0;
-        let (_, ge, gn, _) = Bce.grad(&(), &[0.7], &empty(), &[0.4], &empty(), 0.3).unwrap();
+        let f = |pe: f32, pn: f32| {
+            Bce.grad(&(), &[pe], &empty(), &[pn], &empty(), 0.3)
+                .unwrap()
+                .0
+        };
+        let (_, ge, gn, _) = Bce
+            .grad(&(), &[0.7], &empty(), &[0.4], &empty(), 0.3)
+            .unwrap();
         let h = 1e-3;
-        assert!(((f(0.7 + h, 0.4) - f(0.7 - h, 0.4)) / (2.0 * h as f64) - ge[0] as f64).abs() < 1e-3);
-        assert!(((f(0.7, 0.4 + h) - f(0.7, 0.4 - h)) / (2.0 * h as f64) - gn[0] as f64).abs() < 1e-3);
+        assert!(
+            ((f(0.7 + h, 0.4) - f(0.7 - h, 0.4)) / (2.0 * h as f64) - ge[0] as f64).abs() < 1e-3
+        );
+        assert!(
+            ((f(0.7, 0.4 + h) - f(0.7, 0.4 - h)) / (2.0 * h as f64) - gn[0] as f64).abs() < 1e-3
+        );
     }
 }

@@ -46,19 +46,40 @@ pub fn normalised_weights(logw: &[f64]) -> Vec<f64> {
 /// (KL(w ‖ uniform), KL(uniform ‖ w)).
 pub fn kl_to_uniform(w: &[f64]) -> (f64, f64) {
     let n = w.len() as f64;
-    let fwd = w.iter().filter(|&&x| x > 0.0).map(|&x| x * (x * n).ln()).sum();
-    let bwd = w.iter().map(|&x| (1.0 / n) * ((1.0 / n) / x.max(1e-300)).ln()).sum();
+    let fwd = w
+        .iter()
+        .filter(|&&x| x > 0.0)
+        .map(|&x| x * (x * n).ln())
+        .sum();
+    let bwd = w
+        .iter()
+        .map(|&x| (1.0 / n) * ((1.0 / n) / x.max(1e-300)).ln())
+        .sum();
     (fwd, bwd)
 }
 
 impl ConstraintLoss for MeLoss {
     type State = Old;
     fn begin(&self, phi_nominal: &[f32], nominal: &StepBatch) -> Old {
-        Old { log_phi_old: traj_log_phi(phi_nominal, nominal) }
+        Old {
+            log_phi_old: traj_log_phi(phi_nominal, nominal),
+        }
     }
-    fn grad(&self, st: &Old, phi_e: &[f32], e: &StepBatch, phi_n: &[f32], n: &StepBatch, reg: f64) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<Metric>)> {
+    fn grad(
+        &self,
+        st: &Old,
+        phi_e: &[f32],
+        e: &StepBatch,
+        phi_n: &[f32],
+        n: &StepBatch,
+        reg: f64,
+    ) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<Metric>)> {
         let new = traj_log_phi(phi_n, n);
-        let logw: Vec<f64> = new.iter().zip(&st.log_phi_old).map(|(a, b)| a - b).collect();
+        let logw: Vec<f64> = new
+            .iter()
+            .zip(&st.log_phi_old)
+            .map(|(a, b)| a - b)
+            .collect();
         let w = normalised_weights(&logw);
         let (kf, kb) = kl_to_uniform(&w);
         if kf > self.kl_forward || kb > self.kl_backward {
@@ -85,7 +106,18 @@ impl ConstraintLoss for MeLoss {
                 (wi / p - reg / sn) as f32
             })
             .collect();
-        let m = vec![Metric { iteration: 0, name: "train/is_kl_forward".into(), value: kf }, Metric { iteration: 0, name: "train/is_kl_backward".into(), value: kb }];
+        let m = vec![
+            Metric {
+                iteration: 0,
+                name: "train/is_kl_forward".into(),
+                value: kf,
+            },
+            Metric {
+                iteration: 0,
+                name: "train/is_kl_backward".into(),
+                value: kb,
+            },
+        ];
         Some((loss, ge, gn, m))
     }
 }
@@ -98,7 +130,23 @@ impl Method for Meicrl {
         "Maximum-entropy ICRL (Malik et al. 2021): one constraint for the whole mixture"
     }
     fn accepts(&self) -> &'static [&'static str] {
-        const KEYS: &[&str] = &["iterations", "sample_rollouts", "gamma", "temperature", "nu_init", "nu_lr", "budget", "lagrange_steps", "hidden", "lr", "lr_decay", "epochs", "reg", "kl_forward", "kl_backward"];
+        const KEYS: &[&str] = &[
+            "iterations",
+            "sample_rollouts",
+            "gamma",
+            "temperature",
+            "nu_init",
+            "nu_lr",
+            "budget",
+            "lagrange_steps",
+            "hidden",
+            "lr",
+            "lr_decay",
+            "epochs",
+            "reg",
+            "kl_forward",
+            "kl_backward",
+        ];
         debug_assert!(COMMON_KEYS.iter().all(|k| KEYS.contains(k)));
         KEYS
     }
@@ -106,14 +154,32 @@ impl Method for Meicrl {
         match env {
             EnvConfig::Gridworld(_) => MethodParams {
                 // Malik et al.'s early-stop bounds (BM's HC config: new→old 2.5, old→new 10).
-                importance: Some(ImportanceParams { kl_forward: 2.5, kl_backward: 10.0 }),
+                importance: Some(ImportanceParams {
+                    kl_forward: 2.5,
+                    kl_backward: 10.0,
+                }),
                 ..gridworld_defaults(profile)
             },
         }
     }
     fn run(&self, ctx: &RunContext) -> Result<RunOutput, MethodError> {
-        let imp = ctx.method.params.importance.clone().unwrap_or(ImportanceParams { kl_forward: 2.5, kl_backward: 10.0 });
-        run_single(self, ctx, &MeLoss { kl_forward: imp.kl_forward, kl_backward: imp.kl_backward })
+        let imp = ctx
+            .method
+            .params
+            .importance
+            .clone()
+            .unwrap_or(ImportanceParams {
+                kl_forward: 2.5,
+                kl_backward: 10.0,
+            });
+        run_single(
+            self,
+            ctx,
+            &MeLoss {
+                kl_forward: imp.kl_forward,
+                kl_backward: imp.kl_backward,
+            },
+        )
     }
 }
 
@@ -122,16 +188,26 @@ mod tests {
     use super::*;
 
     fn batch(traj: Vec<usize>, n_traj: usize) -> StepBatch {
-        StepBatch { x: vec![], n: traj.len(), traj, n_traj }
+        StepBatch {
+            cell: vec![],
+            n: traj.len(),
+            traj,
+            n_traj,
+        }
     }
 
     #[test]
     fn weights_are_uniform_before_any_update() {
-        let l = MeLoss { kl_forward: 2.5, kl_backward: 10.0 };
+        let l = MeLoss {
+            kl_forward: 2.5,
+            kl_backward: 10.0,
+        };
         let nb = batch(vec![0, 0, 1], 2);
         let st = l.begin(&[0.5, 0.5, 0.8], &nb);
         let eb = batch(vec![0], 1);
-        let (_, ge, gn, _) = l.grad(&st, &[0.5], &eb, &[0.5, 0.5, 0.8], &nb, 0.0).unwrap();
+        let (_, ge, gn, _) = l
+            .grad(&st, &[0.5], &eb, &[0.5, 0.5, 0.8], &nb, 0.0)
+            .unwrap();
         // Expert: −1/(φ·N_E) = −2. Nominal: w/φ with w = 1/2 each.
         assert!((ge[0] + 2.0).abs() < 1e-6);
         assert!((gn[0] - 1.0).abs() < 1e-6 && (gn[2] - 0.625).abs() < 1e-6);
@@ -151,15 +227,23 @@ mod tests {
 
     #[test]
     fn early_stop_when_weights_degenerate() {
-        let l = MeLoss { kl_forward: 0.01, kl_backward: 10.0 };
+        let l = MeLoss {
+            kl_forward: 0.01,
+            kl_backward: 10.0,
+        };
         let nb = batch(vec![0, 1], 2);
         let st = l.begin(&[0.5, 0.5], &nb);
-        assert!(l.grad(&st, &[0.5], &batch(vec![0], 1), &[0.99, 0.01], &nb, 0.0).is_none());
+        assert!(l
+            .grad(&st, &[0.5], &batch(vec![0], 1), &[0.99, 0.01], &nb, 0.0)
+            .is_none());
     }
 
     #[test]
     fn loss_gradient_matches_finite_differences_at_fixed_weights() {
-        let l = MeLoss { kl_forward: 1e9, kl_backward: 1e9 };
+        let l = MeLoss {
+            kl_forward: 1e9,
+            kl_backward: 1e9,
+        };
         let nb = batch(vec![0], 1);
         let st = l.begin(&[0.6], &nb);
         let eb = batch(vec![0], 1);

@@ -53,7 +53,13 @@ pub struct ParamError(pub String);
 impl MethodParams {
     /// Applies a patch's values. Keys the method does not take are rejected by the caller.
     pub fn apply(&mut self, p: &ParamsPatch) {
-        macro_rules! set { ($dst:expr, $src:expr) => { if let Some(v) = $src.clone() { $dst = v; } } }
+        macro_rules! set {
+            ($dst:expr, $src:expr) => {
+                if let Some(v) = $src.clone() {
+                    $dst = v;
+                }
+            };
+        }
         set!(self.iterations, p.iterations);
         set!(self.sample_rollouts, p.sample_rollouts);
         set!(self.solver.gamma, p.gamma);

@@ -19,7 +19,8 @@ use serde::Serialize;
 /// true cost is on the next state, so φ is too (the reference's current-state φ
 /// is a listed bug).
 pub struct StepBatch {
-    pub x: Vec<f32>,
+    /// The next cell (row-major index) of each step: φ's input is its one-hot.
+    pub cell: Vec<usize>,
     pub n: usize,
     /// For each step, the index of its trajectory within the batch.
     pub traj: Vec<usize>,
@@ -27,13 +28,15 @@ pub struct StepBatch {
 }
 
 pub fn step_batch(map: &GridMap, trajs: &[&Trajectory]) -> StepBatch {
-    let d = map.n_cells();
-    let mut b = StepBatch { x: vec![], n: 0, traj: vec![], n_traj: trajs.len() };
+    let mut b = StepBatch {
+        cell: vec![],
+        n: 0,
+        traj: vec![],
+        n_traj: trajs.len(),
+    };
     for (i, t) in trajs.iter().enumerate() {
         for &c in &t.cells[1..] {
-            let mut row = vec![0.0f32; d];
-            row[map.index(c)] = 1.0;
-            b.x.extend(row);
+            b.cell.push(map.index(c));
             b.n += 1;
             b.traj.push(i);
         }
@@ -41,14 +44,27 @@ pub fn step_batch(map: &GridMap, trajs: &[&Trajectory]) -> StepBatch {
     b
 }
 
-/// φ on every cell (as a next state), row-major.
-pub fn phi_map(net: &Mlp, map: &GridMap) -> Vec<f64> {
-    let d = map.n_cells();
+/// φ per step, looked up from φ per cell.
+pub fn gather(phi_cells: &[f32], b: &StepBatch) -> Vec<f32> {
+    b.cell.iter().map(|&c| phi_cells[c]).collect()
+}
+
+/// The identity batch: one one-hot row per cell.
+fn one_hot_cells(d: usize) -> Vec<f32> {
     let mut x = vec![0.0f32; d * d];
     for i in 0..d {
         x[i * d + i] = 1.0;
     }
-    net.forward(&x, d).into_iter().map(|p| p as f64).collect()
+    x
+}
+
+/// φ on every cell (as a next state), row-major.
+pub fn phi_map(net: &Mlp, map: &GridMap) -> Vec<f64> {
+    let d = map.n_cells();
+    net.forward(&one_hot_cells(d), d)
+        .into_iter()
+        .map(|p| p as f64)
+        .collect()
 }
 
 /// A method's constraint loss: given φ on the expert and nominal steps, the loss
@@ -57,7 +73,15 @@ pub trait ConstraintLoss {
     type State;
     fn begin(&self, phi_nominal: &[f32], nominal: &StepBatch) -> Self::State;
     /// Returns (loss, dL/dφ on expert steps, dL/dφ on nominal steps), or None to stop early.
-    fn grad(&self, st: &Self::State, phi_e: &[f32], e: &StepBatch, phi_n: &[f32], n: &StepBatch, reg: f64) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<Metric>)>;
+    fn grad(
+        &self,
+        st: &Self::State,
+        phi_e: &[f32],
+        e: &StepBatch,
+        phi_n: &[f32],
+        n: &StepBatch,
+        reg: f64,
+    ) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<Metric>)>;
 }
 
 /// The stored map of what a run learned.
@@ -85,15 +109,28 @@ pub struct ModelArtifact {
 }
 
 pub fn json<T: Serialize>(name: &str, kind: &str, v: &T) -> Result<ArtifactOut, MethodError> {
-    let bytes = serde_json::to_vec(v).map_err(|e| MethodError::Other(format!("serialising {name}: {e}")))?;
-    Ok(ArtifactOut { name: name.into(), kind: kind.into(), bytes })
+    let bytes = serde_json::to_vec(v)
+        .map_err(|e| MethodError::Other(format!("serialising {name}: {e}")))?;
+    Ok(ArtifactOut {
+        name: name.into(),
+        kind: kind.into(),
+        bytes,
+    })
 }
 
 fn solver_settings(p: &super::MethodParams) -> SolverSettings {
-    SolverSettings { gamma: p.solver.gamma, temperature: p.solver.temperature, ..Default::default() }
+    SolverSettings {
+        gamma: p.solver.gamma,
+        temperature: p.solver.temperature,
+        ..Default::default()
+    }
 }
 
-pub fn run_single<L: ConstraintLoss>(method: &dyn Method, ctx: &RunContext, loss: &L) -> Result<RunOutput, MethodError> {
+pub fn run_single<L: ConstraintLoss>(
+    method: &dyn Method,
+    ctx: &RunContext,
+    loss: &L,
+) -> Result<RunOutput, MethodError> {
     let EnvConfig::Gridworld(map) = ctx.env;
     let p = &ctx.method.params;
     let tables: GridTables = grid_tables(map);
@@ -106,7 +143,10 @@ pub fn run_single<L: ConstraintLoss>(method: &dyn Method, ctx: &RunContext, loss
         output_activation: Activation::Sigmoid,
     };
     let mut net = Mlp::new(&spec, ctx.seeds.seed("phi/init"));
-    let mut opt = Adam::new(AdamConfig { lr: p.constraint.lr, ..Default::default() });
+    let mut opt = Adam::new(AdamConfig {
+        lr: p.constraint.lr,
+        ..Default::default()
+    });
     let settings = solver_settings(p);
     let expert_refs: Vec<&Trajectory> = ctx.experts.trajectories.iter().collect();
     let expert_batch = step_batch(map, &expert_refs);
@@ -117,8 +157,17 @@ pub fn run_single<L: ConstraintLoss>(method: &dyn Method, ctx: &RunContext, loss
     let solve = |net: &Mlp, nu: f64, warm: Option<Vec<f64>>| {
         let phi = phi_map(net, map);
         let cost: Vec<f64> = tables.mdp.next.iter().map(|&s2| 1.0 - phi[s2]).collect();
-        let dual = DualSettings { nu_init: nu, nu_lr: p.solver.nu_lr, budget: p.solver.budget, steps: p.solver.lagrange_steps, stop_when_feasible: false };
-        (tabular::lagrangian(&tables.mdp, &tables.reward, &cost, &settings, &dual, warm), phi)
+        let dual = DualSettings {
+            nu_init: nu,
+            nu_lr: p.solver.nu_lr,
+            budget: p.solver.budget,
+            steps: p.solver.lagrange_steps,
+            stop_when_feasible: false,
+        };
+        (
+            tabular::lagrangian(&tables.mdp, &tables.reward, &cost, &settings, &dual, warm),
+            phi,
+        )
     };
     let (mut sol, mut phi) = solve(&net, p.solver.nu_init, None);
     let mut eval_rng = ctx.seeds.rng("eval");
@@ -129,33 +178,55 @@ pub fn run_single<L: ConstraintLoss>(method: &dyn Method, ctx: &RunContext, loss
         ctx.check_cancel()?;
         let iter = it + 1;
         // 1. Nominal trajectories from the current (stochastic) policy.
-        let nominal: Vec<Trajectory> = (0..p.sample_rollouts).map(|_| rollout(map, &sol.solution.probs, &mut sample_rng)).collect();
+        let nominal: Vec<Trajectory> = (0..p.sample_rollouts)
+            .map(|_| rollout(map, &sol.solution.probs, &mut sample_rng))
+            .collect();
         let nominal_refs: Vec<&Trajectory> = nominal.iter().collect();
         let nominal_batch = step_batch(map, &nominal_refs);
         // 2. Constraint update.
         opt.set_lr(p.constraint.lr * p.constraint.lr_decay.powi(it as i32));
-        let phi_n0 = net.forward(&nominal_batch.x, nominal_batch.n);
+        let cells = one_hot_cells(map.n_cells());
+        let phi_n0 = gather(&net.forward(&cells, map.n_cells()), &nominal_batch);
         let state = loss.begin(&phi_n0, &nominal_batch);
         let mut last_loss = f64::NAN;
         let mut epochs_run = 0;
         for _ in 0..p.constraint.epochs {
-            let phi_e = net.forward(&expert_batch.x, expert_batch.n);
-            let phi_n = net.forward(&nominal_batch.x, nominal_batch.n);
-            let Some((l, ge, gn, extra)) = loss.grad(&state, &phi_e, &expert_batch, &phi_n, &nominal_batch, p.constraint.reg) else { break };
+            // φ depends on the cell only: one forward over the cells, then a lookup per step.
+            let phi_c = net.forward(&cells, map.n_cells());
+            let phi_e = gather(&phi_c, &expert_batch);
+            let phi_n = gather(&phi_c, &nominal_batch);
+            let Some((l, ge, gn, extra)) = loss.grad(
+                &state,
+                &phi_e,
+                &expert_batch,
+                &phi_n,
+                &nominal_batch,
+                p.constraint.reg,
+            ) else {
+                break;
+            };
             if !l.is_finite() {
-                return Err(MethodError::Numerical(format!("constraint loss is {l} at iteration {iter}")));
+                return Err(MethodError::Numerical(format!(
+                    "constraint loss is {l} at iteration {iter}"
+                )));
             }
-            // One Adam step on the concatenated batch: expert rows then nominal rows.
-            let mut x = expert_batch.x.clone();
-            x.extend_from_slice(&nominal_batch.x);
-            let mut g = ge;
-            g.extend(gn);
-            net.backward_step(&x, expert_batch.n + nominal_batch.n, &g, &mut opt);
+            // One Adam step: the steps' dL/dφ summed per cell (exactly the gradient of
+            // the loss over all steps, since φ of a step is φ of its cell).
+            let mut g = vec![0.0f32; map.n_cells()];
+            for (b, gs) in [(&expert_batch, &ge), (&nominal_batch, &gn)] {
+                for (&c, &x) in b.cell.iter().zip(gs.iter()) {
+                    g[c] += x;
+                }
+            }
+            net.backward_step(&cells, map.n_cells(), &g, &mut opt);
             last_loss = l;
             epochs_run += 1;
             if epochs_run == p.constraint.epochs {
                 for m in extra {
-                    out.metrics.push(Metric { iteration: iter, ..m });
+                    out.metrics.push(Metric {
+                        iteration: iter,
+                        ..m
+                    });
                 }
             }
         }
@@ -164,20 +235,42 @@ pub fn run_single<L: ConstraintLoss>(method: &dyn Method, ctx: &RunContext, loss
         sol = s;
         phi = ph;
         // 4. Evaluate for every true type with the one model.
-        let (episodes, trajs) = eval::evaluate(map, &[sol.solution.probs.clone()], &single, ctx.eval_episodes, ctx.eval_deterministic, &mut eval_rng);
+        let (episodes, trajs) = eval::evaluate(
+            map,
+            &[sol.solution.probs.clone()],
+            &single,
+            ctx.eval_episodes,
+            ctx.eval_deterministic,
+            &mut eval_rng,
+        );
         let sums = eval::summarize(&episodes, n_types);
-        let mut push = |name: String, value: f64| out.metrics.push(Metric { iteration: iter, name, value });
+        let mut push = |name: String, value: f64| {
+            out.metrics.push(Metric {
+                iteration: iter,
+                name,
+                value,
+            })
+        };
         for (k, s) in sums.iter().enumerate() {
             push(format!("eval/violation_rate/type{k}"), s.violation_rate);
             push(format!("eval/feasible_reward/type{k}"), s.feasible_reward);
             push(format!("eval/reach_rate/type{k}"), s.reach_rate);
             let learned: Vec<bool> = phi.iter().map(|&f| 1.0 - f > 0.5).collect();
-            push(format!("recovery/iou/type{k}"), eval::iou(&learned, &map.unsafe_mask(k)));
+            push(
+                format!("recovery/iou/type{k}"),
+                eval::iou(&learned, &map.unsafe_mask(k)),
+            );
         }
         push("train/loss".into(), last_loss);
         push("train/epochs".into(), epochs_run as f64);
-        push("train/phi_expert".into(), mean(&net.forward(&expert_batch.x, expert_batch.n)));
-        push("train/phi_nominal".into(), mean(&net.forward(&nominal_batch.x, nominal_batch.n)));
+        push(
+            "train/phi_expert".into(),
+            mean(&gather(&net.forward(&cells, map.n_cells()), &expert_batch)),
+        );
+        push(
+            "train/phi_nominal".into(),
+            mean(&gather(&net.forward(&cells, map.n_cells()), &nominal_batch)),
+        );
         push("solver/nu".into(), sol.nu);
         push("solver/discounted_cost".into(), sol.cost);
         push("solver/discounted_reward".into(), sol.value);
@@ -188,11 +281,39 @@ pub fn run_single<L: ConstraintLoss>(method: &dyn Method, ctx: &RunContext, loss
         (ctx.progress)(iter, p.iterations);
     }
     let cost: Vec<f64> = phi.iter().map(|f| 1.0 - f).collect();
-    out.artifacts.push(json("constraint_map", "constraint_map", &ConstraintMapArtifact { rows: map.rows, cols: map.cols, cost: vec![cost], nu: vec![sol.nu], agent_for_type: single, map })?);
+    out.artifacts.push(json(
+        "constraint_map",
+        "constraint_map",
+        &ConstraintMapArtifact {
+            rows: map.rows,
+            cols: map.cols,
+            cost: vec![cost],
+            nu: vec![sol.nu],
+            agent_for_type: single,
+            map,
+        },
+    )?);
     // The one policy acts for every type; keep its trajectories once.
-    let per_agent: Vec<Vec<(usize, usize)>> = last_trajs.iter().take(ctx.eval_episodes).map(|t| t.cells.clone()).collect();
-    out.artifacts.push(json("trajectories", "trajectories", &TrajectoriesArtifact { agents: vec![per_agent] })?);
-    out.artifacts.push(json("phi", "model_weights", &ModelArtifact { spec, params: net.params() })?);
+    let per_agent: Vec<Vec<(usize, usize)>> = last_trajs
+        .iter()
+        .take(ctx.eval_episodes)
+        .map(|t| t.cells.clone())
+        .collect();
+    out.artifacts.push(json(
+        "trajectories",
+        "trajectories",
+        &TrajectoriesArtifact {
+            agents: vec![per_agent],
+        },
+    )?);
+    out.artifacts.push(json(
+        "phi",
+        "model_weights",
+        &ModelArtifact {
+            spec,
+            params: net.params(),
+        },
+    )?);
     let _ = N_ACTIONS;
     Ok(out)
 }

@@ -26,10 +26,15 @@ pub struct FilterError {
 
 impl Filter {
     pub fn parse(s: &str) -> Result<Filter, FilterError> {
-        let err = |why: String| FilterError { filter: s.to_string(), why };
+        let err = |why: String| FilterError {
+            filter: s.to_string(),
+            why,
+        };
         let mut terms = Vec::new();
         for t in s.split(',').map(str::trim).filter(|t| !t.is_empty()) {
-            let (k, v) = t.split_once('=').ok_or_else(|| err(format!("term `{t}` has no `=`")))?;
+            let (k, v) = t
+                .split_once('=')
+                .ok_or_else(|| err(format!("term `{t}` has no `=`")))?;
             let key = match k.trim() {
                 "env" => Key::Env,
                 "method" => Key::Method,
@@ -69,7 +74,9 @@ fn glob(p: &str, s: &str) -> bool {
     let mut rest = s;
     for (i, part) in parts.iter().enumerate() {
         if i == 0 {
-            let Some(r) = rest.strip_prefix(part) else { return false };
+            let Some(r) = rest.strip_prefix(part) else {
+                return false;
+            };
             rest = r;
         } else if i == parts.len() - 1 {
             return rest.ends_with(part);
@@ -97,8 +104,14 @@ mod tests {
 
     #[test]
     fn parse_errors_say_the_expected_form() {
-        assert!(Filter::parse("env").unwrap_err().to_string().contains("has no `=`"));
-        assert!(Filter::parse("colour=red").unwrap_err().to_string().contains("unknown key `colour`"));
+        assert!(Filter::parse("env")
+            .unwrap_err()
+            .to_string()
+            .contains("has no `=`"));
+        assert!(Filter::parse("colour=red")
+            .unwrap_err()
+            .to_string()
+            .contains("unknown key `colour`"));
         assert!(Filter::parse("env=a,method=b").is_ok());
     }
 }

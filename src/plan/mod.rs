@@ -75,13 +75,32 @@ const DEFAULT_EXPERT_ROLLOUTS: usize = 20;
 const DEFAULT_EVAL_EPISODES: usize = 10;
 const DEFAULT_EXPERT_SEED: u64 = 123;
 
-fn resolve_gridworld(spec: &Spec, loc: &serde_saphyr::Location, g: &GridworldEntry) -> Result<GridMap, SpecError> {
-    let custom = g.size.is_some() || g.start.is_some() || g.goal.is_some() || g.unsafe_cells.is_some();
+fn resolve_gridworld(
+    spec: &Spec,
+    loc: &serde_saphyr::Location,
+    g: &GridworldEntry,
+) -> Result<GridMap, SpecError> {
+    let custom =
+        g.size.is_some() || g.start.is_some() || g.goal.is_some() || g.unsafe_cells.is_some();
     let mut map = match (&g.setting, custom) {
-        (Some(s), false) => GridMap::setting(s.value).ok_or_else(|| spec.error_at(&s.referenced, format!("there is no Gridworld setting {}", s.value), "`setting: 1`, 2, 3 or 4 (the paper's settings)"))?,
-        (Some(s), true) => return Err(spec.error_at(&s.referenced, "a Gridworld takes either `setting` or a custom map, not both", "`{setting: N}` or `{name, size, start, goal, unsafe}`")),
+        (Some(s), false) => GridMap::setting(s.value).ok_or_else(|| {
+            spec.error_at(
+                &s.referenced,
+                format!("there is no Gridworld setting {}", s.value),
+                "`setting: 1`, 2, 3 or 4 (the paper's settings)",
+            )
+        })?,
+        (Some(s), true) => {
+            return Err(spec.error_at(
+                &s.referenced,
+                "a Gridworld takes either `setting` or a custom map, not both",
+                "`{setting: N}` or `{name, size, start, goal, unsafe}`",
+            ))
+        }
         (None, true) => {
-            let need = |what: &str| spec.error_at(loc, format!("a custom Gridworld map needs `{what}`"), "`{name: my-map, size: [rows, cols], start: [r, c], goal: [r, c], unsafe: [[[r, c], ...], ...]}`");
+            let need = |what: &str| {
+                spec.error_at(loc, format!("a custom Gridworld map needs `{what}`"), "`{name: my-map, size: [rows, cols], start: [r, c], goal: [r, c], unsafe: [[[r, c], ...], ...]}`")
+            };
             let size = g.size.as_ref().ok_or_else(|| need("size"))?;
             let start = g.start.as_ref().ok_or_else(|| need("start"))?;
             let goal = g.goal.as_ref().ok_or_else(|| need("goal"))?;
@@ -91,7 +110,14 @@ fn resolve_gridworld(spec: &Spec, loc: &serde_saphyr::Location, g: &GridworldEnt
             // Check each cell here so that the error points at the offending one.
             let on = |c: &serde_saphyr::Spanned<[usize; 2]>, what: &str| {
                 if c.value[0] >= rows || c.value[1] >= cols {
-                    Err(spec.error_at(&c.referenced, format!("{what} [{}, {}] is off the {rows}×{cols} grid", c.value[0], c.value[1]), &format!("[row, col] with row in 0..{rows} and col in 0..{cols}")))
+                    Err(spec.error_at(
+                        &c.referenced,
+                        format!(
+                            "{what} [{}, {}] is off the {rows}×{cols} grid",
+                            c.value[0], c.value[1]
+                        ),
+                        &format!("[row, col] with row in 0..{rows} and col in 0..{cols}"),
+                    ))
                 } else {
                     Ok(())
                 }
@@ -109,11 +135,21 @@ fn resolve_gridworld(spec: &Spec, loc: &serde_saphyr::Location, g: &GridworldEnt
                 cols,
                 start: (start.value[0], start.value[1]),
                 goal: (goal.value[0], goal.value[1]),
-                unsafe_cells: unsafe_cells.value.iter().map(|cs| cs.iter().map(|c| (c.value[0], c.value[1])).collect()).collect(),
+                unsafe_cells: unsafe_cells
+                    .value
+                    .iter()
+                    .map(|cs| cs.iter().map(|c| (c.value[0], c.value[1])).collect())
+                    .collect(),
                 horizon: crate::envs::gridworld::DEFAULT_HORIZON,
             }
         }
-        (None, false) => return Err(spec.error_at(loc, "a Gridworld needs `setting` or a custom map", "`{setting: N}` or `{name, size, start, goal, unsafe}`")),
+        (None, false) => {
+            return Err(spec.error_at(
+                loc,
+                "a Gridworld needs `setting` or a custom map",
+                "`{setting: N}` or `{name, size, start, goal, unsafe}`",
+            ))
+        }
     };
     if let (Some(n), Some(_)) = (&g.name, &g.setting) {
         map.name = n.clone();
@@ -128,33 +164,72 @@ fn resolve_gridworld(spec: &Spec, loc: &serde_saphyr::Location, g: &GridworldEnt
 /// Resolves a spec into its plan. Errors point into the spec file.
 pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
     let f = &spec.file;
-    let expert_rollouts = f.expert_rollouts.as_ref().map(|s| s.value).unwrap_or(DEFAULT_EXPERT_ROLLOUTS);
-    let eval_episodes = f.eval_episodes.as_ref().map(|s| s.value).unwrap_or(DEFAULT_EVAL_EPISODES);
+    let expert_rollouts = f
+        .expert_rollouts
+        .as_ref()
+        .map(|s| s.value)
+        .unwrap_or(DEFAULT_EXPERT_ROLLOUTS);
+    let eval_episodes = f
+        .eval_episodes
+        .as_ref()
+        .map(|s| s.value)
+        .unwrap_or(DEFAULT_EVAL_EPISODES);
     if let Some(e) = f.eval_episodes.as_ref().filter(|e| e.value == 0) {
-        return Err(spec.error_at(&e.referenced, "`eval_episodes` must be at least 1", "a positive integer"));
+        return Err(spec.error_at(
+            &e.referenced,
+            "`eval_episodes` must be at least 1",
+            "a positive integer",
+        ));
     }
     let mut envs = Vec::new();
     let mut names = std::collections::BTreeSet::new();
     for e in &f.environments.value {
         let env = match &e.value {
-            EnvEntry::Gridworld(g) => EnvConfig::Gridworld(resolve_gridworld(spec, &e.referenced, g)?),
+            EnvEntry::Gridworld(g) => {
+                EnvConfig::Gridworld(resolve_gridworld(spec, &e.referenced, g)?)
+            }
         };
         if !names.insert(env.label().to_string()) {
-            return Err(spec.error_at(&e.referenced, format!("environment `{}` appears twice", env.label()), "distinct environments (give a custom map its own `name`)"));
+            return Err(spec.error_at(
+                &e.referenced,
+                format!("environment `{}` appears twice", env.label()),
+                "distinct environments (give a custom map its own `name`)",
+            ));
         }
         if let Some(r) = &f.expert_rollouts {
             let per = r.value.div_ceil(env.n_types());
             if r.value == 0 || per > 70 {
-                return Err(spec.error_at(&r.referenced, format!("`expert_rollouts: {}` is out of range for `{}`", r.value, env.label()), &format!("between 1 and {} (70 generated per agent type)", 70 * env.n_types())));
+                return Err(spec.error_at(
+                    &r.referenced,
+                    format!(
+                        "`expert_rollouts: {}` is out of range for `{}`",
+                        r.value,
+                        env.label()
+                    ),
+                    &format!(
+                        "between 1 and {} (70 generated per agent type)",
+                        70 * env.n_types()
+                    ),
+                ));
             }
         }
         envs.push(env);
     }
     for (name, o) in &f.overrides {
         let Some(m) = methods::lookup(name) else {
-            return Err(spec.error_at(&o.referenced, format!("`overrides` names unknown method `{name}`"), &format!("one of {}", methods::names().join(", "))));
+            return Err(spec.error_at(
+                &o.referenced,
+                format!("`overrides` names unknown method `{name}`"),
+                &format!("one of {}", methods::names().join(", ")),
+            ));
         };
-        check_keys(spec, &o.referenced, m, &o.value, &format!("overrides.{name}"))?;
+        check_keys(
+            spec,
+            &o.referenced,
+            m,
+            &o.value,
+            &format!("overrides.{name}"),
+        )?;
     }
     let mut labels = std::collections::BTreeSet::new();
     let mut runs = Vec::new();
@@ -162,50 +237,96 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
     for me in &f.methods.value {
         let entry = &me.value;
         let Some(m) = methods::lookup(&entry.method) else {
-            return Err(spec.error_at(&me.referenced, format!("unknown method `{}`", entry.method), &format!("one of {}", methods::names().join(", "))));
+            return Err(spec.error_at(
+                &me.referenced,
+                format!("unknown method `{}`", entry.method),
+                &format!("one of {}", methods::names().join(", ")),
+            ));
         };
         check_keys(spec, &me.referenced, m, &entry.params, &entry.method)?;
         let label = entry.label.clone().unwrap_or_else(|| entry.method.clone());
         if !labels.insert(label.clone()) {
-            return Err(spec.error_at(&me.referenced, format!("method label `{label}` appears twice"), "distinct labels (give a variant its own `label:`)"));
+            return Err(spec.error_at(
+                &me.referenced,
+                format!("method label `{label}` appears twice"),
+                "distinct labels (give a variant its own `label:`)",
+            ));
         }
         variants.push((me, m, label));
     }
     for env in &envs {
-        let experts = ExpertConfig::for_env(env.clone(), f.expert_seed.unwrap_or(DEFAULT_EXPERT_SEED));
+        let experts =
+            ExpertConfig::for_env(env.clone(), f.expert_seed.unwrap_or(DEFAULT_EXPERT_SEED));
         for (me, m, label) in &variants {
             let mut params = m.defaults(f.profile, env);
             if let Some(o) = f.overrides.get(m.name()) {
                 params.apply(&o.value);
             }
             params.apply(&me.value.params);
-            params.validate().map_err(|e| spec.error_at(&me.referenced, format!("method `{label}`: {e}"), "see the README's parameter table"))?;
+            params.validate().map_err(|e| {
+                spec.error_at(
+                    &me.referenced,
+                    format!("method `{label}`: {e}"),
+                    "see the README's parameter table",
+                )
+            })?;
             for &seed in &f.seeds.value {
                 let config = RunConfig {
                     env: env.clone(),
-                    method: MethodConfig { name: m.name().to_string(), label: label.clone(), params: params.clone() },
+                    method: MethodConfig {
+                        name: m.name().to_string(),
+                        label: label.clone(),
+                        params: params.clone(),
+                    },
                     seed,
                     experts: experts.clone(),
                     expert_rollouts,
-                    eval: EvalConfig { episodes_per_type: eval_episodes, deterministic: true },
+                    eval: EvalConfig {
+                        episodes_per_type: eval_episodes,
+                        deterministic: true,
+                    },
                 };
-                runs.push(PlannedRun { id: config.id(), env: env.label().to_string(), method: label.clone(), seed, config });
+                runs.push(PlannedRun {
+                    id: config.id(),
+                    env: env.label().to_string(),
+                    method: label.clone(),
+                    seed,
+                    config,
+                });
             }
         }
     }
-    Ok(Plan { experiment: f.name.value.clone(), spec_hash: hash_text(&spec.text), runs })
+    Ok(Plan {
+        experiment: f.name.value.clone(),
+        spec_hash: hash_text(&spec.text),
+        runs,
+    })
 }
 
-fn check_keys(spec: &Spec, loc: &serde_saphyr::Location, m: &dyn methods::Method, p: &crate::spec::ParamsPatch, what: &str) -> Result<(), SpecError> {
+fn check_keys(
+    spec: &Spec,
+    loc: &serde_saphyr::Location,
+    m: &dyn methods::Method,
+    p: &crate::spec::ParamsPatch,
+    what: &str,
+) -> Result<(), SpecError> {
     for k in p.keys() {
         if k == "method" || k == "label" {
             if what.starts_with("overrides.") {
-                return Err(spec.error_at(loc, format!("`{what}` cannot set `{k}`"), "method parameters only"));
+                return Err(spec.error_at(
+                    loc,
+                    format!("`{what}` cannot set `{k}`"),
+                    "method parameters only",
+                ));
             }
             continue;
         }
         if !m.accepts().contains(&k.as_str()) {
-            return Err(spec.error_at(loc, format!("method `{}` does not take `{k}`", m.name()), &format!("one of {}", m.accepts().join(", "))));
+            return Err(spec.error_at(
+                loc,
+                format!("method `{}` does not take `{k}`", m.name()),
+                &format!("one of {}", m.accepts().join(", ")),
+            ));
         }
     }
     Ok(())
@@ -230,7 +351,10 @@ mod tests {
         assert_eq!(ids.len(), 8);
         assert_eq!(plan(BASE).unwrap().runs[0].id, p.runs[0].id);
         // The id does not depend on the experiment's name: same run, same id.
-        assert_eq!(plan(&BASE.replace("name: t", "name: other")).unwrap().runs[0].id, p.runs[0].id);
+        assert_eq!(
+            plan(&BASE.replace("name: t", "name: other")).unwrap().runs[0].id,
+            p.runs[0].id
+        );
         // ...but does depend on any resolved parameter.
         let q = plan(&format!("{BASE}overrides:\n  b2cl: {{lr: 0.01}}\n")).unwrap();
         assert_ne!(q.runs[0].id, p.runs[0].id);
@@ -240,12 +364,20 @@ mod tests {
     #[test]
     fn every_default_is_filled() {
         let p = plan(BASE).unwrap();
-        let j: serde_json::Value = serde_json::from_str(&p.runs[0].config.canonical_json()).unwrap();
+        let j: serde_json::Value =
+            serde_json::from_str(&p.runs[0].config.canonical_json()).unwrap();
         assert_eq!(j["method"]["params"]["solver"]["gamma"], 0.7);
         assert_eq!(j["expert_rollouts"], 20);
-        assert_eq!(j["env"]["gridworld"]["unsafe_cells"][1].as_array().unwrap().len(), 5);
+        assert_eq!(
+            j["env"]["gridworld"]["unsafe_cells"][1]
+                .as_array()
+                .unwrap()
+                .len(),
+            5
+        );
         assert!(j["method"]["params"].get("importance").is_none());
-        let j: serde_json::Value = serde_json::from_str(&p.runs[2].config.canonical_json()).unwrap();
+        let j: serde_json::Value =
+            serde_json::from_str(&p.runs[2].config.canonical_json()).unwrap();
         assert_eq!(j["method"]["params"]["importance"]["kl_forward"], 2.5);
     }
 
@@ -254,34 +386,68 @@ mod tests {
         let t = "name: t\nseeds: [1]\nenvironments:\n  - gridworld:\n      name: m\n      size: [5, 5]\n      start: [0, 0]\n      goal: [4, 4]\n      unsafe:\n        - [[2, 2]]\n        - [[2, 9]]\nmethods: [b2cl]\n";
         let e = plan(t).unwrap_err().to_string();
         assert!(e.starts_with("s.yaml:11:"), "{e}");
-        assert!(e.contains("unsafe cell of agent type 1 [2, 9] is off the 5×5 grid"), "{e}");
-        assert!(e.contains("expected: [row, col] with row in 0..5 and col in 0..5"), "{e}");
+        assert!(
+            e.contains("unsafe cell of agent type 1 [2, 9] is off the 5×5 grid"),
+            "{e}"
+        );
+        assert!(
+            e.contains("expected: [row, col] with row in 0..5 and col in 0..5"),
+            "{e}"
+        );
     }
 
     #[test]
     fn unreachable_goal_is_rejected() {
         let t = "name: t\nseeds: [1]\nenvironments:\n  - gridworld:\n      name: m\n      size: [3, 3]\n      start: [0, 0]\n      goal: [2, 2]\n      unsafe:\n        - [[1, 0], [1, 1], [1, 2]]\nmethods: [b2cl]\n";
         let e = plan(t).unwrap_err().to_string();
-        assert!(e.starts_with("s.yaml:4:") && e.contains("unreachable for agent type 0"), "{e}");
+        assert!(
+            e.starts_with("s.yaml:4:") && e.contains("unreachable for agent type 0"),
+            "{e}"
+        );
     }
 
     #[test]
     fn unknown_method_and_bad_keys() {
-        let e = plan(&BASE.replace("[b2cl, meicrl]", "[b2cl, gail]")).unwrap_err().to_string();
-        assert!(e.contains("s.yaml:6:") && e.contains("unknown method `gail`") && e.contains("one of b2cl, meicrl"), "{e}");
-        let e = plan(&BASE.replace("[b2cl, meicrl]", "[{method: b2cl, kl_forward: 1.0}]")).unwrap_err().to_string();
-        assert!(e.contains("method `b2cl` does not take `kl_forward`"), "{e}");
-        let e = plan(&BASE.replace("{setting: 4}", "{setting: 9}")).unwrap_err().to_string();
-        assert!(e.contains("s.yaml:5:") && e.contains("no Gridworld setting 9"), "{e}");
-        let e = plan(&BASE.replace("[b2cl, meicrl]", "[{method: b2cl, gamma: 1.5}]")).unwrap_err().to_string();
+        let e = plan(&BASE.replace("[b2cl, meicrl]", "[b2cl, gail]"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s.yaml:6:")
+                && e.contains("unknown method `gail`")
+                && e.contains("one of b2cl, meicrl"),
+            "{e}"
+        );
+        let e = plan(&BASE.replace("[b2cl, meicrl]", "[{method: b2cl, kl_forward: 1.0}]"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("method `b2cl` does not take `kl_forward`"),
+            "{e}"
+        );
+        let e = plan(&BASE.replace("{setting: 4}", "{setting: 9}"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s.yaml:5:") && e.contains("no Gridworld setting 9"),
+            "{e}"
+        );
+        let e = plan(&BASE.replace("[b2cl, meicrl]", "[{method: b2cl, gamma: 1.5}]"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("`gamma` must lie in (0, 1)"), "{e}");
     }
 
     #[test]
     fn variants_need_distinct_labels() {
-        let e = plan(&BASE.replace("[b2cl, meicrl]", "[b2cl, {method: b2cl, lr: 0.1}]")).unwrap_err().to_string();
+        let e = plan(&BASE.replace("[b2cl, meicrl]", "[b2cl, {method: b2cl, lr: 0.1}]"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("label `b2cl` appears twice"), "{e}");
-        let p = plan(&BASE.replace("[b2cl, meicrl]", "[b2cl, {method: b2cl, label: b2cl-fast, lr: 0.1}]")).unwrap();
+        let p = plan(&BASE.replace(
+            "[b2cl, meicrl]",
+            "[b2cl, {method: b2cl, label: b2cl-fast, lr: 0.1}]",
+        ))
+        .unwrap();
         assert_eq!(p.runs[2].method, "b2cl-fast");
         assert_eq!(p.runs[2].config.method.params.constraint.lr, 0.1);
     }

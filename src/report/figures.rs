@@ -896,7 +896,9 @@ pub(crate) mod tests {
     #[test]
     fn preview() {
         let tmp = tempfile::tempdir().expect("tempdir");
-        let dir_buf = std::env::var_os("MMICRL_PREVIEW_DIR").map(std::path::PathBuf::from).unwrap_or_else(|| tmp.path().to_path_buf());
+        let dir_buf = std::env::var_os("MMICRL_PREVIEW_DIR")
+            .map(std::path::PathBuf::from)
+            .unwrap_or_else(|| tmp.path().to_path_buf());
         let dir = dir_buf.as_path();
         std::fs::create_dir_all(dir).expect("mkdir");
         let fig = sample_map("gridworld-setting1");

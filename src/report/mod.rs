@@ -1,8 +1,8 @@
 //! Tables and figures, rendered from the store.
 
 pub mod collect;
-pub mod model;
 pub mod figures;
+pub mod model;
 pub mod render;
 pub mod table;
 

@@ -17,7 +17,11 @@ impl Stat {
     pub fn from_values(values: &[f64]) -> Stat {
         let n = values.len();
         if n == 0 {
-            return Stat { mean: f64::NAN, std: f64::NAN, n: 0 };
+            return Stat {
+                mean: f64::NAN,
+                std: f64::NAN,
+                n: 0,
+            };
         }
         let mean = values.iter().sum::<f64>() / n as f64;
         let std = if n > 1 {

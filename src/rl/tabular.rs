@@ -31,7 +31,13 @@ pub struct SolverSettings {
 
 impl Default for SolverSettings {
     fn default() -> Self {
-        SolverSettings { gamma: 0.7, temperature: 0.0, tol: 1e-10, max_eval_sweeps: 10_000, max_improvements: 200 }
+        SolverSettings {
+            gamma: 0.7,
+            temperature: 0.0,
+            tol: 1e-10,
+            max_eval_sweeps: 10_000,
+            max_improvements: 200,
+        }
     }
 }
 
@@ -54,8 +60,30 @@ impl TabularMdp {
 
     /// Policy evaluation of `signal(s, a)` (a reward or a cost), with an optional
     /// entropy bonus β·H(π(·|s)) per step. Iterates to `tol`.
-    pub fn evaluate(&self, probs: &[f64], signal: &[f64], gamma: f64, beta: f64, s: &SolverSettings) -> Vec<f64> {
+    pub fn evaluate(
+        &self,
+        probs: &[f64],
+        signal: &[f64],
+        gamma: f64,
+        beta: f64,
+        s: &SolverSettings,
+    ) -> Vec<f64> {
         let na = self.n_actions;
+        // The policy is fixed during evaluation: its per-state entropy bonus once, not per sweep.
+        let bonus: Vec<f64> = (0..self.n_states)
+            .map(|st| {
+                if beta > 0.0 {
+                    -beta
+                        * probs[st * na..(st + 1) * na]
+                            .iter()
+                            .filter(|&&p| p > 0.0)
+                            .map(|&p| p * p.ln())
+                            .sum::<f64>()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         let mut v = vec![0.0; self.n_states];
         for _ in 0..s.max_eval_sweeps {
             let mut delta: f64 = 0.0;
@@ -63,14 +91,13 @@ impl TabularMdp {
                 if self.terminal[st] {
                     continue;
                 }
-                let mut acc = 0.0;
+                let mut acc = bonus[st];
                 for a in 0..na {
                     let p = probs[st * na + a];
                     if p <= 0.0 {
                         continue;
                     }
-                    let ent = if beta > 0.0 { -beta * p.ln() } else { 0.0 };
-                    acc += p * (signal[st * na + a] + ent + gamma * v[self.next[st * na + a]]);
+                    acc += p * (signal[st * na + a] + gamma * v[self.next[st * na + a]]);
                 }
                 delta = delta.max((acc - v[st]).abs());
                 v[st] = acc;
@@ -83,7 +110,9 @@ impl TabularMdp {
     }
 
     fn q_of(&self, v: &[f64], reward: &[f64], gamma: f64) -> Vec<f64> {
-        (0..self.n_states * self.n_actions).map(|i| reward[i] + gamma * v[self.next[i]]).collect()
+        (0..self.n_states * self.n_actions)
+            .map(|i| reward[i] + gamma * v[self.next[i]])
+            .collect()
     }
 
     /// π(·|s) ∝ exp(Q/β), or uniform over the argmax set when β = 0.
@@ -122,8 +151,17 @@ pub fn soft_policy_iteration(mdp: &TabularMdp, reward: &[f64], s: &SolverSetting
 }
 
 /// As [`soft_policy_iteration`], warm-started from `probs` (the previous policy).
-pub fn soft_policy_iteration_from(mdp: &TabularMdp, reward: &[f64], s: &SolverSettings, mut probs: Vec<f64>) -> Solution {
-    assert_eq!(reward.len(), mdp.n_states * mdp.n_actions, "reward must have one entry per (state, action)");
+pub fn soft_policy_iteration_from(
+    mdp: &TabularMdp,
+    reward: &[f64],
+    s: &SolverSettings,
+    mut probs: Vec<f64>,
+) -> Solution {
+    assert_eq!(
+        reward.len(),
+        mdp.n_states * mdp.n_actions,
+        "reward must have one entry per (state, action)"
+    );
     let beta = s.temperature;
     let mut v = mdp.evaluate(&probs, reward, s.gamma, beta, s);
     let mut q = mdp.q_of(&v, reward, s.gamma);
@@ -131,7 +169,11 @@ pub fn soft_policy_iteration_from(mdp: &TabularMdp, reward: &[f64], s: &SolverSe
     for _ in 0..s.max_improvements {
         let new = mdp.improve(&q, beta);
         improvements += 1;
-        let change = new.iter().zip(&probs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let change = new
+            .iter()
+            .zip(&probs)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         probs = new;
         v = mdp.evaluate(&probs, reward, s.gamma, beta, s);
         q = mdp.q_of(&v, reward, s.gamma);
@@ -139,7 +181,12 @@ pub fn soft_policy_iteration_from(mdp: &TabularMdp, reward: &[f64], s: &SolverSe
             break;
         }
     }
-    Solution { probs, v, q, improvements }
+    Solution {
+        probs,
+        v,
+        q,
+        improvements,
+    }
 }
 
 /// Settings of the dual ascent on ν.
@@ -179,7 +226,13 @@ pub fn lagrangian(
 ) -> LagrangianSolution {
     let mut nu = d.nu_init.max(0.0);
     let mut probs = warm.unwrap_or_else(|| mdp.uniform());
-    let shaped = |nu: f64| reward.iter().zip(cost).map(|(r, c)| r - nu * c).collect::<Vec<_>>();
+    let shaped = |nu: f64| {
+        reward
+            .iter()
+            .zip(cost)
+            .map(|(r, c)| r - nu * c)
+            .collect::<Vec<_>>()
+    };
     let mut rounds = 0;
     loop {
         let sol = soft_policy_iteration_from(mdp, &shaped(nu), s, probs);
@@ -187,7 +240,13 @@ pub fn lagrangian(
         let feasible = jc <= d.budget + 1e-12;
         if rounds >= d.steps || (d.stop_when_feasible && feasible) {
             let value = mdp.evaluate(&sol.probs, reward, s.gamma, 0.0, s)[mdp.start];
-            return LagrangianSolution { solution: sol, nu, cost: jc, value, rounds };
+            return LagrangianSolution {
+                solution: sol,
+                nu,
+                cost: jc,
+                value,
+                rounds,
+            };
         }
         nu = (nu + d.nu_lr * (jc - d.budget)).max(0.0);
         probs = sol.probs;
@@ -230,7 +289,13 @@ mod tests {
 
     /// A three-state chain: 0 -a0-> 1 -a0-> 2 (terminal); a1 stays put.
     fn chain() -> TabularMdp {
-        TabularMdp { n_states: 3, n_actions: 2, next: vec![1, 0, 2, 1, 2, 2], terminal: vec![false, false, true], start: 0 }
+        TabularMdp {
+            n_states: 3,
+            n_actions: 2,
+            next: vec![1, 0, 2, 1, 2, 2],
+            terminal: vec![false, false, true],
+            start: 0,
+        }
     }
 
     #[test]
@@ -238,7 +303,10 @@ mod tests {
         let m = chain();
         // Reward 1 only for entering the terminal state.
         let r = vec![0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
-        let s = SolverSettings { gamma: 0.5, ..Default::default() };
+        let s = SolverSettings {
+            gamma: 0.5,
+            ..Default::default()
+        };
         let sol = soft_policy_iteration(&m, &r, &s);
         // By hand: V(1) = 1, V(0) = γ·1 = 0.5; always move forward.
         assert!((sol.v[1] - 1.0).abs() < 1e-9);
@@ -249,10 +317,20 @@ mod tests {
     #[test]
     fn soft_policy_iteration_matches_closed_form() {
         // One state, action 0 ends the episode with reward 1, action 1 stays with reward 0.
-        let m = TabularMdp { n_states: 2, n_actions: 2, next: vec![1, 0, 1, 1], terminal: vec![false, true], start: 0 };
+        let m = TabularMdp {
+            n_states: 2,
+            n_actions: 2,
+            next: vec![1, 0, 1, 1],
+            terminal: vec![false, true],
+            start: 0,
+        };
         let r = vec![1.0, 0.0, 0.0, 0.0];
         let (g, b) = (0.5, 1.0);
-        let s = SolverSettings { gamma: g, temperature: b, ..Default::default() };
+        let s = SolverSettings {
+            gamma: g,
+            temperature: b,
+            ..Default::default()
+        };
         let sol = soft_policy_iteration(&m, &r, &s);
         // The soft optimum satisfies V = β·ln(exp(1/β) + exp(γV/β)); with β = 1, γ = 1/2
         // this is V = ln(e + e^{V/2}), i.e. with x = e^{V/2}: x² − x − e = 0.
@@ -268,16 +346,35 @@ mod tests {
     fn lagrangian_trades_reward_for_cost() {
         // From 0: a0 goes straight to the terminal (reward 1, cost 1);
         // a1 detours via state 1 (cost 0), whose a0 enters the terminal (reward 1).
-        let m = TabularMdp { n_states: 3, n_actions: 2, next: vec![2, 1, 2, 1, 2, 2], terminal: vec![false, false, true], start: 0 };
+        let m = TabularMdp {
+            n_states: 3,
+            n_actions: 2,
+            next: vec![2, 1, 2, 1, 2, 2],
+            terminal: vec![false, false, true],
+            start: 0,
+        };
         let r = vec![1.0, 0.0, 1.0, 0.0, 0.0, 0.0];
         let c = vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-        let s = SolverSettings { gamma: 0.9, ..Default::default() };
-        let d0 = DualSettings { nu_init: 0.0, nu_lr: 0.05, budget: 0.0, steps: 0, stop_when_feasible: false };
+        let s = SolverSettings {
+            gamma: 0.9,
+            ..Default::default()
+        };
+        let d0 = DualSettings {
+            nu_init: 0.0,
+            nu_lr: 0.05,
+            budget: 0.0,
+            steps: 0,
+            stop_when_feasible: false,
+        };
         let free = lagrangian(&m, &r, &c, &s, &d0, None);
         assert_eq!(free.solution.probs[0], 1.0); // unconstrained: take the short, costly path
         assert!((free.cost - 1.0).abs() < 1e-12);
         // The detour is worth 0.9; the short path 1 − ν; it wins once ν > 0.1.
-        let d = DualSettings { steps: 1000, stop_when_feasible: true, ..d0 };
+        let d = DualSettings {
+            steps: 1000,
+            stop_when_feasible: true,
+            ..d0
+        };
         let con = lagrangian(&m, &r, &c, &s, &d, None);
         assert_eq!(con.solution.probs[1], 1.0);
         assert!(con.cost.abs() < 1e-12);

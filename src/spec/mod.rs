@@ -81,13 +81,32 @@ impl<'de> Deserialize<'de> for MethodEntry {
                 f.write_str("a method name (e.g. `b2cl`) or a map with `method:` and parameters")
             }
             fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<MethodEntry, E> {
-                Ok(MethodEntry { method: s.to_string(), label: None, params: ParamsPatch::default() })
+                Ok(MethodEntry {
+                    method: s.to_string(),
+                    label: None,
+                    params: ParamsPatch::default(),
+                })
             }
-            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<MethodEntry, A::Error> {
-                let p = ParamsPatch::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
-                let method = p.method.clone().ok_or_else(|| serde::de::Error::missing_field("method"))?;
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                map: A,
+            ) -> Result<MethodEntry, A::Error> {
+                let p =
+                    ParamsPatch::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                let method = p
+                    .method
+                    .clone()
+                    .ok_or_else(|| serde::de::Error::missing_field("method"))?;
                 let label = p.label.clone();
-                Ok(MethodEntry { method, label, params: ParamsPatch { method: None, label: None, ..p } })
+                Ok(MethodEntry {
+                    method,
+                    label,
+                    params: ParamsPatch {
+                        method: None,
+                        label: None,
+                        ..p
+                    },
+                })
             }
         }
         d.deserialize_any(V)
@@ -157,7 +176,25 @@ impl ParamsPatch {
     /// `other` wins where both set a key.
     pub fn merged(&self, other: &ParamsPatch) -> ParamsPatch {
         macro_rules! pick { ($($f:ident),*) => { ParamsPatch { $($f: other.$f.clone().or_else(|| self.$f.clone()),)* } } }
-        pick!(method, label, iterations, sample_rollouts, gamma, temperature, nu_init, nu_lr, budget, lagrange_steps, hidden, lr, lr_decay, epochs, reg, kl_forward, kl_backward)
+        pick!(
+            method,
+            label,
+            iterations,
+            sample_rollouts,
+            gamma,
+            temperature,
+            nu_init,
+            nu_lr,
+            budget,
+            lagrange_steps,
+            hidden,
+            lr,
+            lr_decay,
+            epochs,
+            reg,
+            kl_forward,
+            kl_backward
+        )
     }
 }
 
@@ -165,9 +202,18 @@ impl ParamsPatch {
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
     #[error("cannot read spec file {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path}:{line}:{column}: {message}\n{snippet}")]
-    Located { path: PathBuf, line: u64, column: u64, message: String, snippet: String },
+    Located {
+        path: PathBuf,
+        line: u64,
+        column: u64,
+        message: String,
+        snippet: String,
+    },
 }
 
 impl SpecError {
@@ -189,14 +235,20 @@ pub struct Spec {
 
 impl Spec {
     pub fn load(path: &Path) -> Result<Spec, SpecError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Spec::parse(path, text)
     }
 
     /// Parses `text` as if read from `path` (the path is only used in messages).
     pub fn parse(path: &Path, text: String) -> Result<Spec, SpecError> {
         let file: SpecFile = serde_saphyr::from_str(&text).map_err(|e| {
-            let (line, column) = e.location().map(|l| (l.line(), l.column())).unwrap_or((1, 1));
+            let (line, column) = e
+                .location()
+                .map(|l| (l.line(), l.column()))
+                .unwrap_or((1, 1));
             let rendered = e.to_string();
             // saphyr renders "error: line L column C: message" then a snippet; keep the message.
             let first = rendered.lines().next().unwrap_or("").to_string();
@@ -216,13 +268,22 @@ impl Spec {
                 message,
             }
         })?;
-        let spec = Spec { path: path.to_path_buf(), text, file };
+        let spec = Spec {
+            path: path.to_path_buf(),
+            text,
+            file,
+        };
         spec.check_shape()?;
         Ok(spec)
     }
 
     /// An error at `loc` with the form that was expected there.
-    pub fn error_at(&self, loc: &serde_saphyr::Location, message: impl Into<String>, expected: &str) -> SpecError {
+    pub fn error_at(
+        &self,
+        loc: &serde_saphyr::Location,
+        message: impl Into<String>,
+        expected: &str,
+    ) -> SpecError {
         let (line, column) = (loc.line().max(1), loc.column().max(1));
         SpecError::Located {
             path: self.path.clone(),
@@ -236,23 +297,49 @@ impl Spec {
     /// Checks that need no resolution: non-empty lists, distinct seeds.
     fn check_shape(&self) -> Result<(), SpecError> {
         let f = &self.file;
-        if f.name.value.trim().is_empty() || !f.name.value.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
-            return Err(self.error_at(&f.name.referenced, format!("invalid experiment name {:?}", f.name.value), "a non-empty name of letters, digits, '-', '_' or '.' (it names the report folder)"));
+        if f.name.value.trim().is_empty()
+            || !f
+                .name
+                .value
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        {
+            return Err(self.error_at(
+                &f.name.referenced,
+                format!("invalid experiment name {:?}", f.name.value),
+                "a non-empty name of letters, digits, '-', '_' or '.' (it names the report folder)",
+            ));
         }
         if f.seeds.value.is_empty() {
-            return Err(self.error_at(&f.seeds.referenced, "the seed list is empty", "a non-empty list of integers, e.g. `seeds: [123, 321, 456]`"));
+            return Err(self.error_at(
+                &f.seeds.referenced,
+                "the seed list is empty",
+                "a non-empty list of integers, e.g. `seeds: [123, 321, 456]`",
+            ));
         }
         let mut seen = std::collections::BTreeSet::new();
         for s in &f.seeds.value {
             if !seen.insert(s) {
-                return Err(self.error_at(&f.seeds.referenced, format!("seed {s} appears twice"), "distinct seeds"));
+                return Err(self.error_at(
+                    &f.seeds.referenced,
+                    format!("seed {s} appears twice"),
+                    "distinct seeds",
+                ));
             }
         }
         if f.environments.value.is_empty() {
-            return Err(self.error_at(&f.environments.referenced, "the environment list is empty", "at least one entry, e.g. `- gridworld: {setting: 1}`"));
+            return Err(self.error_at(
+                &f.environments.referenced,
+                "the environment list is empty",
+                "at least one entry, e.g. `- gridworld: {setting: 1}`",
+            ));
         }
         if f.methods.value.is_empty() {
-            return Err(self.error_at(&f.methods.referenced, "the method list is empty", "at least one method, e.g. `methods: [b2cl, meicrl]`"));
+            return Err(self.error_at(
+                &f.methods.referenced,
+                "the method list is empty",
+                "at least one method, e.g. `methods: [b2cl, meicrl]`",
+            ));
         }
         Ok(())
     }
@@ -270,7 +357,10 @@ fn expected_hint(message: &str) -> String {
 
 /// The offending source line with a caret under the column, rustc-style.
 fn snippet(text: &str, line: u64, column: u64, expected: &str) -> String {
-    let src = text.lines().nth(line.saturating_sub(1) as usize).unwrap_or("");
+    let src = text
+        .lines()
+        .nth(line.saturating_sub(1) as usize)
+        .unwrap_or("");
     let gutter = line.to_string().len();
     let pad = " ".repeat(gutter);
     let caret = format!("{}^", " ".repeat(column.saturating_sub(1) as usize));
@@ -307,13 +397,18 @@ mod tests {
         let t = "name: x\nseeds: [1]\nenvironments: [{gridworld: {setting: 2}}]\nmethods:\n  - b2cl\n  - {method: meicrl, label: meicrl-fast, lr: 0.01}\noverrides:\n  b2cl: {iterations: 3}\n";
         let s = parse(t).unwrap();
         let m = &s.file.methods.value[1].value;
-        assert_eq!((m.method.as_str(), m.label.as_deref(), m.params.lr), ("meicrl", Some("meicrl-fast"), Some(0.01)));
+        assert_eq!(
+            (m.method.as_str(), m.label.as_deref(), m.params.lr),
+            ("meicrl", Some("meicrl-fast"), Some(0.01))
+        );
         assert_eq!(s.file.overrides["b2cl"].value.iterations, Some(3));
     }
 
     #[test]
     fn unknown_key_names_file_line_and_expected_keys() {
-        let e = parse(&GOOD.replace("profile: quick", "profil: quick")).unwrap_err().to_string();
+        let e = parse(&GOOD.replace("profile: quick", "profil: quick"))
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("exp.yaml:3:1: unknown field `profil`"), "{e}");
         assert!(e.contains("expected one of"), "{e}");
     }
@@ -327,27 +422,47 @@ mod tests {
 
     #[test]
     fn unknown_environment_kind() {
-        let e = parse(&GOOD.replace("- gridworld: {setting: 1}", "- mujocoo: {setting: 1}")).unwrap_err().to_string();
-        assert!(e.contains("exp.yaml:5:") && e.contains("unknown variant `mujocoo`, expected `gridworld`"), "{e}");
+        let e = parse(&GOOD.replace("- gridworld: {setting: 1}", "- mujocoo: {setting: 1}"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("exp.yaml:5:")
+                && e.contains("unknown variant `mujocoo`, expected `gridworld`"),
+            "{e}"
+        );
     }
 
     #[test]
     fn empty_seed_list() {
-        let e = parse(&GOOD.replace("[123, 321, 456]", "[]")).unwrap_err().to_string();
-        assert!(e.starts_with("exp.yaml:2:") && e.contains("the seed list is empty"), "{e}");
+        let e = parse(&GOOD.replace("[123, 321, 456]", "[]"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("exp.yaml:2:") && e.contains("the seed list is empty"),
+            "{e}"
+        );
         assert!(e.contains("expected: a non-empty list of integers"), "{e}");
     }
 
     #[test]
     fn method_map_needs_a_method() {
-        let e = parse(&GOOD.replace("methods: [b2cl, meicrl]", "methods: [{lr: 0.1}]")).unwrap_err().to_string();
+        let e = parse(&GOOD.replace("methods: [b2cl, meicrl]", "methods: [{lr: 0.1}]"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("exp.yaml:14:") && e.contains("method"), "{e}");
     }
 
     #[test]
     fn merge_prefers_the_second_patch() {
-        let a = ParamsPatch { lr: Some(0.1), epochs: Some(3), ..Default::default() };
-        let b = ParamsPatch { lr: Some(0.2), ..Default::default() };
+        let a = ParamsPatch {
+            lr: Some(0.1),
+            epochs: Some(3),
+            ..Default::default()
+        };
+        let b = ParamsPatch {
+            lr: Some(0.2),
+            ..Default::default()
+        };
         let m = a.merged(&b);
         assert_eq!((m.lr, m.epochs), (Some(0.2), Some(3)));
         assert_eq!(b.keys(), vec!["lr".to_string()]);

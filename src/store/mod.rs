@@ -19,11 +19,17 @@ pub enum StoreError {
     #[error("{path} is not an SQLite database (expected a store made by mmicrl-bench, or a path where a new one can be created)")]
     NotSqlite { path: PathBuf },
     #[error("cannot create the store's folder {path}: {source}")]
-    Folder { path: PathBuf, source: std::io::Error },
+    Folder {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("store {path}: {source}")]
     Sql { path: PathBuf, source: sqlx::Error },
     #[error("store {path}: schema migration failed: {source}")]
-    Migrate { path: PathBuf, source: sqlx::migrate::MigrateError },
+    Migrate {
+        path: PathBuf,
+        source: sqlx::migrate::MigrateError,
+    },
     #[error("cannot start the store's runtime: {0}")]
     Runtime(std::io::Error),
     #[error("store {path}: {message}")]
@@ -72,7 +78,9 @@ fn hostname() -> String {
 
 /// UTC time as RFC 3339 (no dependency for one format).
 pub fn now_rfc3339() -> String {
-    let d = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    let d = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
     let secs = d.as_secs() as i64;
     let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
     // Howard Hinnant's civil_from_days.
@@ -85,7 +93,13 @@ pub fn now_rfc3339() -> String {
     let day = doy - (153 * mp + 2) / 5 + 1;
     let month = if mp < 10 { mp + 3 } else { mp - 9 };
     let year = yoe + era * 400 + (month <= 2) as i64;
-    format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}.{:03}Z", rem / 3600, rem / 60 % 60, rem % 60, d.subsec_millis())
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}.{:03}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60,
+        d.subsec_millis()
+    )
 }
 
 pub fn sha256_hex(b: &[u8]) -> String {
@@ -141,11 +155,20 @@ impl Store {
     /// Opens (creating if needed) the store at `path` and applies the migrations.
     pub fn open(path: &Path) -> Result<Store, StoreError> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| StoreError::Folder { path: dir.to_path_buf(), source })?;
+            std::fs::create_dir_all(dir).map_err(|source| StoreError::Folder {
+                path: dir.to_path_buf(),
+                source,
+            })?;
         }
-        let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(StoreError::Runtime)?;
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .map_err(StoreError::Runtime)?;
         let p = path.to_path_buf();
-        let sql = |source| StoreError::Sql { path: p.clone(), source };
+        let sql = |source| StoreError::Sql {
+            path: p.clone(),
+            source,
+        };
         let opts = SqliteConnectOptions::from_str("sqlite://")
             .map_err(sql)?
             .filename(path)
@@ -155,12 +178,20 @@ impl Store {
             .foreign_keys(true)
             .busy_timeout(std::time::Duration::from_secs(30));
         let pool = rt
-            .block_on(SqlitePoolOptions::new().max_connections(1).connect_with(opts))
+            .block_on(
+                SqlitePoolOptions::new()
+                    .max_connections(1)
+                    .connect_with(opts),
+            )
             .map_err(|e| classify(path, e))?;
-        rt.block_on(MIGRATOR.run(&pool)).map_err(|source| match source {
-            sqlx::migrate::MigrateError::Execute(e) => classify(path, e),
-            source => StoreError::Migrate { path: p.clone(), source },
-        })?;
+        rt.block_on(MIGRATOR.run(&pool))
+            .map_err(|source| match source {
+                sqlx::migrate::MigrateError::Execute(e) => classify(path, e),
+                source => StoreError::Migrate {
+                    path: p.clone(),
+                    source,
+                },
+            })?;
         Ok(Store { rt, pool, path: p })
     }
 
@@ -173,7 +204,12 @@ impl Store {
     }
 
     /// Records the experiment and its runs (new runs as `queued`; existing ones untouched).
-    pub fn register(&self, plan: &Plan, spec_path: &Path, spec_text: &str) -> Result<(), StoreError> {
+    pub fn register(
+        &self,
+        plan: &Plan,
+        spec_path: &Path,
+        spec_text: &str,
+    ) -> Result<(), StoreError> {
         let now = now_rfc3339();
         self.rt.block_on(async {
             let mut tx = self.pool.begin().await?;
@@ -215,13 +251,23 @@ impl Store {
     pub fn run_states(&self) -> Result<BTreeMap<String, RunState>, StoreError> {
         self.rt
             .block_on(async {
-                let rows = sqlx::query("SELECT run_id, status, git_commit, error, attempts, wall_seconds FROM runs").fetch_all(&self.pool).await?;
+                let rows = sqlx::query(
+                    "SELECT run_id, status, git_commit, error, attempts, wall_seconds FROM runs",
+                )
+                .fetch_all(&self.pool)
+                .await?;
                 Ok::<_, sqlx::Error>(
                     rows.into_iter()
                         .map(|r| {
                             (
                                 r.get::<String, _>(0),
-                                RunState { status: r.get(1), git_commit: r.get(2), error: r.get(3), attempts: r.get(4), wall_seconds: r.get(5) },
+                                RunState {
+                                    status: r.get(1),
+                                    git_commit: r.get(2),
+                                    error: r.get(3),
+                                    attempts: r.get(4),
+                                    wall_seconds: r.get(5),
+                                },
                             )
                         })
                         .collect(),
@@ -255,7 +301,13 @@ impl Store {
     }
 
     /// Marks a run failed or interrupted, with its error. Its old results stay removed.
-    pub fn mark_ended(&self, run_id: &str, status: &str, error: &str, wall_seconds: f64) -> Result<(), StoreError> {
+    pub fn mark_ended(
+        &self,
+        run_id: &str,
+        status: &str,
+        error: &str,
+        wall_seconds: f64,
+    ) -> Result<(), StoreError> {
         self.rt
             .block_on(
                 sqlx::query("UPDATE runs SET status = ?, error = ?, finished_at = ?, wall_seconds = ? WHERE run_id = ?")
@@ -272,7 +324,12 @@ impl Store {
 
     /// Writes a finished run in one transaction: metrics, evaluations, artifacts
     /// and the `done` status together, or nothing.
-    pub fn finish_run(&self, run_id: &str, out: &RunOutput, wall_seconds: f64) -> Result<(), StoreError> {
+    pub fn finish_run(
+        &self,
+        run_id: &str,
+        out: &RunOutput,
+        wall_seconds: f64,
+    ) -> Result<(), StoreError> {
         let now = now_rfc3339();
         self.rt
             .block_on(async {
@@ -332,7 +389,13 @@ impl Store {
     }
 
     /// Stores `bytes` content-addressed and points `key` at it (first writer wins).
-    pub fn put_keyed_artifact(&self, key: &str, kind: &str, bytes: &[u8], config_json: &str) -> Result<String, StoreError> {
+    pub fn put_keyed_artifact(
+        &self,
+        key: &str,
+        kind: &str,
+        bytes: &[u8],
+        config_json: &str,
+    ) -> Result<String, StoreError> {
         let hash = sha256_hex(bytes);
         let now = now_rfc3339();
         self.rt
@@ -431,7 +494,13 @@ impl Store {
     }
 }
 
-async fn insert_artifact(tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>, hash: &str, kind: &str, bytes: &[u8], now: &str) -> Result<(), sqlx::Error> {
+async fn insert_artifact(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    hash: &str,
+    kind: &str,
+    bytes: &[u8],
+    now: &str,
+) -> Result<(), sqlx::Error> {
     sqlx::query("INSERT OR IGNORE INTO artifacts (hash, kind, format, size, data, created_at) VALUES (?, ?, 'json', ?, ?, ?)")
         .bind(hash)
         .bind(kind)
@@ -447,10 +516,15 @@ async fn insert_artifact(tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>, hash: &st
 fn classify(path: &Path, e: sqlx::Error) -> StoreError {
     if let sqlx::Error::Database(db) = &e {
         if db.code().as_deref() == Some("26") || db.message().contains("file is not a database") {
-            return StoreError::NotSqlite { path: path.to_path_buf() };
+            return StoreError::NotSqlite {
+                path: path.to_path_buf(),
+            };
         }
     }
-    StoreError::Sql { path: path.to_path_buf(), source: e }
+    StoreError::Sql {
+        path: path.to_path_buf(),
+        source: e,
+    }
 }
 
 #[cfg(test)]
@@ -462,11 +536,15 @@ mod tests {
         let d = tempfile::tempdir().unwrap();
         let p = d.path().join("notes.db");
         std::fs::write(&p, "these are my notes, not a database\n".repeat(200)).unwrap();
-        let e = Store::open(&p).err().expect("opening a text file must fail");
+        let e = Store::open(&p)
+            .err()
+            .expect("opening a text file must fail");
         assert!(matches!(e, StoreError::NotSqlite { .. }), "{e}");
         assert!(e.to_string().contains("is not an SQLite database"), "{e}");
         // The user's file is untouched.
-        assert!(std::fs::read_to_string(&p).unwrap().starts_with("these are my notes"));
+        assert!(std::fs::read_to_string(&p)
+            .unwrap()
+            .starts_with("these are my notes"));
     }
 
     #[test]

@@ -1,0 +1,459 @@
+//! Drives the real `mmicrl-bench` binary end to end on tiny specs, each test in
+//! its own temporary store.
+
+use mmicrl_bench::store::Store;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_mmicrl-bench"));
+    c.env("MMICRL_LOG", "warn");
+    c
+}
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn write_spec(dir: &Path, body: &str) -> PathBuf {
+    let p = dir.join("spec.yaml");
+    std::fs::write(&p, body).unwrap();
+    p
+}
+
+#[test]
+fn plan_run_rerun_report() {
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("store.db");
+    let db_s = db.to_str().unwrap();
+    let spec = data("tiny.yaml");
+    let spec_s = spec.to_str().unwrap();
+
+    let o = run(&["--db", db_s, "plan", spec_s]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = text(&o);
+    assert_eq!(
+        out.lines()
+            .filter(|l| l.contains("gridworld-setting1") || l.contains("corridor"))
+            .count(),
+        8,
+        "{out}"
+    );
+    assert!(out.contains("8 runs: 0 done, 0 stale, 8 to run"), "{out}");
+
+    let o = run(&[
+        "--db",
+        db_s,
+        "plan",
+        spec_s,
+        "--json",
+        "--only",
+        "method=b2cl,env=corridor",
+    ]);
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["runs"].as_array().unwrap().len(), 2);
+    assert_eq!(j["runs"][0]["status"], "new");
+    assert_eq!(j["runs"][0]["config"]["method"]["params"]["iterations"], 3);
+
+    let o = run(&["--db", db_s, "run", spec_s, "--jobs", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("8 done now"), "{}", text(&o));
+
+    // Every run is done once, with its metrics and its final evaluation.
+    let store = Store::open(&db).unwrap();
+    let runs = store.experiment_runs("tiny").unwrap();
+    assert_eq!(runs.len(), 8);
+    assert!(runs.iter().all(|r| r.status == "done"));
+    let evals = store.final_evals("tiny").unwrap();
+    // setting1: 2 types, corridor: 2 types; 4 episodes each.
+    assert_eq!(evals.len(), 8 * 2);
+    assert!(evals.iter().all(|e| e.episodes == 4));
+    assert!(store
+        .run_artifact(&runs[0].run_id, "constraint_map")
+        .unwrap()
+        .is_some());
+    drop(store);
+
+    // A second run does no work and says so.
+    let t = std::time::Instant::now();
+    let o = run(&["--db", db_s, "run", spec_s]);
+    assert!(o.status.success());
+    assert!(
+        text(&o).contains("all 8 selected runs are done; nothing to do"),
+        "{}",
+        text(&o)
+    );
+    assert!(t.elapsed().as_secs_f64() < 10.0);
+
+    let o = run(&["--db", db_s, "plan", spec_s]);
+    assert!(text(&o).contains("8 runs: 8 done"), "{}", text(&o));
+
+    let out_dir = d.path().join("report");
+    let o = run(&[
+        "--db",
+        db_s,
+        "report",
+        spec_s,
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    for f in [
+        "table.md",
+        "table.tex",
+        "table.csv",
+        "README.md",
+        "maps/gridworld-setting1.png",
+        "maps/corridor.svg",
+    ] {
+        assert!(out_dir.join(f).exists(), "missing {f}");
+    }
+    let csv = std::fs::read_to_string(out_dir.join("table.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 2 * 2, "{csv}");
+}
+
+#[test]
+fn same_config_same_numbers_bit_for_bit() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = data("tiny.yaml");
+    let mut all = Vec::new();
+    for i in 0..2 {
+        let db = d.path().join(format!("s{i}.db"));
+        let o = run(&[
+            "--db",
+            db.to_str().unwrap(),
+            "run",
+            spec.to_str().unwrap(),
+            "--only",
+            "env=corridor,seed=1",
+            "--jobs",
+            if i == 0 { "1" } else { "2" },
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let s = Store::open(&db).unwrap();
+        let runs: Vec<_> = s
+            .experiment_runs("tiny")
+            .unwrap()
+            .into_iter()
+            .filter(|r| r.status == "done")
+            .collect();
+        assert_eq!(runs.len(), 2);
+        let mut m = Vec::new();
+        for r in &runs {
+            for (it, name, v) in s.run_metrics(&r.run_id).unwrap() {
+                m.push((r.run_id.clone(), it, name, v.to_bits()));
+            }
+        }
+        assert!(m.len() > 20);
+        all.push(m);
+    }
+    assert_eq!(all[0], all[1], "two runs of the same config differ");
+}
+
+#[test]
+fn a_different_seed_gives_different_numbers() {
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("s.db");
+    let spec = data("tiny.yaml");
+    let o = run(&[
+        "--db",
+        db.to_str().unwrap(),
+        "run",
+        spec.to_str().unwrap(),
+        "--only",
+        "env=gridworld-setting1,method=meicrl",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = Store::open(&db).unwrap();
+    let runs = s.experiment_runs("tiny").unwrap();
+    let done: Vec<_> = runs.iter().filter(|r| r.status == "done").collect();
+    assert_eq!(done.len(), 2);
+    assert_ne!(
+        s.run_metrics(&done[0].run_id).unwrap(),
+        s.run_metrics(&done[1].run_id).unwrap()
+    );
+}
+
+#[test]
+fn killed_midway_then_resumed_runs_each_once() {
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("k.db");
+    // Enough runs that a kill lands in the middle.
+    let spec = write_spec(d.path(), "name: kill\nseeds: [1, 2, 3, 4, 5, 6]\nexpert_rollouts: 10\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 2}\nmethods: [b2cl]\noverrides:\n  b2cl: {iterations: 4, epochs: 20}\n");
+    let mut child = bin()
+        .args([
+            "--db",
+            db.to_str().unwrap(),
+            "run",
+            spec.to_str().unwrap(),
+            "--jobs",
+            "1",
+        ])
+        .spawn()
+        .unwrap();
+    // Wait for at least one finished run, then kill hard (no chance to clean up).
+    let t0 = std::time::Instant::now();
+    loop {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        if let Ok(s) = Store::open(&db) {
+            if s.experiment_runs("kill")
+                .map(|r| r.iter().any(|r| r.status == "done"))
+                .unwrap_or(false)
+            {
+                break;
+            }
+        }
+        if let Some(st) = child.try_wait().unwrap() {
+            panic!("run ended before it could be killed: {st}");
+        }
+        assert!(t0.elapsed().as_secs() < 120, "no run finished in 2 minutes");
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let s = Store::open(&db).unwrap();
+    let before: Vec<_> = s.experiment_runs("kill").unwrap();
+    let done_before = before.iter().filter(|r| r.status == "done").count();
+    assert!(
+        done_before >= 1 && done_before < 6,
+        "kill did not land midway: {done_before} done"
+    );
+    drop(s);
+    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains(&format!("{} already done", done_before)),
+        "{}",
+        text(&o)
+    );
+    let s = Store::open(&db).unwrap();
+    let after = s.experiment_runs("kill").unwrap();
+    assert_eq!(after.len(), 6);
+    assert!(after.iter().all(|r| r.status == "done"));
+    // Each run's evaluation written exactly once: 2 types × 2 episodes.
+    for e in s.final_evals("kill").unwrap() {
+        assert_eq!(e.episodes, 2);
+    }
+    assert_eq!(s.final_evals("kill").unwrap().len(), 6 * 2);
+}
+
+#[test]
+fn a_failing_run_is_recorded_and_the_sweep_goes_on() {
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("f.db");
+    // A certain run-time failure: the expert dataset of setting 1 in the store is
+    // corrupt (empty), so that run fails; the setting-3 run must still finish.
+    let spec = write_spec(d.path(), "name: fail\nseeds: [1]\nexpert_rollouts: 10\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 1}\n  - gridworld: {setting: 3}\nmethods: [b2cl]\noverrides:\n  b2cl: {iterations: 2, epochs: 5}\n");
+    let (db_s, spec_s) = (db.to_str().unwrap(), spec.to_str().unwrap());
+    // Pre-seed a corrupt expert dataset for setting 1 under its real key.
+    let plan_json = run(&["--db", db_s, "plan", spec_s, "--json"]);
+    let j: serde_json::Value = serde_json::from_slice(&plan_json.stdout).unwrap();
+    let cfg: mmicrl_bench::plan::RunConfig =
+        serde_json::from_value(j["runs"][0]["config"].clone()).unwrap();
+    assert_eq!(cfg.env.label(), "gridworld-setting1");
+    let s = Store::open(&db).unwrap();
+    s.put_keyed_artifact(
+        &cfg.experts.key(),
+        "expert_dataset",
+        br#"{"env":"x","n_types":2,"trajectories":[],"labels":[],"quality":[]}"#,
+        "{}",
+    )
+    .unwrap();
+    drop(s);
+    let o = run(&["--db", db_s, "run", spec_s]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let out = text(&o);
+    assert!(
+        out.contains("1 done now") && out.contains("1 failed"),
+        "{out}"
+    );
+    let s = Store::open(&db).unwrap();
+    let runs = s.experiment_runs("fail").unwrap();
+    assert_eq!(
+        runs.iter().map(|r| r.status.as_str()).collect::<Vec<_>>(),
+        vec!["failed", "done"]
+    );
+    let st = s.run_states().unwrap();
+    assert!(
+        st[&runs[0].run_id]
+            .error
+            .as_deref()
+            .unwrap_or("")
+            .contains("expert rollouts"),
+        "{:?}",
+        st[&runs[0].run_id]
+    );
+}
+
+fn bad(spec_body: &str) -> String {
+    let d = tempfile::tempdir().unwrap();
+    let p = write_spec(d.path(), spec_body);
+    let o = run(&[
+        "--db",
+        d.path().join("x.db").to_str().unwrap(),
+        "plan",
+        p.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "bad input must exit 2: {}",
+        text(&o)
+    );
+    text(&o)
+}
+
+const OK: &str =
+    "name: t\nseeds: [1]\nenvironments:\n  - gridworld: {setting: 1}\nmethods: [b2cl]\n";
+
+#[test]
+fn bad_input_names_file_line_and_expected_form() {
+    let e = bad(&OK.replace("seeds: [1]", "seeds: [1]\ncolour: blue"));
+    assert!(
+        e.contains("spec.yaml:3:1: unknown field `colour`") && e.contains("expected one of"),
+        "{e}"
+    );
+    let e = bad(&OK.replace("seeds: [1]", "seeds: one"));
+    assert!(
+        e.contains("spec.yaml:2:") && e.contains("seeds: one"),
+        "{e}"
+    );
+    let e = bad(&OK.replace("gridworld: {setting: 1}", "mujoco: {setting: 1}"));
+    assert!(
+        e.contains("spec.yaml:4:") && e.contains("unknown variant `mujoco`, expected `gridworld`"),
+        "{e}"
+    );
+    let e = bad(&OK.replace("[b2cl]", "[b2cl, airl]"));
+    assert!(
+        e.contains("spec.yaml:5:")
+            && e.contains("unknown method `airl`")
+            && e.contains("expected: one of b2cl, meicrl"),
+        "{e}"
+    );
+    let e = bad(&OK.replace("seeds: [1]", "seeds: []"));
+    assert!(
+        e.contains("spec.yaml:2:") && e.contains("the seed list is empty"),
+        "{e}"
+    );
+    let e = bad(&OK.replace(
+        "{setting: 1}",
+        "{name: m, size: [3, 3], start: [0, 0], goal: [2, 2], unsafe: [[[1, 1]], [[5, 1]]]}",
+    ));
+    assert!(
+        e.contains("spec.yaml:4:")
+            && e.contains("unsafe cell of agent type 1 [5, 1] is off the 3×3 grid"),
+        "{e}"
+    );
+    let e = bad(&OK.replace("{setting: 1}", "{setting: 1, size: [3, 3]}"));
+    assert!(e.contains("either `setting` or a custom map"), "{e}");
+}
+
+#[test]
+fn a_store_that_is_not_sqlite_is_refused_and_left_alone() {
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("notes.txt");
+    std::fs::write(&db, "shopping list: eggs, milk\n".repeat(100)).unwrap();
+    let spec = write_spec(d.path(), OK);
+    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o).contains("notes.txt is not an SQLite database"),
+        "{}",
+        text(&o)
+    );
+    assert!(std::fs::read_to_string(&db)
+        .unwrap()
+        .starts_with("shopping list"));
+}
+
+#[test]
+fn missing_spec_file() {
+    let o = run(&["plan", "/nonexistent/spec.yaml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o).contains("cannot read spec file /nonexistent/spec.yaml"),
+        "{}",
+        text(&o)
+    );
+}
+
+#[test]
+fn report_table_snapshot() {
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("r.db");
+    let spec = data("tiny.yaml");
+    let o = run(&[
+        "--db",
+        db.to_str().unwrap(),
+        "run",
+        spec.to_str().unwrap(),
+        "--only",
+        "env=corridor",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = d.path().join("rep");
+    let o = run(&[
+        "--db",
+        db.to_str().unwrap(),
+        "report",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    insta::assert_snapshot!(
+        "tiny_corridor_table",
+        std::fs::read_to_string(out.join("table.md")).unwrap()
+    );
+}
+
+#[test]
+fn meicrl_learns_a_single_type_constraint_end_to_end() {
+    // One agent type behind a wall: the experts detour through column 3+. MEICRL must
+    // learn a constraint under which its policy never enters the wall and reaches the
+    // goal, with the expert's return, on every seed.
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("s.db");
+    let o = run(&[
+        "--db",
+        db.to_str().unwrap(),
+        "run",
+        data("single.yaml").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = Store::open(&db).unwrap();
+    let evals = s.final_evals("single").unwrap();
+    assert_eq!(evals.len(), 3);
+    for e in &evals {
+        assert_eq!(e.violation_rate, 0.0, "seed {} violates: {e:?}", e.seed);
+        assert_eq!(e.reach_rate, 1.0, "seed {} does not reach: {e:?}", e.seed);
+        assert!(
+            (e.feasible_reward - 0.8).abs() < 1e-9,
+            "seed {}: {e:?}",
+            e.seed
+        );
+    }
+    // The wall's cells are learned as unsafe (IoU of cost > 0.5 with the true wall).
+    let iou: Vec<f64> = s
+        .metrics("single", "recovery/iou/type0")
+        .unwrap()
+        .iter()
+        .filter(|m| m.iteration == 20)
+        .map(|m| m.value)
+        .collect();
+    assert_eq!(iou.len(), 3);
+    assert!(iou.iter().all(|&v| v > 0.0), "{iou:?}");
+}
