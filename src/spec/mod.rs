@@ -346,8 +346,8 @@ impl Spec {
 }
 
 fn expected_hint(message: &str) -> String {
-    if let Some(i) = message.find("expected") {
-        message[i..].to_string()
+    if let Some(i) = message.find("expected ") {
+        message[i + "expected ".len()..].to_string()
     } else if message.contains("invalid") {
         format!("a valid value ({message})")
     } else {
