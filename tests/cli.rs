@@ -457,3 +457,62 @@ fn meicrl_learns_a_single_type_constraint_end_to_end() {
     assert_eq!(iou.len(), 3);
     assert!(iou.iter().all(|&v| v > 0.0), "{iou:?}");
 }
+
+#[test]
+fn ctrl_c_keeps_finished_runs_and_marks_running_ones_interrupted() {
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("c.db");
+    let spec = write_spec(d.path(), "name: ctrlc\nseeds: [1, 2, 3, 4, 5, 6, 7, 8]\nexpert_rollouts: 10\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 2}\nmethods: [b2cl]\noverrides:\n  b2cl: {iterations: 30, epochs: 100}\n");
+    let mut child = bin()
+        .args([
+            "--db",
+            db.to_str().unwrap(),
+            "run",
+            spec.to_str().unwrap(),
+            "--jobs",
+            "1",
+        ])
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    loop {
+        std::thread::sleep(std::time::Duration::from_millis(30));
+        if let Ok(s) = Store::open(&db) {
+            if s.experiment_runs("ctrlc")
+                .map(|r| r.iter().any(|r| r.status == "done"))
+                .unwrap_or(false)
+            {
+                break;
+            }
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "run ended before the interrupt"
+        );
+        assert!(t0.elapsed().as_secs() < 120);
+    }
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let code = child.wait().unwrap().code();
+    let s = Store::open(&db).unwrap();
+    let runs = s.experiment_runs("ctrlc").unwrap();
+    let count = |st: &str| runs.iter().filter(|r| r.status == st).count();
+    assert_eq!(count("running"), 0, "no run may be left running");
+    assert!(count("done") >= 1);
+    if count("done") < 8 {
+        assert_eq!(code, Some(130), "an interrupted sweep exits 130");
+    }
+    drop(s);
+    // The next run picks up the rest.
+    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = Store::open(&db).unwrap();
+    assert!(s
+        .experiment_runs("ctrlc")
+        .unwrap()
+        .iter()
+        .all(|r| r.status == "done"));
+}
