@@ -283,15 +283,8 @@ pub fn execute(
                                     }
                                 };
                                 // A panic inside a method is that run's failure, not the sweep's.
-                                // Each run gets a one-thread pool of its own: dfdx's matmul would
-                                // otherwise fork into the sweep's pool (parallelism inside a run).
-                                let solo = rayon::ThreadPoolBuilder::new().num_threads(1).build();
-                                let body = || run_one(&r.config, d, &progress, cancel_ref);
                                 match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                                    match &solo {
-                                        Ok(p) => p.install(body),
-                                        Err(_) => body(),
-                                    }
+                                    run_one(&r.config, d, &progress, cancel_ref)
                                 })) {
                                     Ok(r) => r,
                                     Err(p) => Err(MethodError::Other(format!(

@@ -57,6 +57,15 @@ fn activate<T: Tape<f32, Cpu>>(z: Mat<T>, act: Activation) -> Mat<T> {
     }
 }
 
+/// dfdx's CPU matmul hands work to gemm, which forks into whatever rayon pool
+/// the caller runs in (here: the sweep's pool, whose waiting workers would then
+/// start other runs). Parallelism belongs across runs, so every matmul runs on
+/// its caller's thread: gemm threads only above this threshold of work.
+fn single_threaded_matmul() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| gemm_common::gemm::set_threading_threshold(usize::MAX));
+}
+
 impl Mlp {
     /// Deterministic init from `seed`: every weight and bias of a layer is drawn
     /// from U(-1/sqrt(fan_in), 1/sqrt(fan_in)) (PyTorch's default `Linear` init),
@@ -74,6 +83,7 @@ impl Mlp {
     /// Like [`Mlp::new`] but returns an error for an invalid spec.
     pub fn try_new(spec: &MlpSpec, seed: u64) -> Result<Mlp, NnError> {
         spec.validate()?;
+        single_threaded_matmul();
         let dev = Cpu::default();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let widths = spec.widths();
