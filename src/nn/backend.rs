@@ -1,5 +1,5 @@
-//! The dfdx-backed MLP. This is the only file that touches dfdx; tensors have
-//! runtime (`usize`) shapes because layer sizes come from a YAML spec.
+//! The dfdx-backed MLP. With `made.rs` (the CFDE), the only files that touch dfdx;
+//! tensors have runtime (`usize`) shapes because layer sizes come from a YAML spec.
 
 use dfdx::shapes::{Axes2, Axis, HasShape, Rank0};
 use dfdx::tensor::{Cpu, Gradients, Merge, NoneTape, Tape, Tensor, TensorFromVec, Trace};
@@ -61,7 +61,7 @@ fn activate<T: Tape<f32, Cpu>>(z: Mat<T>, act: Activation) -> Mat<T> {
 /// the caller runs in (here: the sweep's pool, whose waiting workers would then
 /// start other runs). Parallelism belongs across runs, so every matmul runs on
 /// its caller's thread: gemm threads only above this threshold of work.
-fn single_threaded_matmul() {
+pub(super) fn single_threaded_matmul() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| gemm_common::gemm::set_threading_threshold(usize::MAX));
 }

@@ -6,7 +6,7 @@ use rand::RngCore;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{Adam, AdamConfig, Mlp, MlpSpec};
+use super::{Adam, AdamConfig, Cfde, CfdeSpec, Mlp, MlpSpec};
 
 /// Mean wall-clock time per call, in microseconds.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -49,6 +49,53 @@ pub fn bench_mlp(spec: &MlpSpec, batch: usize, iters: usize) -> BenchResult {
     let t = Instant::now();
     for _ in 0..iters {
         std::hint::black_box(mlp.backward_step(&x, batch, &grad_out, &mut opt));
+    }
+    let train_step_us = t.elapsed().as_secs_f64() * 1e6 / iters as f64;
+
+    BenchResult {
+        forward_us,
+        train_step_us,
+    }
+}
+
+/// Times `iters` [`Cfde::log_prob`] calls and `iters` [`Cfde::train_step`]s
+/// (Adam included) on a random batch of `batch` rows with codes `r mod n_codes`,
+/// after a short warm-up. `iters == 0` is treated as 1.
+///
+/// # Panics
+/// If the spec is invalid.
+pub fn bench_cfde(spec: &CfdeSpec, batch: usize, iters: usize) -> BenchResult {
+    let iters = iters.max(1);
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let x: Vec<f32> = (0..batch * spec.dim)
+        .map(|_| (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32 * 4.0 - 2.0)
+        .collect();
+    let codes: Vec<usize> = (0..batch).map(|r| r % spec.n_codes.max(1)).collect();
+    let mut cfde = match Cfde::new(spec, 0) {
+        Ok(c) => c,
+        Err(e) => panic!("bench_cfde: {e}"),
+    };
+    // A small learning rate keeps the timed steps from drifting far from the init.
+    let mut opt = Adam::new(AdamConfig {
+        lr: 1e-4,
+        ..AdamConfig::default()
+    });
+
+    let warm = (iters / 10).clamp(1, 10);
+    for _ in 0..warm {
+        std::hint::black_box(cfde.log_prob(&x, &codes, batch));
+        std::hint::black_box(cfde.train_step(&x, &codes, batch, &mut opt));
+    }
+
+    let t = Instant::now();
+    for _ in 0..iters {
+        std::hint::black_box(cfde.log_prob(std::hint::black_box(&x), &codes, batch));
+    }
+    let forward_us = t.elapsed().as_secs_f64() * 1e6 / iters as f64;
+
+    let t = Instant::now();
+    for _ in 0..iters {
+        std::hint::black_box(cfde.train_step(&x, &codes, batch, &mut opt));
     }
     let train_step_us = t.elapsed().as_secs_f64() * 1e6 / iters as f64;
 

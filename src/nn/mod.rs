@@ -2,7 +2,8 @@
 //!
 //! The public API speaks only plain Rust (`&[f32]`, `Vec<f32>`): no dfdx type
 //! leaks out, so the framework can be swapped by touching only this folder.
-//! dfdx itself is confined to the private `backend` module.
+//! dfdx itself is confined to the private `backend` (MLP) and `made`
+//! (conditional MADE flow, [`Cfde`]) modules.
 //!
 //! Layout conventions (used by `forward`, `params`, checkpoints):
 //! * batches are row-major `n × width`;
@@ -22,12 +23,14 @@
 mod adam;
 mod backend;
 mod bench;
+mod made;
 #[cfg(test)]
 mod tests;
 
 pub use adam::{Adam, AdamConfig};
 pub use backend::Mlp;
-pub use bench::{bench_mlp, BenchResult};
+pub use bench::{bench_cfde, bench_mlp, BenchResult};
+pub use made::{Cfde, CfdeSpec};
 
 /// Element-wise activation applied after a linear layer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
