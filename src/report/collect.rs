@@ -1,10 +1,12 @@
 //! Collects a [`ReportInput`] from the store: the only place the report reads SQL results.
 
-use super::model::{CostGrid, Curve, CurvePlot, MapFigure, MapPanel, ReportInput, Stat, TableRow};
+use super::model::{
+    CostGrid, Curve, CurvePlot, MapFigure, MapPanel, ReportInput, RobustnessFigure, Stat, TableRow,
+};
 use crate::envs::EnvConfig;
 use crate::experts::ExpertDataset;
 use crate::plan::RunConfig;
-use crate::store::{Store, StoreError};
+use crate::store::{MetricRow, Store, StoreError, StoredRun};
 use std::collections::BTreeMap;
 
 #[derive(Debug, thiserror::Error)]
@@ -32,10 +34,84 @@ struct Trajectories {
     agents: Vec<Vec<Vec<(usize, usize)>>>,
 }
 
-fn first_seen<'a>(order: &mut Vec<String>, s: &'a str) {
+fn first_seen(order: &mut Vec<String>, s: &str) {
     if !order.iter().any(|x| x == s) {
         order.push(s.to_string());
     }
+}
+
+/// The identification accuracy of the multi-modal methods.
+const IDENT_METRIC: &str = "recovery/ident_accuracy";
+
+/// The method label of the unperturbed reference in the robustness figure.
+const ROBUSTNESS_REFERENCE: &str = "mmicrl";
+
+fn iou_metric(k: usize) -> String {
+    format!("recovery/iou/type{k}")
+}
+
+/// Per (env, method, metric name), one value per run: the metric at the last
+/// iteration that run logged it (its final iteration), in store order.
+fn final_values(rows: &[MetricRow]) -> BTreeMap<(String, String, String), Vec<f64>> {
+    let mut last: BTreeMap<(&str, &str), &MetricRow> = BTreeMap::new();
+    let mut order: Vec<(&str, &str)> = Vec::new();
+    for m in rows {
+        let key = (m.run_id.as_str(), m.name.as_str());
+        match last.get(&key) {
+            Some(prev) if prev.iteration > m.iteration => {}
+            Some(_) => {
+                last.insert(key, m);
+            }
+            None => {
+                order.push(key);
+                last.insert(key, m);
+            }
+        }
+    }
+    let mut out: BTreeMap<(String, String, String), Vec<f64>> = BTreeMap::new();
+    for key in order {
+        let m = last[&key];
+        out.entry((m.env.clone(), m.method.clone(), m.name.clone()))
+            .or_default()
+            .push(m.value);
+    }
+    out
+}
+
+/// A robustness-test run: its label says so, or its config mislabels demonstrations.
+fn is_mislabel_run(r: &StoredRun) -> bool {
+    if r.method.contains("mislabel") {
+        return true;
+    }
+    serde_json::from_str::<serde_json::Value>(&r.config_json)
+        .ok()
+        .and_then(|v| {
+            v.pointer("/method/params/multi/mislabel")
+                .and_then(serde_json::Value::as_f64)
+        })
+        .is_some_and(|f| f > 0.0)
+}
+
+/// The method labels of `env`'s robustness figure, in spec order: the plain
+/// reference first (when the experiment has it), then every mislabel variant.
+/// Empty when `env` has no mislabel variant.
+fn robustness_methods(runs: &[StoredRun], env: &str) -> Vec<String> {
+    let mut variants: Vec<String> = Vec::new();
+    for r in runs.iter().filter(|r| r.env == env && is_mislabel_run(r)) {
+        first_seen(&mut variants, &r.method);
+    }
+    if variants.is_empty() {
+        return variants;
+    }
+    let has_reference = runs
+        .iter()
+        .any(|r| r.env == env && r.method == ROBUSTNESS_REFERENCE);
+    let mut out = Vec::new();
+    if has_reference && !variants.iter().any(|v| v == ROBUSTNESS_REFERENCE) {
+        out.push(ROBUSTNESS_REFERENCE.to_string());
+    }
+    out.extend(variants);
+    out
 }
 
 pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectError> {
@@ -49,6 +125,17 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
         first_seen(&mut methods, &r.method);
     }
     let pos = |v: &[String], s: &str| v.iter().position(|x| x == s).unwrap_or(usize::MAX);
+
+    // Every eval/ and recovery/ metric row, for the table's recovery columns and the curves.
+    let mut metric_rows: Vec<MetricRow> = Vec::new();
+    for prefix in ["eval/", "recovery/"] {
+        metric_rows.extend(store.metrics(experiment, prefix)?);
+    }
+    let finals = final_values(&metric_rows);
+    let final_stat = |env: &str, method: &str, name: &str| {
+        let key = (env.to_string(), method.to_string(), name.to_string());
+        Stat::from_values(finals.get(&key).map_or(&[][..], Vec::as_slice))
+    };
 
     // The table: per-seed means from the store, then mean ± std over seeds.
     let mut cells: BTreeMap<(usize, usize, i64), [Vec<f64>; 3]> = BTreeMap::new();
@@ -69,11 +156,14 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
             feasible_reward: Stat::from_values(&v[0]),
             violation_rate: Stat::from_values(&v[1]),
             reach_rate: Stat::from_values(&v[2]),
+            constraint_iou: final_stat(&envs[e], &methods[m], &iou_metric(k as usize)),
+            identification: final_stat(&envs[e], &methods[m], IDENT_METRIC),
         })
         .collect();
 
     // Figure-2 maps: ground truth with experts, then each method's first done run.
     let mut maps = Vec::new();
+    let mut n_types_of: BTreeMap<&str, usize> = BTreeMap::new();
     for env in &envs {
         let Some(first) = runs.iter().find(|r| &r.env == env) else {
             continue;
@@ -84,6 +174,7 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
                 why: e.to_string(),
             })?;
         let EnvConfig::Gridworld(map) = &cfg.env;
+        n_types_of.insert(env.as_str(), map.n_types());
         let mut expert_paths = vec![Vec::new(); map.n_types()];
         if let Some(bytes) = store.keyed_artifact(&cfg.experts.key())? {
             let ds: ExpertDataset =
@@ -148,38 +239,146 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
 
     // Learning curves: every eval/ and recovery/ metric, mean ± std over seeds per iteration.
     let mut series: BTreeMap<(usize, String, usize), BTreeMap<i64, Vec<f64>>> = BTreeMap::new();
-    for prefix in ["eval/", "recovery/"] {
-        for m in store.metrics(experiment, prefix)? {
-            series
-                .entry((pos(&envs, &m.env), m.name.clone(), pos(&methods, &m.method)))
-                .or_default()
-                .entry(m.iteration)
-                .or_default()
-                .push(m.value);
-        }
+    for m in &metric_rows {
+        series
+            .entry((pos(&envs, &m.env), m.name.clone(), pos(&methods, &m.method)))
+            .or_default()
+            .entry(m.iteration)
+            .or_default()
+            .push(m.value);
     }
+    let curve_of = |m: usize, pts: &BTreeMap<i64, Vec<f64>>| Curve {
+        method: methods[m].clone(),
+        colour: m,
+        points: pts
+            .iter()
+            .map(|(&i, v)| (i as u32, Stat::from_values(v)))
+            .collect(),
+    };
     let mut curves: Vec<CurvePlot> = Vec::new();
-    for ((e, metric, m), pts) in series {
-        let curve = Curve {
-            method: methods[m].clone(),
-            points: pts
-                .into_iter()
-                .map(|(i, v)| (i as u32, Stat::from_values(&v)))
-                .collect(),
-        };
+    for ((e, metric, m), pts) in &series {
+        let curve = curve_of(*m, pts);
         match curves.last_mut() {
-            Some(p) if p.env == envs[e] && p.metric == metric => p.curves.push(curve),
+            Some(p) if p.env == envs[*e] && &p.metric == metric => p.curves.push(curve),
             _ => curves.push(CurvePlot {
-                env: envs[e].clone(),
-                metric,
+                env: envs[*e].clone(),
+                metric: metric.clone(),
                 curves: vec![curve],
             }),
         }
+    }
+
+    // Robustness (paper Figure 5): mislabel variants against the plain reference.
+    let mut robustness = Vec::new();
+    for (e, env) in envs.iter().enumerate() {
+        let labels = robustness_methods(&runs, env);
+        if labels.is_empty() {
+            continue;
+        }
+        let plot = |metric: String| CurvePlot {
+            env: env.clone(),
+            curves: labels
+                .iter()
+                .filter_map(|l| {
+                    let m = pos(&methods, l);
+                    series
+                        .get(&(e, metric.clone(), m))
+                        .map(|pts| curve_of(m, pts))
+                })
+                .collect(),
+            metric,
+        };
+        let n_types = n_types_of.get(env.as_str()).copied().unwrap_or(0);
+        robustness.push(RobustnessFigure {
+            env: env.clone(),
+            violation_rate: (0..n_types)
+                .map(|k| plot(format!("eval/violation_rate/type{k}")))
+                .collect(),
+            feasible_reward: (0..n_types)
+                .map(|k| plot(format!("eval/feasible_reward/type{k}")))
+                .collect(),
+            identification: plot(IDENT_METRIC.to_string()),
+        });
     }
     Ok(ReportInput {
         experiment: experiment.to_string(),
         table,
         maps,
         curves,
+        robustness,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn metric(run: &str, method: &str, it: i64, name: &str, value: f64) -> MetricRow {
+        MetricRow {
+            run_id: run.into(),
+            env: "g".into(),
+            method: method.into(),
+            seed: 0,
+            iteration: it,
+            name: name.into(),
+            value,
+        }
+    }
+
+    fn stored(run: &str, env: &str, method: &str, config_json: &str) -> StoredRun {
+        StoredRun {
+            run_id: run.into(),
+            env: env.into(),
+            method: method.into(),
+            seed: 1,
+            status: "done".into(),
+            position: 0,
+            config_json: config_json.into(),
+        }
+    }
+
+    #[test]
+    fn final_values_take_each_runs_last_iteration() {
+        let rows = vec![
+            metric("r1", "mmicrl", 0, IDENT_METRIC, 0.5),
+            metric("r1", "mmicrl", 19, IDENT_METRIC, 0.9),
+            metric("r1", "mmicrl", 3, IDENT_METRIC, 0.6),
+            metric("r2", "mmicrl", 19, IDENT_METRIC, 0.7),
+            metric("r1", "mmicrl", 19, "recovery/iou/type0", 0.25),
+            metric("r3", "b2cl", 19, "recovery/iou/type0", 0.5),
+        ];
+        let f = final_values(&rows);
+        let key = |m: &str, n: &str| ("g".to_string(), m.to_string(), n.to_string());
+        assert_eq!(f[&key("mmicrl", IDENT_METRIC)], vec![0.9, 0.7]);
+        assert_eq!(f[&key("mmicrl", "recovery/iou/type0")], vec![0.25]);
+        assert_eq!(f[&key("b2cl", "recovery/iou/type0")], vec![0.5]);
+        assert!(!f.contains_key(&key("b2cl", IDENT_METRIC)));
+        assert_eq!(f.len(), 3);
+    }
+
+    #[test]
+    fn robustness_variants_by_label_or_config() {
+        let cfg = |f: f64| format!(r#"{{"method":{{"params":{{"multi":{{"mislabel":{f}}}}}}}}}"#);
+        let runs = vec![
+            stored("a", "g1", "b2cl", "{}"),
+            stored("b", "g1", "mmicrl", &cfg(0.0)),
+            stored("c", "g1", "mmicrl-mislabel", &cfg(0.2)),
+            stored("d", "g2", "mmicrl", &cfg(0.0)),
+            stored("e", "g2", "noisy", &cfg(0.1)),
+            stored("f", "g3", "mmicrl", &cfg(0.0)),
+            stored("g", "g4", "mmicrl-mislabel", "not json"),
+        ];
+        assert!(
+            is_mislabel_run(&runs[2]) && is_mislabel_run(&runs[4]) && is_mislabel_run(&runs[6])
+        );
+        assert!(!is_mislabel_run(&runs[0]) && !is_mislabel_run(&runs[1]));
+        assert_eq!(
+            robustness_methods(&runs, "g1"),
+            ["mmicrl", "mmicrl-mislabel"]
+        );
+        assert_eq!(robustness_methods(&runs, "g2"), ["mmicrl", "noisy"]);
+        assert!(robustness_methods(&runs, "g3").is_empty());
+        // No plain reference in g4: the variant alone.
+        assert_eq!(robustness_methods(&runs, "g4"), ["mmicrl-mislabel"]);
+    }
 }

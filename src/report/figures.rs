@@ -10,7 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::model::{CurvePlot, MapFigure, MapPanel};
+use super::model::{Curve, CurvePlot, MapFigure, MapPanel, RobustnessFigure};
 use super::render::ReportError;
 
 const FONT: &str = "sans-serif";
@@ -549,16 +549,16 @@ pub fn map_figure(fig: &MapFigure, path: &Path) -> Result<(), ReportError> {
 const CURVE_W: i32 = 960;
 const CURVE_H: i32 = 560;
 
-struct CurvePlan<'a> {
+/// A plot's finite points and the axis ranges that fit them (with their std bands).
+struct CurveData<'a> {
     plot: &'a CurvePlot,
     /// Per curve: (iteration, mean, std) for the finite points.
     series: Vec<Vec<(i64, f64, f64)>>,
     x: (i64, i64),
     y: (f64, f64),
-    legend_w: i32,
 }
 
-impl<'a> CurvePlan<'a> {
+impl<'a> CurveData<'a> {
     fn new(plot: &'a CurvePlot) -> Self {
         let series: Vec<Vec<(i64, f64, f64)>> = plot
             .curves
@@ -596,39 +596,30 @@ impl<'a> CurvePlan<'a> {
             };
             (y0, y1) = (y0 - pad, y1 + pad);
         }
-        let lf = font(15.0);
-        let widest = plot
-            .curves
-            .iter()
-            .map(|c| text_width(&lf, &c.method))
-            .chain(std::iter::once(text_width(&bold_font(15.0), "method")))
-            .max()
-            .unwrap_or(0);
-        let legend_w = (widest + LEGEND_SWATCH + 40).clamp(140, 380);
-        CurvePlan {
+        CurveData {
             plot,
             series,
             x: (x0, x1),
             y: (y0, y1),
-            legend_w,
         }
     }
-}
 
-impl Figure for CurvePlan<'_> {
-    fn size(&self) -> (u32, u32) {
-        ((CURVE_W + self.legend_w) as u32, CURVE_H as u32)
-    }
-
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    /// Draws the chart (axes, bands, lines; no legend) filling `area`.
+    fn draw_chart<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        caption: &str,
+        caption_size: f64,
+    ) -> DrawResult
     where
         DB::ErrorType: 'static,
     {
-        root.fill(&WHITE)?;
-        let (chart_area, legend_area) = root.split_horizontally(CURVE_W);
-        let caption = format!("{}: {}", self.plot.env, self.plot.metric);
-        let mut chart = ChartBuilder::on(&chart_area)
-            .caption(&caption, fitting_font(&caption, 22.0, CURVE_W - 40, false))
+        let (w, h) = area.dim_in_pixel();
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                caption,
+                fitting_font(caption, caption_size, w as i32 - 40, false),
+            )
             .margin(14)
             .x_label_area_size(50)
             .y_label_area_size(80)
@@ -643,8 +634,8 @@ impl Figure for CurvePlan<'_> {
             .light_line_style(RGBColor(240, 240, 240))
             .bold_line_style(RGBColor(215, 215, 215))
             .draw()?;
-        for (i, pts) in self.series.iter().enumerate() {
-            let colour = method_colour(i);
+        for (c, pts) in self.plot.curves.iter().zip(&self.series) {
+            let colour = method_colour(c.colour);
             if pts.len() >= 2 {
                 let band: Vec<(i64, f64)> = pts
                     .iter()
@@ -668,36 +659,101 @@ impl Figure for CurvePlan<'_> {
             }
         }
         if self.series.iter().all(|s| s.is_empty()) {
-            let (w, h) = chart_area.dim_in_pixel();
-            chart_area.draw_text(
+            area.draw_text(
                 "no data",
                 &anchored(font(20.0), HPos::Center, VPos::Center),
                 (w as i32 / 2, h as i32 / 2),
             )?;
         }
-
-        // Legend outside the plot so it never hides a curve.
-        let top = 60;
-        legend_area.draw_text(
-            "method",
-            &anchored(bold_font(15.0), HPos::Left, VPos::Center),
-            (8, top),
-        )?;
-        let style = anchored(font(15.0), HPos::Left, VPos::Center);
-        for (i, c) in self.plot.curves.iter().enumerate() {
-            let colour = method_colour(i);
-            let cy = top + 28 * (i as i32 + 1);
-            legend_area.draw(&Rectangle::new(
-                [(8, cy - 8), (8 + LEGEND_SWATCH, cy + 8)],
-                colour.mix(0.18).filled(),
-            ))?;
-            legend_area.draw(&PathElement::new(
-                vec![(8, cy), (8 + LEGEND_SWATCH, cy)],
-                colour.stroke_width(2),
-            ))?;
-            legend_area.draw_text(&c.method, &style, (16 + LEGEND_SWATCH, cy))?;
-        }
         Ok(())
+    }
+}
+
+/// (label, colour index) of each curve, for a legend.
+fn legend_entries<'c>(curves: impl IntoIterator<Item = &'c Curve>) -> Vec<(String, usize)> {
+    curves
+        .into_iter()
+        .map(|c| (c.method.clone(), c.colour))
+        .collect()
+}
+
+/// Width of a method legend with these entries.
+fn legend_width(entries: &[(String, usize)]) -> i32 {
+    let lf = font(15.0);
+    let widest = entries
+        .iter()
+        .map(|(l, _)| text_width(&lf, l))
+        .chain(std::iter::once(text_width(&bold_font(15.0), "method")))
+        .max()
+        .unwrap_or(0);
+    (widest + LEGEND_SWATCH + 40).clamp(140, 380)
+}
+
+/// A "method" legend (band swatch and line per entry) starting at height `top`.
+fn draw_method_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(String, usize)],
+    top: i32,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    area.draw_text(
+        "method",
+        &anchored(bold_font(15.0), HPos::Left, VPos::Center),
+        (8, top),
+    )?;
+    let style = anchored(font(15.0), HPos::Left, VPos::Center);
+    for (i, (label, c)) in entries.iter().enumerate() {
+        let colour = method_colour(*c);
+        let cy = top + 28 * (i as i32 + 1);
+        area.draw(&Rectangle::new(
+            [(8, cy - 8), (8 + LEGEND_SWATCH, cy + 8)],
+            colour.mix(0.18).filled(),
+        ))?;
+        area.draw(&PathElement::new(
+            vec![(8, cy), (8 + LEGEND_SWATCH, cy)],
+            colour.stroke_width(2),
+        ))?;
+        area.draw_text(label, &style, (16 + LEGEND_SWATCH, cy))?;
+    }
+    Ok(())
+}
+
+struct CurvePlan<'a> {
+    data: CurveData<'a>,
+    legend: Vec<(String, usize)>,
+    legend_w: i32,
+}
+
+impl<'a> CurvePlan<'a> {
+    fn new(plot: &'a CurvePlot) -> Self {
+        let legend = legend_entries(&plot.curves);
+        let legend_w = legend_width(&legend);
+        CurvePlan {
+            data: CurveData::new(plot),
+            legend,
+            legend_w,
+        }
+    }
+}
+
+impl Figure for CurvePlan<'_> {
+    fn size(&self) -> (u32, u32) {
+        ((CURVE_W + self.legend_w) as u32, CURVE_H as u32)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let (chart_area, legend_area) = root.split_horizontally(CURVE_W);
+        let plot = self.data.plot;
+        let caption = format!("{}: {}", plot.env, plot.metric);
+        self.data.draw_chart(&chart_area, &caption, 22.0)?;
+        // Legend outside the plot so it never hides a curve.
+        draw_method_legend(&legend_area, &self.legend, 60)
     }
 }
 
@@ -708,10 +764,118 @@ pub fn curve_plot(plot: &CurvePlot, path: &Path) -> Result<(), ReportError> {
     write_figure(&CurvePlan::new(plot), path)
 }
 
+// ---------------------------------------------------------------------------
+// Robustness (paper Figure 5)
+// ---------------------------------------------------------------------------
+
+const PANEL_W: i32 = 600;
+const PANEL_H: i32 = 420;
+const ROBUSTNESS_HEADER_H: i32 = 46;
+
+/// A grid of curve panels: column k holds type k's violation rate (top) and feasible
+/// reward (bottom); the last column holds identification accuracy above the legend.
+struct RobustnessPlan<'a> {
+    fig: &'a RobustnessFigure,
+    /// Row-major (2 × cols) captions and data; the legend cell is `None`.
+    cells: Vec<Option<(String, CurveData<'a>)>>,
+    cols: i32,
+    legend: Vec<(String, usize)>,
+}
+
+impl<'a> RobustnessPlan<'a> {
+    fn new(fig: &'a RobustnessFigure) -> Result<Self, ReportError> {
+        let n_types = fig.violation_rate.len();
+        if fig.feasible_reward.len() != n_types {
+            return Err(ReportError::Invalid(format!(
+                "robustness figure '{}': {} violation-rate panels but {} feasible-reward panels",
+                fig.env,
+                n_types,
+                fig.feasible_reward.len()
+            )));
+        }
+        let panel = |caption: String, plot: &'a CurvePlot| Some((caption, CurveData::new(plot)));
+        let mut cells = Vec::with_capacity(2 * (n_types + 1));
+        for (k, p) in fig.violation_rate.iter().enumerate() {
+            cells.push(panel(format!("violation rate, agent type z{k}"), p));
+        }
+        cells.push(panel(
+            "identification accuracy".to_string(),
+            &fig.identification,
+        ));
+        for (k, p) in fig.feasible_reward.iter().enumerate() {
+            cells.push(panel(format!("feasible reward, agent type z{k}"), p));
+        }
+        cells.push(None);
+        // Every method of any panel, once, in spec (colour) order.
+        let mut legend: Vec<(String, usize)> = Vec::new();
+        let all_plots = fig
+            .violation_rate
+            .iter()
+            .chain(&fig.feasible_reward)
+            .chain(std::iter::once(&fig.identification));
+        for e in all_plots.flat_map(|p| legend_entries(&p.curves)) {
+            if !legend.contains(&e) {
+                legend.push(e);
+            }
+        }
+        legend.sort_by_key(|e| e.1);
+        Ok(RobustnessPlan {
+            fig,
+            cells,
+            cols: n_types as i32 + 1,
+            legend,
+        })
+    }
+
+    fn title(&self) -> String {
+        format!(
+            "{}: robustness to mislabelled demonstrations (mean ± std over seeds)",
+            self.fig.env
+        )
+    }
+}
+
+impl Figure for RobustnessPlan<'_> {
+    fn size(&self) -> (u32, u32) {
+        let w = (self.cols * PANEL_W).max(text_width(&bold_font(22.0), &self.title()) + 40);
+        (w as u32, (ROBUSTNESS_HEADER_H + 2 * PANEL_H) as u32)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let (w, _) = root.dim_in_pixel();
+        root.draw_text(
+            &self.title(),
+            &anchored(bold_font(22.0), HPos::Center, VPos::Top),
+            (w as i32 / 2, 12),
+        )?;
+        let (_, body) = root.split_vertically(ROBUSTNESS_HEADER_H);
+        let areas = body.split_evenly((2, self.cols as usize));
+        for (area, cell) in areas.iter().zip(&self.cells) {
+            match cell {
+                Some((caption, data)) => data.draw_chart(area, caption, 18.0)?,
+                None => draw_method_legend(area, &self.legend, 50)?,
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Paper Figure 5 style: violation rate and feasible reward per type and identification
+/// accuracy against iteration, a line per method; .png or .svg by extension.
+pub fn robustness_figure(fig: &RobustnessFigure, path: &Path) -> Result<(), ReportError> {
+    format_of(path)?;
+    ensure_fonts(path)?;
+    write_figure(&RobustnessPlan::new(fig)?, path)
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::report::model::{CostGrid, Curve, Stat};
+    use crate::report::model::{CostGrid, Stat};
 
     fn grid(rows: usize, cols: usize, unsafe_cells: &[(usize, usize)]) -> CostGrid {
         let mut cost = vec![0.0; rows * cols];
@@ -777,8 +941,9 @@ pub(crate) mod tests {
     }
 
     pub(crate) fn sample_curves(env: &str, metric: &str) -> CurvePlot {
-        let curve = |method: &str, f: fn(f64) -> f64| Curve {
+        let curve = |method: &str, colour: usize, f: fn(f64) -> f64| Curve {
             method: method.into(),
+            colour,
             points: (0..=20u32)
                 .map(|i| {
                     let x = i as f64 / 20.0;
@@ -797,10 +962,36 @@ pub(crate) mod tests {
             env: env.into(),
             metric: metric.into(),
             curves: vec![
-                curve("b2cl", |x| 0.2 + 0.4 * x),
-                curve("meicrl", |x| 0.1 + 0.6 * x * x),
-                curve("mmicrl", |x| 0.15 + 0.8 * x.sqrt()),
+                curve("b2cl", 0, |x| 0.2 + 0.4 * x),
+                curve("meicrl", 1, |x| 0.1 + 0.6 * x * x),
+                curve("mmicrl", 2, |x| 0.15 + 0.8 * x.sqrt()),
             ],
+        }
+    }
+
+    /// A two-type robustness figure: a mislabel variant against plain mmicrl.
+    pub(crate) fn sample_robustness(env: &str) -> RobustnessFigure {
+        let pick = |metric: &str| {
+            let mut p = sample_curves(env, metric);
+            p.curves.retain(|c| c.method == "mmicrl");
+            let mut variant = p.curves[0].clone();
+            variant.method = "mmicrl-mislabel".into();
+            variant.colour = 3;
+            for (_, s) in &mut variant.points {
+                s.mean *= 0.8;
+            }
+            p.curves.push(variant);
+            p
+        };
+        RobustnessFigure {
+            env: env.into(),
+            violation_rate: (0..2)
+                .map(|k| pick(&format!("eval/violation_rate/type{k}")))
+                .collect(),
+            feasible_reward: (0..2)
+                .map(|k| pick(&format!("eval/feasible_reward/type{k}")))
+                .collect(),
+            identification: pick("recovery/ident_accuracy"),
         }
     }
 
@@ -891,6 +1082,76 @@ pub(crate) mod tests {
         curve_plot(&plot, &dir.path().join("none.svg")).expect("no curves");
     }
 
+    #[test]
+    fn robustness_figure_writes_png_and_svg() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let fig = sample_robustness("gridworld-setting1");
+        let png = dir.path().join("robustness_gridworld-setting1.png");
+        robustness_figure(&fig, &png).expect("png");
+        let bytes = std::fs::read(&png).expect("read png");
+        let plan = RobustnessPlan::new(&fig).expect("plan");
+        // Two types: 3 columns (z0, z1, identification) × 2 rows.
+        assert_eq!(plan.cols, 3);
+        assert_eq!(png_size(&bytes), plan.size());
+        let svg = dir.path().join("robustness_gridworld-setting1.svg");
+        robustness_figure(&fig, &svg).expect("svg");
+        let text = std::fs::read_to_string(&svg).expect("read svg");
+        for label in [
+            "violation rate, agent type z1",
+            "feasible reward, agent type z0",
+            "identification accuracy",
+            "recovery/ident_accuracy",
+            "mmicrl-mislabel",
+            "mislabelled demonstrations",
+        ] {
+            assert!(text.contains(label), "missing {label}");
+        }
+        assert_eq!(
+            plan.legend,
+            [
+                ("mmicrl".to_string(), 2),
+                ("mmicrl-mislabel".to_string(), 3)
+            ]
+        );
+    }
+
+    #[test]
+    fn robustness_figure_without_reference_or_data() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let mut fig = sample_robustness("g");
+        for p in fig
+            .violation_rate
+            .iter_mut()
+            .chain(&mut fig.feasible_reward)
+            .chain(std::iter::once(&mut fig.identification))
+        {
+            p.curves.retain(|c| c.method != "mmicrl");
+        }
+        // A variant whose identification was never logged.
+        fig.identification.curves.clear();
+        robustness_figure(&fig, &dir.path().join("r.png")).expect("no reference");
+        assert!(
+            std::fs::metadata(dir.path().join("r.png"))
+                .expect("exists")
+                .len()
+                > 0
+        );
+        fig.feasible_reward.pop();
+        let err = robustness_figure(&fig, &dir.path().join("bad.svg")).unwrap_err();
+        assert!(matches!(err, ReportError::Invalid(_)), "{err}");
+    }
+
+    #[test]
+    fn curve_colours_follow_the_method_not_the_position() {
+        // An identification plot has no baseline curves: mmicrl keeps its colour.
+        let mut plot = sample_curves("g", "recovery/ident_accuracy");
+        plot.curves.retain(|c| c.method == "mmicrl");
+        let plan = CurvePlan::new(&plot);
+        assert_eq!(plan.legend, [("mmicrl".to_string(), 2)]);
+        let dir = tempfile::tempdir().expect("tempdir");
+        curve_plot(&plot, &dir.path().join("ident.png")).expect("png");
+    }
+
     /// Renders realistic previews (into MMICRL_PREVIEW_DIR when set, for eyeballing;
     /// a temporary folder otherwise).
     #[test]
@@ -907,6 +1168,9 @@ pub(crate) mod tests {
         let plot = sample_curves("gridworld-setting1", "eval/feasible_reward/type0");
         curve_plot(&plot, &dir.join("curve.png")).expect("curve png");
         curve_plot(&plot, &dir.join("curve.svg")).expect("curve svg");
+        let rob = sample_robustness("gridworld-setting1");
+        robustness_figure(&rob, &dir.join("robustness.png")).expect("robustness png");
+        robustness_figure(&rob, &dir.join("robustness.svg")).expect("robustness svg");
         // Three types on a wider grid, with a long title, to check offsets and the legend.
         let mut wide = sample_map("custom 3-type map with a rather long environment name");
         wide.cols = 12;

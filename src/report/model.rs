@@ -38,7 +38,7 @@ impl Stat {
 pub struct TableRow {
     /// Environment label, e.g. "gridworld-setting1" or a custom map's name.
     pub env: String,
-    /// Method label, e.g. "b2cl", "meicrl", "mmicrl+mislabel0.2".
+    /// Method label, e.g. "b2cl", "meicrl", "mmicrl-mislabel".
     pub method: String,
     /// True agent type (0-based).
     pub agent_type: usize,
@@ -48,6 +48,12 @@ pub struct TableRow {
     pub violation_rate: Stat,
     /// Fraction of evaluation episodes that reached the goal, in [0, 1].
     pub reach_rate: Stat,
+    /// Final-iteration `recovery/iou/type{k}`: IoU between the cells the learned
+    /// constraint of this type marks unsafe (cost > 0.5) and the true unsafe cells.
+    pub constraint_iou: Stat,
+    /// Final-iteration `recovery/ident_accuracy` of this (env, method), the same on
+    /// every type row; n = 0 for methods that do not identify types (the baselines).
+    pub identification: Stat,
 }
 
 /// A cell path through the grid, (row, col) per visited state, start first.
@@ -88,6 +94,9 @@ pub struct MapFigure {
 #[derive(Debug, Clone, Serialize)]
 pub struct Curve {
     pub method: String,
+    /// The method's position in the experiment (spec order), so that a method keeps
+    /// its colour in every plot, including those where other methods have no data.
+    pub colour: usize,
     /// (iteration, statistic over seeds) sorted by iteration.
     pub points: Vec<(u32, Stat)>,
 }
@@ -101,6 +110,19 @@ pub struct CurvePlot {
     pub curves: Vec<Curve>,
 }
 
+/// Paper Figure 5 for one environment: learning curves of the mislabelled-demonstration
+/// variants of MMICRL against the unperturbed `mmicrl` (when the experiment has it).
+#[derive(Debug, Clone, Serialize)]
+pub struct RobustnessFigure {
+    pub env: String,
+    /// `eval/violation_rate/type{k}` at index k, one per true type.
+    pub violation_rate: Vec<CurvePlot>,
+    /// `eval/feasible_reward/type{k}` at index k, one per true type.
+    pub feasible_reward: Vec<CurvePlot>,
+    /// `recovery/ident_accuracy`.
+    pub identification: CurvePlot,
+}
+
 /// Everything `report` renders for one experiment.
 #[derive(Debug, Clone, Serialize)]
 pub struct ReportInput {
@@ -109,4 +131,6 @@ pub struct ReportInput {
     pub table: Vec<TableRow>,
     pub maps: Vec<MapFigure>,
     pub curves: Vec<CurvePlot>,
+    /// One per environment with a mislabel (robustness) variant; empty otherwise.
+    pub robustness: Vec<RobustnessFigure>,
 }

@@ -87,8 +87,8 @@ fn md_text(s: &str) -> String {
     out
 }
 
-/// Writes table.{md,tex,csv}, maps/*.{png,svg}, curves/*.{png,svg} and README.md
-/// into `out_dir`; returns the written files, sorted.
+/// Writes table.{md,tex,csv}, maps/*.{png,svg}, curves/*.{png,svg},
+/// robustness_<env>.{png,svg} and README.md into `out_dir`; returns the written files, sorted.
 pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     create_dir(out_dir)?;
     let mut written = Vec::new();
@@ -102,8 +102,10 @@ pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, Repor
     let md_table = table::markdown(&input.table);
     put("table.md", &md_table)?;
     let caption = format!(
-        "{}: feasible cumulative reward, constraint-violation rate and goal-reaching rate \
-         per agent type (mean and standard deviation over seeds; best in bold).",
+        "{}: feasible cumulative reward, constraint-violation rate, goal-reaching rate and \
+         constraint IoU per agent type, and type-identification accuracy per method, at the \
+         final iteration (mean and standard deviation over seeds; best in bold; -- where a \
+         method does not identify types).",
         input.experiment
     );
     put("table.tex", &table::latex(&input.table, &caption))?;
@@ -162,6 +164,26 @@ pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, Repor
             figures_written.extend([png, svg]);
         }
     }
+    if !input.robustness.is_empty() {
+        readme.push_str(
+            "## Robustness to mislabelled demonstrations\n\n\
+             Violation rate and feasible reward per agent type and identification accuracy \
+             against iteration, for the mislabel variants and the unperturbed `mmicrl` \
+             (mean ± std over seeds).\n\n",
+        );
+        let mut stems = Stems::default();
+        for fig in &input.robustness {
+            let stem = stems.claim(&format!("robustness_{}", fig.env));
+            let (png, svg) = (format!("{stem}.png"), format!("{stem}.svg"));
+            figures::robustness_figure(fig, &out_dir.join(&png))?;
+            figures::robustness_figure(fig, &out_dir.join(&svg))?;
+            let env = md_text(&fig.env);
+            readme.push_str(&format!(
+                "### {env}\n\n![{env} robustness]({png})\n\n[SVG]({svg})\n\n"
+            ));
+            figures_written.extend([png, svg]);
+        }
+    }
     written.extend(figures_written.iter().map(|rel| out_dir.join(rel)));
     let readme_path = out_dir.join("README.md");
     write_file(&readme_path, &readme)?;
@@ -173,7 +195,7 @@ pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, Repor
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::report::figures::tests::{sample_curves, sample_map};
+    use crate::report::figures::tests::{sample_curves, sample_map, sample_robustness};
     use crate::report::table::tests::sample_rows;
 
     fn sample_input() -> ReportInput {
@@ -186,6 +208,7 @@ mod tests {
                 sample_curves("grid_s1", "eval/violation_rate/type0"),
                 sample_curves("grid&#2", "eval/feasible_reward/type0"),
             ],
+            robustness: vec![sample_robustness("grid_s1")],
         }
     }
 
@@ -229,6 +252,8 @@ mod tests {
             "curves/grid_s1__eval_violation_rate_type0.svg",
             "curves/grid__2__eval_feasible_reward_type0.png",
             "curves/grid__2__eval_feasible_reward_type0.svg",
+            "robustness_grid_s1.png",
+            "robustness_grid_s1.svg",
         ]
         .iter()
         .map(|s| s.to_string())
@@ -250,11 +275,19 @@ mod tests {
             );
         }
         assert!(readme.contains("![grid\\_s1 constraint maps](maps/grid_s1.png)"));
+        assert!(readme.contains("## Robustness to mislabelled demonstrations"));
+        assert!(readme.contains("![grid\\_s1 robustness](robustness_grid_s1.png)"));
         assert!(readme.contains(&table::markdown(&sample_input().table)));
         let md = std::fs::read_to_string(out.join("table.md")).expect("table.md");
         assert!(md.contains("**0.95 ± 0.01**"));
+        let header = md.lines().next().unwrap();
+        assert!(
+            header.contains(" Constraint IoU | Identification |"),
+            "{header}"
+        );
         let tex = std::fs::read_to_string(out.join("table.tex")).expect("table.tex");
         assert!(tex.contains("gridworld\\_demo"));
+        assert!(tex.contains("constraint IoU per agent type, and type-identification accuracy"));
     }
 
     #[test]
@@ -263,6 +296,7 @@ mod tests {
         let mut input = sample_input();
         input.maps.clear();
         input.curves.clear();
+        input.robustness.clear();
         let files = render(&input, dir.path()).expect("render");
         assert_eq!(files.len(), 4);
         assert!(!dir.path().join("maps").exists());

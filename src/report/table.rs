@@ -5,28 +5,36 @@ use std::collections::{BTreeSet, HashMap};
 use super::model::{Stat, TableRow};
 use super::render::ReportError;
 
-const HEADERS: [&str; 6] = [
+const HEADERS: [&str; 8] = [
     "Environment",
     "Method",
     "Agent type",
     "Feasible reward",
     "Violation rate",
     "Reaching rate",
+    "Constraint IoU",
+    "Identification",
 ];
 
-/// The three metric columns, in table order.
+/// The metric columns, in table order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Metric {
     FeasibleReward,
     ViolationRate,
     ReachRate,
+    ConstraintIou,
+    Identification,
 }
 
+const N_METRICS: usize = Metric::ALL.len();
+
 impl Metric {
-    const ALL: [Metric; 3] = [
+    const ALL: [Metric; 5] = [
         Metric::FeasibleReward,
         Metric::ViolationRate,
         Metric::ReachRate,
+        Metric::ConstraintIou,
+        Metric::Identification,
     ];
 
     fn stat(self, row: &TableRow) -> Stat {
@@ -34,6 +42,8 @@ impl Metric {
             Metric::FeasibleReward => row.feasible_reward,
             Metric::ViolationRate => row.violation_rate,
             Metric::ReachRate => row.reach_rate,
+            Metric::ConstraintIou => row.constraint_iou,
+            Metric::Identification => row.identification,
         }
     }
 
@@ -41,8 +51,37 @@ impl Metric {
         !matches!(self, Metric::ViolationRate)
     }
 
+    /// Shown as a percentage.
     fn is_rate(self) -> bool {
-        !matches!(self, Metric::FeasibleReward)
+        matches!(
+            self,
+            Metric::ViolationRate | Metric::ReachRate | Metric::Identification
+        )
+    }
+
+    /// Only some methods have it (type identification: the multi-modal ones). A
+    /// missing value reads "–" (not applicable) rather than "n/a", and a cell is only
+    /// bold when at least two methods of its group have a value to compare.
+    fn optional(self) -> bool {
+        matches!(self, Metric::Identification)
+    }
+
+    /// What a cell without a value reads in Markdown.
+    fn missing_md(self) -> &'static str {
+        if self.optional() {
+            "–"
+        } else {
+            "n/a"
+        }
+    }
+
+    /// What a cell without a value reads in LaTeX.
+    fn missing_tex(self) -> &'static str {
+        if self.optional() {
+            "--"
+        } else {
+            "n/a"
+        }
     }
 }
 
@@ -79,7 +118,7 @@ fn displayed_mean(metric: Metric, s: &Stat) -> Option<f64> {
 }
 
 /// `best[i][m]`: row i is (one of) the best for metric m within its (env, agent type).
-fn best_flags(rows: &[TableRow]) -> Vec<[bool; 3]> {
+fn best_flags(rows: &[TableRow]) -> Vec<[bool; N_METRICS]> {
     let mut groups: HashMap<(&str, usize), Vec<usize>> = HashMap::new();
     for (i, r) in rows.iter().enumerate() {
         groups
@@ -87,7 +126,7 @@ fn best_flags(rows: &[TableRow]) -> Vec<[bool; 3]> {
             .or_default()
             .push(i);
     }
-    let mut flags = vec![[false; 3]; rows.len()];
+    let mut flags = vec![[false; N_METRICS]; rows.len()];
     for idx in groups.values() {
         let methods: BTreeSet<&str> = idx.iter().map(|&i| rows[i].method.as_str()).collect();
         if methods.len() < 2 {
@@ -98,6 +137,9 @@ fn best_flags(rows: &[TableRow]) -> Vec<[bool; 3]> {
                 .iter()
                 .filter_map(|&i| displayed_mean(*metric, &metric.stat(&rows[i])).map(|v| (i, v)))
                 .collect();
+            if metric.optional() && vals.len() < 2 {
+                continue;
+            }
             let best = vals.iter().map(|&(_, v)| v).reduce(|a, b| {
                 if metric.higher_is_better() {
                     a.max(b)
@@ -127,7 +169,7 @@ fn md_escape(s: &str) -> String {
 
 fn md_cell(metric: Metric, s: &Stat, bold: bool) -> String {
     let Some((mean, std)) = cell_parts(metric, s) else {
-        return "n/a".to_string();
+        return metric.missing_md().to_string();
     };
     let pct = if metric.is_rate() { "%" } else { "" };
     let text = match std {
@@ -218,7 +260,7 @@ pub fn latex_escape(s: &str) -> String {
 
 fn tex_cell(metric: Metric, s: &Stat, bold: bool) -> String {
     let Some((mean, std)) = cell_parts(metric, s) else {
-        return "n/a".to_string();
+        return metric.missing_tex().to_string();
     };
     let pct = if metric.is_rate() { "\\%" } else { "" };
     let body = match std {
@@ -238,7 +280,7 @@ pub fn latex(rows: &[TableRow], caption: &str) -> String {
     let mut out = String::new();
     out.push_str("\\begin{table}[t]\n\\centering\n");
     out.push_str(&format!("\\caption{{{}}}\n", latex_escape(caption)));
-    out.push_str("\\begin{tabular}{lllrrr}\n\\toprule\n");
+    out.push_str("\\begin{tabular}{lllrrrrr}\n\\toprule\n");
     out.push_str(&format!("{} \\\\\n\\midrule\n", HEADERS.join(" & ")));
     for (i, (r, f)) in rows.iter().zip(&flags).enumerate() {
         if i > 0 && rows[i - 1].env != r.env {
@@ -271,15 +313,15 @@ pub fn csv(rows: &[TableRow]) -> Result<String, ReportError> {
         "violation_rate_std",
         "reach_rate_mean",
         "reach_rate_std",
+        "constraint_iou_mean",
+        "constraint_iou_std",
+        "identification_mean",
+        "identification_std",
         "n_seeds",
     ])?;
     for r in rows {
         // Rows aggregate the same seeds for all metrics; report the largest count.
-        let n = r
-            .feasible_reward
-            .n
-            .max(r.violation_rate.n)
-            .max(r.reach_rate.n);
+        let n = Metric::ALL.iter().map(|m| m.stat(r).n).max().unwrap_or(0);
         w.write_record([
             r.env.clone(),
             r.method.clone(),
@@ -290,6 +332,10 @@ pub fn csv(rows: &[TableRow]) -> Result<String, ReportError> {
             r.violation_rate.std.to_string(),
             r.reach_rate.mean.to_string(),
             r.reach_rate.std.to_string(),
+            r.constraint_iou.mean.to_string(),
+            r.constraint_iou.std.to_string(),
+            r.identification.mean.to_string(),
+            r.identification.std.to_string(),
             n.to_string(),
         ])?;
     }
@@ -315,13 +361,32 @@ pub(crate) mod tests {
             feasible_reward: fr,
             violation_rate: vr,
             reach_rate: rr,
+            constraint_iou: Stat::from_values(&[]),
+            identification: Stat::from_values(&[]),
         }
     }
 
-    /// 2 envs × 2 methods × 2 types with known values.
+    /// Sets the constraint IoU and identification accuracy of a row.
+    fn recovered(mut r: TableRow, iou: Stat, ident: Stat) -> TableRow {
+        r.constraint_iou = iou;
+        r.identification = ident;
+        r
+    }
+
+    /// 2 envs × 2 methods × 2 types with known values; b2cl has no identification.
     pub(crate) fn sample_rows() -> Vec<TableRow> {
         let na = Stat::from_values(&[]);
-        vec![
+        let ious = [
+            (st(0.40, 0.10), na),
+            (st(0.55, 0.05), na),
+            (st(0.90, 0.05), st(0.95, 0.05)),
+            (st(0.85, 0.10), st(0.95, 0.05)),
+            (st(0.30, 0.10), na),
+            (st(0.30, 0.10), na),
+            (st(0.30, 0.20), st(0.60, 0.10)),
+            (na, st(0.60, 0.10)),
+        ];
+        let rows = vec![
             row(
                 "grid_s1",
                 "b2cl",
@@ -372,7 +437,11 @@ pub(crate) mod tests {
                 st(0.5, 0.1),
             ),
             row("grid&#2", "mmicrl", 1, na, na, na),
-        ]
+        ];
+        rows.into_iter()
+            .zip(ious)
+            .map(|(r, (iou, ident))| recovered(r, iou, ident))
+            .collect()
     }
 
     #[test]
@@ -411,6 +480,7 @@ pub(crate) mod tests {
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(lines.len(), 2 + 8);
         assert!(lines[0].starts_with("| Environment | Method | Agent type |"));
+        assert!(lines[0].contains(" Constraint IoU | Identification |"));
         // grid_s1 z0: mmicrl has the higher reward and lower violation; reaching rate ties.
         assert!(lines[2].contains(" 0.85 ± 0.10 |") && lines[2].contains(" 50% ± 25% |"));
         assert!(lines[2].contains("**67% ± 24%**"));
@@ -437,13 +507,13 @@ pub(crate) mod tests {
             tex.contains("\\toprule") && tex.contains("\\midrule") && tex.contains("\\bottomrule")
         );
         assert!(tex.contains(
-            "grid\\_s1 & b2cl & $z_{0}$ & $0.85 \\pm 0.10$ & $50\\% \\pm 25\\%$ & $\\mathbf{67\\% \\pm 24\\%}$ \\\\"
+            "grid\\_s1 & b2cl & $z_{0}$ & $0.85 \\pm 0.10$ & $50\\% \\pm 25\\%$ & $\\mathbf{67\\% \\pm 24\\%}$ & $0.40 \\pm 0.10$ & -- \\\\"
         ));
         assert!(tex.contains("grid\\&\\#2 & mmicrl & $z_{0}$ & $\\mathbf{-1.20 \\pm 0.50}$"));
         // An unescaped & in a name would add a column.
         for line in tex.lines().filter(|l| l.ends_with("\\\\")) {
             let amps = line.matches('&').count() - line.matches("\\&").count();
-            assert_eq!(amps, 5, "{line}");
+            assert_eq!(amps, 7, "{line}");
         }
         // Two envs → one extra \midrule between them.
         assert_eq!(tex.matches("\\midrule").count(), 2);
@@ -461,13 +531,68 @@ pub(crate) mod tests {
         let mut lines = text.lines();
         assert_eq!(
             lines.next(),
-            Some("env,method,agent_type,feasible_reward_mean,feasible_reward_std,violation_rate_mean,violation_rate_std,reach_rate_mean,reach_rate_std,n_seeds")
+            Some("env,method,agent_type,feasible_reward_mean,feasible_reward_std,violation_rate_mean,violation_rate_std,reach_rate_mean,reach_rate_std,constraint_iou_mean,constraint_iou_std,identification_mean,identification_std,n_seeds")
         );
         assert_eq!(
             lines.next(),
-            Some("grid_s1,b2cl,0,0.3333333333333333,0.1,0.5,0.25,0.67,0.24,5")
+            Some("grid_s1,b2cl,0,0.3333333333333333,0.1,0.5,0.25,0.67,0.24,0.4,0.1,NaN,NaN,5")
         );
         assert_eq!(text.lines().count(), 9);
-        assert!(text.ends_with("grid&#2,mmicrl,1,NaN,NaN,NaN,NaN,NaN,NaN,0\n"));
+        assert!(text.ends_with("grid&#2,mmicrl,1,NaN,NaN,NaN,NaN,NaN,NaN,NaN,NaN,0.6,0.1,5\n"));
+    }
+
+    #[test]
+    fn iou_and_identification_columns() {
+        let na = Stat::from_values(&[]);
+        let base = |m: &str| row("g", m, 1, st(0.5, 0.1), st(0.2, 0.1), st(1.0, 0.0));
+        let rows = vec![
+            recovered(base("b2cl"), st(0.421, 0.05), na),
+            recovered(base("mmicrl"), st(0.9, 0.1), st(0.88, 0.13)),
+            recovered(base("mmicrl-ld"), st(0.9, 0.0), st(0.6, 0.2)),
+        ];
+        let md = markdown(&rows);
+        let lines: Vec<&str> = md.lines().collect();
+        assert_eq!(
+            lines[0],
+            "| Environment | Method    | Agent type | Feasible reward | Violation rate | Reaching rate |  Constraint IoU | Identification |"
+        );
+        assert_eq!(
+            lines[1],
+            "| ----------- | --------- | ---------- | --------------: | -------------: | ------------: | --------------: | -------------: |"
+        );
+        // A baseline has no identification: "–", never bold.
+        assert_eq!(
+            lines[2],
+            "| g           | b2cl      | z1         | **0.50 ± 0.10** |  **20% ± 10%** | **100% ± 0%** |     0.42 ± 0.05 |              – |"
+        );
+        // IoU ties between the two multi-modal methods; the higher identification is bold.
+        assert_eq!(
+            lines[3],
+            "| g           | mmicrl    | z1         | **0.50 ± 0.10** |  **20% ± 10%** | **100% ± 0%** | **0.90 ± 0.10** |  **88% ± 13%** |"
+        );
+        assert!(
+            lines[4].ends_with("| **0.90 ± 0.00** |      60% ± 20% |"),
+            "{}",
+            lines[4]
+        );
+
+        // Identification is not bold when a single method of the group has it.
+        let md = markdown(&rows[..2]);
+        assert!(md
+            .lines()
+            .nth(3)
+            .unwrap()
+            .ends_with("| **0.90 ± 0.10** |      88% ± 13% |"));
+
+        let tex = latex(&rows, "c");
+        assert!(tex.contains("\\begin{tabular}{lllrrrrr}"));
+        assert!(tex.contains("Constraint IoU & Identification \\\\"));
+        assert!(tex.contains("& $0.42 \\pm 0.05$ & -- \\\\"));
+        assert!(tex.contains("& $\\mathbf{0.90 \\pm 0.10}$ & $\\mathbf{88\\% \\pm 13\\%}$ \\\\"));
+        let csv = csv(&rows).expect("csv");
+        assert!(
+            csv.contains("\ng,b2cl,1,0.5,0.1,0.2,0.1,1,0,0.421,0.05,NaN,NaN,5\n"),
+            "{csv}"
+        );
     }
 }
