@@ -1,5 +1,6 @@
-# The paper's Gridworld experiment (section 5.1, Figure 2, Appendix C.1):
-# the single-constraint baselines on the four constraint settings, 3 seeds.
+# The paper's Gridworld experiment (section 5.1, Figure 2, Appendix C.1, and the
+# Gridworld part of the robustness test of section 5.3 / Figure 5): the six
+# methods on the four constraint settings, 3 seeds.
 name: gridworld
 seeds: [123, 321, 456]
 profile: quick
@@ -10,4 +11,11 @@ environments:
   - gridworld: {setting: 2}
   - gridworld: {setting: 3}
   - gridworld: {setting: 4}  # three agent types
-methods: [b2cl, meicrl]
+methods:
+  - mmicrl
+  - mmicrl-ld
+  - infogail-icrl
+  - meicrl
+  - b2cl
+  # Robustness test: 20% of the expert trajectories mislabelled in round 1.
+  - {method: mmicrl, label: mmicrl-mislabel, mislabel: 0.2}

@@ -1,6 +1,7 @@
 //! mmicrl-bench: a reproducible runner for Multi-Modal Inverse Constrained RL.
 //! See ARCHITECTURE.md for a walk through the modules.
 
+pub mod bench;
 pub mod envs;
 pub mod eval;
 pub mod exec;

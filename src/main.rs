@@ -3,6 +3,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
+use mmicrl_bench::bench;
 use mmicrl_bench::exec::{self, ExecOptions};
 use mmicrl_bench::plan::{self, filter::Filter};
 use mmicrl_bench::report;
@@ -50,6 +51,21 @@ enum Cmd {
         /// Rerun runs that were finished under another code version.
         #[arg(long)]
         rerun_stale: bool,
+    },
+    /// Micro-benchmarks of the networks (φ, classifier, CFDE) and one timed run per method.
+    Bench {
+        /// Iterations per micro-benchmark.
+        #[arg(long, default_value_t = 300)]
+        iters: usize,
+        /// Skip the whole-run timings.
+        #[arg(long)]
+        micro_only: bool,
+        /// Time whole runs of this spec instead of the built-in one (setting 1, every method).
+        #[arg(long)]
+        spec: Option<PathBuf>,
+        /// Machine-readable JSON.
+        #[arg(long)]
+        json: bool,
     },
     /// Render tables and figures of a spec's experiment from the store.
     Report {
@@ -197,6 +213,37 @@ fn real_main() -> Result<i32> {
                 return Ok(130);
             }
             Ok(if sum.failed.is_empty() { 0 } else { 1 })
+        }
+        Cmd::Bench {
+            iters,
+            micro_only,
+            spec,
+            json,
+        } => {
+            let micro = bench::micro(iters);
+            let runs = if micro_only {
+                Vec::new()
+            } else {
+                let (path, text) = match &spec {
+                    Some(p) => (
+                        p.clone(),
+                        std::fs::read_to_string(p)
+                            .with_context(|| format!("reading {}", p.display()))?,
+                    ),
+                    None => (
+                        PathBuf::from("<built-in bench spec>"),
+                        bench::RUNS_SPEC.to_string(),
+                    ),
+                };
+                bench::runs(&path, &text).map_err(anyhow::Error::msg)?
+            };
+            let r = bench::BenchReport { micro, runs };
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                print!("{}", bench::render(&r));
+            }
+            Ok(0)
         }
         Cmd::Report { spec, out } => {
             let (_, plan) = load(&spec)?;

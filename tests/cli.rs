@@ -340,7 +340,7 @@ fn bad_input_names_file_line_and_expected_form() {
     assert!(
         e.contains("spec.yaml:5:")
             && e.contains("unknown method `airl`")
-            && e.contains("expected: one of b2cl, meicrl"),
+            && e.contains("expected: one of mmicrl, mmicrl-ld, infogail-icrl, meicrl, b2cl"),
         "{e}"
     );
     let e = bad(&OK.replace("seeds: [1]", "seeds: []"));
@@ -456,6 +456,48 @@ fn meicrl_learns_a_single_type_constraint_end_to_end() {
         .collect();
     assert_eq!(iou.len(), 3);
     assert!(iou.iter().all(|&v| v > 0.0), "{iou:?}");
+}
+
+#[test]
+fn mmicrl_identifies_both_agent_types_and_mislabels_exactly_a_fifth() {
+    // Setting 1: two types whose experts take different routes. MMICRL's flow
+    // density must split the unlabeled mixture by type (accuracy 1 after
+    // matching codes to types) in every iteration. The robustness variant
+    // starts from the true labels with exactly 20% (4 of 20) flipped.
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("m.db");
+    let spec = write_spec(
+        d.path(),
+        "name: ident\nseeds: [123, 321]\nexpert_rollouts: 20\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 1}\nmethods:\n  - {method: mmicrl, iterations: 3, density_epochs: 60}\n  - {method: mmicrl, label: mislabel, iterations: 1, density_epochs: 10, mislabel: 0.2}\n",
+    );
+    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = Store::open(&db).unwrap();
+    let acc = s.metrics("ident", "recovery/ident_accuracy").unwrap();
+    let clean: Vec<f64> = acc
+        .iter()
+        .filter(|m| m.method == "mmicrl")
+        .map(|m| m.value)
+        .collect();
+    assert_eq!(clean.len(), 6, "{acc:?}");
+    assert!(clean.iter().all(|&v| v == 1.0), "{clean:?}");
+    let flipped: Vec<f64> = acc
+        .iter()
+        .filter(|m| m.method == "mislabel")
+        .map(|m| m.value)
+        .collect();
+    assert_eq!(flipped, vec![0.8, 0.8], "{acc:?}");
+}
+
+#[test]
+fn bench_prints_network_timings() {
+    let o = run(&["bench", "--micro-only", "--iters", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    for name in ["phi", "classifier", "cfde-3-block"] {
+        assert!(out.contains(name), "{out}");
+    }
+    assert!(out.contains("× mlp-made-sized"), "{out}");
 }
 
 #[test]

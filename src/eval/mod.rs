@@ -167,6 +167,52 @@ pub fn summarize(episodes: &[Episode], n_types: usize) -> Vec<Summary> {
         .collect()
 }
 
+/// All permutations of `0..n` (n is the number of agent types: 1-3 here, at most 8).
+pub fn permutations(n: usize) -> Vec<Vec<usize>> {
+    fn go(prefix: &mut Vec<usize>, n: usize, out: &mut Vec<Vec<usize>>) {
+        if prefix.len() == n {
+            out.push(prefix.clone());
+            return;
+        }
+        for i in 0..n {
+            if !prefix.contains(&i) {
+                prefix.push(i);
+                go(prefix, n, out);
+                prefix.pop();
+            }
+        }
+    }
+    let mut out = Vec::new();
+    go(&mut Vec::with_capacity(n), n, &mut out);
+    out
+}
+
+/// The one-to-one matching of learned codes to true types that agrees with the
+/// most items (`codes[i]` learned, `labels[i]` true; `n_codes == n_types`).
+/// Returns (agent for each type, fraction of items whose code is matched to
+/// their type). Ties go to the first permutation in lexicographic order.
+pub fn best_matching(codes: &[usize], labels: &[usize], n_types: usize) -> (Vec<usize>, f64) {
+    let mut counts = vec![vec![0usize; n_types]; n_types];
+    for (&c, &l) in codes.iter().zip(labels) {
+        counts[c][l] += 1;
+    }
+    let mut best: Option<(usize, Vec<usize>)> = None;
+    // perm[k] = the code acting for type k.
+    for perm in permutations(n_types) {
+        let agree: usize = perm.iter().enumerate().map(|(k, &c)| counts[c][k]).sum();
+        if best.as_ref().is_none_or(|(b, _)| agree > *b) {
+            best = Some((agree, perm));
+        }
+    }
+    let (agree, perm) = best.unwrap_or((0, vec![]));
+    let acc = if codes.is_empty() {
+        0.0
+    } else {
+        agree as f64 / codes.len() as f64
+    };
+    (perm, acc)
+}
+
 /// Intersection over union of two cell masks (1 when both are empty).
 pub fn iou(a: &[bool], b: &[bool]) -> f64 {
     let inter = a.iter().zip(b).filter(|(&x, &y)| x && y).count();
@@ -181,6 +227,23 @@ pub fn iou(a: &[bool], b: &[bool]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn best_matching_undoes_a_label_permutation() {
+        assert_eq!(permutations(3).len(), 6);
+        // Codes are the labels shifted by one: a perfect matching exists.
+        let labels = [0, 0, 1, 1, 2, 2];
+        let codes = [1, 1, 2, 2, 0, 0];
+        let (perm, acc) = best_matching(&codes, &labels, 3);
+        assert_eq!(perm, vec![1, 2, 0]);
+        assert_eq!(acc, 1.0);
+        // One error in four.
+        let (perm, acc) = best_matching(&[1, 1, 0, 1], &[0, 0, 1, 1], 2);
+        assert_eq!(perm, vec![1, 0]);
+        assert_eq!(acc, 0.75);
+        // Everything in one code: at best half right.
+        assert_eq!(best_matching(&[0, 0, 0, 0], &[0, 1, 0, 1], 2).1, 0.5);
+    }
 
     #[test]
     fn feasible_reward_stops_strictly_before_the_first_violation() {

@@ -3,7 +3,7 @@
 //! plain binary cross-entropy, expert steps labelled safe (1), nominal steps
 //! unsafe (0) (the reference's `ConstraintNet` with `train_gail_lambda: True`).
 
-use super::params::{ConstraintParams, MethodParams, SolverParams};
+use super::params::{ConstraintParams, CostForm, MethodParams, SolverParams};
 use super::single::{mean, run_single, ConstraintLoss, StepBatch, EPS};
 use super::{Method, MethodError, Metric, RunContext, RunOutput};
 use crate::envs::EnvConfig;
@@ -28,6 +28,8 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
             nu_init: 0.1,
             nu_lr: 0.1,
             budget: 0.0,
+            expert_budget: false,
+            cost: CostForm::Soft,
             lagrange_steps: 20,
         },
         constraint: ConstraintParams {
@@ -38,6 +40,7 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
             reg: 0.1,
         },
         importance: None,
+        multi: None,
     }
 }
 
@@ -49,6 +52,7 @@ pub const COMMON_KEYS: &[&str] = &[
     "nu_init",
     "nu_lr",
     "budget",
+    "cost",
     "lagrange_steps",
     "hidden",
     "lr",
@@ -56,6 +60,9 @@ pub const COMMON_KEYS: &[&str] = &[
     "epochs",
     "reg",
 ];
+
+/// Keys every multi-modal method takes on top of [`COMMON_KEYS`].
+pub const MULTI_KEYS: &[&str] = &["constraint_loss", "expert_budget"];
 
 /// Mean BCE(φ_E, 1) + mean BCE(φ_N, 0) + reg·(mean(1−φ_E) + mean(1−φ_N)), with dL/dφ.
 pub struct Bce;

@@ -138,6 +138,7 @@ impl Method for Meicrl {
             "nu_init",
             "nu_lr",
             "budget",
+            "cost",
             "lagrange_steps",
             "hidden",
             "lr",

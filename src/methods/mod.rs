@@ -1,8 +1,13 @@
 //! Constraint-inference methods. Each is one file behind [`Method`] plus one
-//! line in [`registry`]; the shared single-constraint loop is `single.rs`.
+//! line in [`registry`]; the shared loops are `single.rs` (one constraint for
+//! the mixture) and `multi.rs` (identification + one constraint per type).
 
 pub mod b2cl;
+pub mod infogail_icrl;
 pub mod meicrl;
+pub mod mmicrl;
+pub mod mmicrl_ld;
+pub mod multi;
 pub mod params;
 pub mod single;
 
@@ -95,7 +100,13 @@ pub trait Method: Sync {
 
 /// Every method, by name.
 pub fn registry() -> &'static [&'static dyn Method] {
-    &[&b2cl::B2cl, &meicrl::Meicrl]
+    &[
+        &mmicrl::Mmicrl,
+        &mmicrl_ld::MmicrlLd,
+        &infogail_icrl::InfogailIcrl,
+        &meicrl::Meicrl,
+        &b2cl::B2cl,
+    ]
 }
 
 pub fn lookup(name: &str) -> Option<&'static dyn Method> {

@@ -3,6 +3,29 @@
 use crate::spec::ParamsPatch;
 use serde::{Deserialize, Serialize};
 
+/// How the forward solver turns φ into a per-step cost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CostForm {
+    /// c = 1 − φ (the reference's Gridworld cost).
+    #[default]
+    Soft,
+    /// c = −log φ (the reference's MuJoCo cost; paper eq. 8's log φ).
+    Log,
+    /// c = 1[φ < 0.5]: the learned map as a set of unsafe cells.
+    Hard,
+}
+
+impl CostForm {
+    pub fn cost(self, phi: f64) -> f64 {
+        match self {
+            CostForm::Soft => 1.0 - phi,
+            CostForm::Log => -(phi.max(1e-8)).ln(),
+            CostForm::Hard => (phi < 0.5) as u8 as f64,
+        }
+    }
+}
+
 /// The forward solver (exact soft policy iteration with a Lagrange multiplier).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -12,6 +35,12 @@ pub struct SolverParams {
     pub nu_init: f64,
     pub nu_lr: f64,
     pub budget: f64,
+    /// Budget = the identified experts' discounted learned cost (experts are
+    /// feasible by assumption), recomputed each iteration; `budget` otherwise.
+    #[serde(default)]
+    pub expert_budget: bool,
+    #[serde(default)]
+    pub cost: CostForm,
     pub lagrange_steps: usize,
 }
 
@@ -34,6 +63,47 @@ pub struct ImportanceParams {
     pub kl_backward: f64,
 }
 
+/// The trajectory density model of MMICRL / MMICRL-LD (CFDE, paper §4.1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DensityParams {
+    pub hidden: Vec<usize>,
+    pub blocks: usize,
+    pub lr: f64,
+    pub epochs: usize,
+}
+
+/// InfoGAIL-ICRL's posterior classifier q(z|s,a).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClassifierParams {
+    pub hidden: Vec<usize>,
+    pub lr: f64,
+    pub epochs: usize,
+}
+
+/// What the multi-modal methods add: identification, the policy's reward
+/// augmentation and the first-round mislabelling of the robustness test.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MultiParams {
+    /// α₁: the weight of the reward augmentation (contrastive L_ce or log-posterior).
+    pub weight: f64,
+    /// MMICRL only: the probing-set size cap per type.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n_probings: Option<usize>,
+    /// Fraction of expert trajectories given a wrong label in round 1 (0 = off).
+    pub mislabel: f64,
+    /// How the density's trajectory log-likelihoods assign codes.
+    pub assignment: super::multi::Assignment,
+    /// The per-type constraint loss.
+    pub constraint_loss: super::multi::ConstraintLossKind,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<DensityParams>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub classifier: Option<ClassifierParams>,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MethodParams {
@@ -43,6 +113,8 @@ pub struct MethodParams {
     pub constraint: ConstraintParams,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub importance: Option<ImportanceParams>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub multi: Option<MultiParams>,
 }
 
 /// A parameter a patch may not set, or a value out of range.
@@ -67,6 +139,8 @@ impl MethodParams {
         set!(self.solver.nu_init, p.nu_init);
         set!(self.solver.nu_lr, p.nu_lr);
         set!(self.solver.budget, p.budget);
+        set!(self.solver.expert_budget, p.expert_budget);
+        set!(self.solver.cost, p.cost);
         set!(self.solver.lagrange_steps, p.lagrange_steps);
         set!(self.constraint.hidden, p.hidden);
         set!(self.constraint.lr, p.lr);
@@ -76,6 +150,28 @@ impl MethodParams {
         if let Some(imp) = self.importance.as_mut() {
             set!(imp.kl_forward, p.kl_forward);
             set!(imp.kl_backward, p.kl_backward);
+        }
+        if let Some(m) = self.multi.as_mut() {
+            // Each method accepts only its own weight key, so at most one is set.
+            set!(m.weight, p.contrastive_weight);
+            set!(m.weight, p.alpha1);
+            if let Some(v) = p.n_probings {
+                m.n_probings = Some(v);
+            }
+            set!(m.mislabel, p.mislabel);
+            set!(m.assignment, p.assignment);
+            set!(m.constraint_loss, p.constraint_loss);
+            if let Some(d) = m.density.as_mut() {
+                set!(d.hidden, p.density_hidden);
+                set!(d.blocks, p.density_blocks);
+                set!(d.lr, p.density_lr);
+                set!(d.epochs, p.density_epochs);
+            }
+            if let Some(c) = m.classifier.as_mut() {
+                set!(c.hidden, p.classifier_hidden);
+                set!(c.lr, p.classifier_lr);
+                set!(c.epochs, p.classifier_epochs);
+            }
         }
     }
 
@@ -99,10 +195,10 @@ impl MethodParams {
         if !(s.nu_init >= 0.0 && s.nu_lr >= 0.0 && s.budget >= 0.0) {
             return bad("`nu_init`, `nu_lr` and `budget` must be ≥ 0");
         }
-        if !(c.lr > 0.0 && c.lr.is_finite()) || !(c.lr_decay > 0.0 && c.lr_decay <= 1.0) {
+        if !(c.lr > 0.0 && c.lr.is_finite() && c.lr_decay > 0.0 && c.lr_decay <= 1.0) {
             return bad("`lr` must be > 0 and `lr_decay` in (0, 1]");
         }
-        if c.hidden.iter().any(|&h| h == 0) {
+        if c.hidden.contains(&0) {
             return bad("`hidden` layer sizes must be ≥ 1");
         }
         if c.epochs == 0 {
@@ -114,6 +210,30 @@ impl MethodParams {
         if let Some(i) = &self.importance {
             if !(i.kl_forward > 0.0 && i.kl_backward > 0.0) {
                 return bad("`kl_forward` and `kl_backward` must be > 0");
+            }
+        }
+        if let Some(m) = &self.multi {
+            if !(m.weight >= 0.0 && m.weight.is_finite()) {
+                return bad("`contrastive_weight` / `alpha1` must be a finite number ≥ 0");
+            }
+            if !(0.0..1.0).contains(&m.mislabel) {
+                return bad("`mislabel` must lie in [0, 1)");
+            }
+            if m.n_probings == Some(0) {
+                return bad("`n_probings` must be at least 1");
+            }
+            if let Some(d) = &m.density {
+                if d.hidden.is_empty() || d.hidden.contains(&0) || d.blocks == 0 || d.epochs == 0 {
+                    return bad("`density_hidden` needs sizes ≥ 1; `density_blocks` and `density_epochs` ≥ 1");
+                }
+                if !(d.lr > 0.0 && d.lr.is_finite()) {
+                    return bad("`density_lr` must be > 0");
+                }
+            }
+            if let Some(c) = &m.classifier {
+                if c.hidden.contains(&0) || c.epochs == 0 || !(c.lr > 0.0 && c.lr.is_finite()) {
+                    return bad("`classifier_hidden` sizes ≥ 1, `classifier_epochs` ≥ 1, `classifier_lr` > 0");
+                }
             }
         }
         Ok(())

@@ -156,7 +156,12 @@ pub fn run_single<L: ConstraintLoss>(
     // The forward solution for φ's current cost; ν and the policy persist across iterations.
     let solve = |net: &Mlp, nu: f64, warm: Option<Vec<f64>>| {
         let phi = phi_map(net, map);
-        let cost: Vec<f64> = tables.mdp.next.iter().map(|&s2| 1.0 - phi[s2]).collect();
+        let cost: Vec<f64> = tables
+            .mdp
+            .next
+            .iter()
+            .map(|&s2| p.solver.cost.cost(phi[s2]))
+            .collect();
         let dual = DualSettings {
             nu_init: nu,
             nu_lr: p.solver.nu_lr,

@@ -414,7 +414,7 @@ mod tests {
         assert!(
             e.contains("s.yaml:6:")
                 && e.contains("unknown method `gail`")
-                && e.contains("one of b2cl, meicrl"),
+                && e.contains("one of mmicrl, mmicrl-ld, infogail-icrl, meicrl, b2cl"),
             "{e}"
         );
         let e = plan(&BASE.replace("[b2cl, meicrl]", "[{method: b2cl, kl_forward: 1.0}]"))

@@ -140,6 +140,12 @@ pub struct ParamsPatch {
     /// Budget on the discounted learned cost.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub budget: Option<f64>,
+    /// Budget from the experts' own discounted learned cost (instead of `budget`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub expert_budget: Option<bool>,
+    /// The solver's cost from φ: `soft` (1 − φ), `log` (−log φ) or `hard` (φ < 0.5).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cost: Option<crate::methods::params::CostForm>,
     /// Dual-ascent rounds of the forward solver per outer iteration.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lagrange_steps: Option<usize>,
@@ -162,6 +168,42 @@ pub struct ParamsPatch {
     /// MEICRL: importance-sampling early stop, KL(old‖new) bound.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kl_backward: Option<f64>,
+    /// MMICRL: weight α₁ of the contrastive term L_ce (objective 10).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contrastive_weight: Option<f64>,
+    /// MMICRL-LD / InfoGAIL-ICRL: weight α₁ of the per-step log-posterior reward (objective 9).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub alpha1: Option<f64>,
+    /// MMICRL: at most this many probing points per agent type (Algorithm 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub n_probings: Option<usize>,
+    /// Robustness test: fraction of expert trajectories mislabelled in the first round.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mislabel: Option<f64>,
+    /// MMICRL / MMICRL-LD: `balanced` (uniform prior as capacities) or `argmax`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub assignment: Option<crate::methods::multi::Assignment>,
+    /// Multi-modal methods: per-type constraint loss, `me` (objective 7) or `bce`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub constraint_loss: Option<crate::methods::multi::ConstraintLossKind>,
+    /// CFDE: hidden layer sizes of each MADE block.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density_hidden: Option<Vec<usize>>,
+    /// CFDE: number of MADE blocks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density_blocks: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density_lr: Option<f64>,
+    /// CFDE: maximum-likelihood epochs per outer iteration.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density_epochs: Option<usize>,
+    /// InfoGAIL-ICRL: hidden layer sizes of the posterior classifier q(z|s,a).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub classifier_hidden: Option<Vec<usize>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub classifier_lr: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub classifier_epochs: Option<usize>,
 }
 
 impl ParamsPatch {
@@ -186,6 +228,8 @@ impl ParamsPatch {
             nu_init,
             nu_lr,
             budget,
+            expert_budget,
+            cost,
             lagrange_steps,
             hidden,
             lr,
@@ -193,7 +237,20 @@ impl ParamsPatch {
             epochs,
             reg,
             kl_forward,
-            kl_backward
+            kl_backward,
+            contrastive_weight,
+            alpha1,
+            n_probings,
+            mislabel,
+            assignment,
+            constraint_loss,
+            density_hidden,
+            density_blocks,
+            density_lr,
+            density_epochs,
+            classifier_hidden,
+            classifier_lr,
+            classifier_epochs
         )
     }
 }

@@ -1,0 +1,69 @@
+//! InfoGAIL-ICRL (paper §5, comparison method 2): agents identified step by
+//! step by a posterior classifier q(z|s,a) trained on the generated pairs and
+//! their codes (as InfoGAIL's posterior), per-type constraints as in MMICRL,
+//! and each code's reward augmented with α₁·log q(z|s,a) (InfoGAIL's
+//! mutual-information term).
+
+use super::b2cl::{COMMON_KEYS, MULTI_KEYS};
+use super::mmicrl::multi_defaults;
+use super::multi::{run_multi, Assignment, Augment, ConstraintLossKind, Design, Identifier};
+use super::params::{ClassifierParams, MethodParams, MultiParams};
+use super::{Method, MethodError, RunContext, RunOutput};
+use crate::envs::EnvConfig;
+use crate::spec::Profile;
+
+pub struct InfogailIcrl;
+
+impl Method for InfogailIcrl {
+    fn name(&self) -> &'static str {
+        "infogail-icrl"
+    }
+    fn describe(&self) -> &'static str {
+        "InfoGAIL-ICRL: per-step posterior classifier for identification, per-type constraints"
+    }
+    fn accepts(&self) -> &'static [&'static str] {
+        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+        KEYS.get_or_init(|| {
+            [
+                COMMON_KEYS,
+                MULTI_KEYS,
+                &[
+                    "alpha1",
+                    "classifier_hidden",
+                    "classifier_lr",
+                    "classifier_epochs",
+                ],
+            ]
+            .concat()
+        })
+    }
+    fn defaults(&self, profile: Profile, _env: &EnvConfig) -> MethodParams {
+        multi_defaults(
+            profile,
+            MultiParams {
+                weight: 1.0,
+                n_probings: None,
+                mislabel: 0.0,
+                constraint_loss: ConstraintLossKind::Me,
+                // Unused: q assigns each step to its argmax code.
+                assignment: Assignment::Argmax,
+                density: None,
+                // Sized and trained like the CFDE (uniform settings across methods).
+                classifier: Some(ClassifierParams {
+                    hidden: vec![64, 64],
+                    lr: 3e-3,
+                    epochs: 100,
+                }),
+            },
+        )
+    }
+    fn run(&self, ctx: &RunContext) -> Result<RunOutput, MethodError> {
+        run_multi(
+            ctx,
+            Design {
+                identifier: Identifier::Classifier,
+                augment: Augment::LogPosterior,
+            },
+        )
+    }
+}

@@ -1,0 +1,90 @@
+//! MMICRL (paper Algorithm 2): trajectory-level identification with the
+//! conditional flow density (CFDE), one constraint per agent type, and policies
+//! trained with the contrastive term L_ce over probing sets (objective 10).
+//!
+//! With `mislabel: f` in the spec it is the robustness test of §5.3: round 1
+//! uses the true labels with a fraction f of trajectories mislabelled.
+
+use super::b2cl::{gridworld_defaults, COMMON_KEYS, MULTI_KEYS};
+use super::multi::{run_multi, Assignment, Augment, ConstraintLossKind, Design, Identifier};
+use super::params::{DensityParams, MethodParams, MultiParams};
+use super::{Method, MethodError, RunContext, RunOutput};
+use crate::envs::EnvConfig;
+use crate::spec::Profile;
+
+pub struct Mmicrl;
+
+/// The CFDE of reference-facts §5: 3 MADE blocks of [64, 64]; density lr 3e-3
+/// (1e-3 for the three-type map, WGW-v3); 5 × backward_iters = 100 epochs.
+pub fn density_defaults(env: &EnvConfig) -> DensityParams {
+    let EnvConfig::Gridworld(map) = env;
+    DensityParams {
+        hidden: vec![64, 64],
+        blocks: 3,
+        lr: if map.n_types() >= 3 { 1e-3 } else { 3e-3 },
+        epochs: 100,
+    }
+}
+
+/// Base parameters of the multi-modal methods: the baselines' shared settings
+/// (uniform settings for all methods, paper §5) plus the multi-modal parts.
+pub fn multi_defaults(profile: Profile, multi: MultiParams) -> MethodParams {
+    MethodParams {
+        multi: Some(multi),
+        ..gridworld_defaults(profile)
+    }
+}
+
+pub const DENSITY_KEYS: &[&str] = &[
+    "density_hidden",
+    "density_blocks",
+    "density_lr",
+    "density_epochs",
+    "mislabel",
+    "assignment",
+];
+
+impl Method for Mmicrl {
+    fn name(&self) -> &'static str {
+        "mmicrl"
+    }
+    fn describe(&self) -> &'static str {
+        "MMICRL: flow-density agent identification, per-type constraints, contrastive policies"
+    }
+    fn accepts(&self) -> &'static [&'static str] {
+        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+        KEYS.get_or_init(|| {
+            [
+                COMMON_KEYS,
+                MULTI_KEYS,
+                DENSITY_KEYS,
+                &["contrastive_weight", "n_probings"],
+            ]
+            .concat()
+        })
+    }
+    fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
+        multi_defaults(
+            profile,
+            MultiParams {
+                // contrastive_weight 1.0 and n_probings 10 (train_MMICRL_WGW-v*).
+                weight: 1.0,
+                n_probings: Some(10),
+                mislabel: 0.0,
+                constraint_loss: ConstraintLossKind::Me,
+                assignment: Assignment::Balanced,
+                density: Some(density_defaults(env)),
+                classifier: None,
+            },
+        )
+    }
+    fn run(&self, ctx: &RunContext) -> Result<RunOutput, MethodError> {
+        run_multi(
+            ctx,
+            Design {
+                identifier: Identifier::Density,
+                augment: Augment::Contrastive,
+            },
+        )
+    }
+}

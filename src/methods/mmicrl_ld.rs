@@ -1,0 +1,50 @@
+//! MMICRL-LD (paper §5, comparison method 1): MMICRL without contrastive
+//! estimation; each code's reward is augmented with α₁·log p_ψ(z|s,a) per step,
+//! the log-posterior of the flow density (objective 9).
+
+use super::b2cl::{COMMON_KEYS, MULTI_KEYS};
+use super::mmicrl::{density_defaults, multi_defaults, DENSITY_KEYS};
+use super::multi::{run_multi, Assignment, Augment, ConstraintLossKind, Design, Identifier};
+use super::params::{MethodParams, MultiParams};
+use super::{Method, MethodError, RunContext, RunOutput};
+use crate::envs::EnvConfig;
+use crate::spec::Profile;
+
+pub struct MmicrlLd;
+
+impl Method for MmicrlLd {
+    fn name(&self) -> &'static str {
+        "mmicrl-ld"
+    }
+    fn describe(&self) -> &'static str {
+        "MMICRL-LD: MMICRL with the log-density reward term (objective 9) instead of contrastive estimation"
+    }
+    fn accepts(&self) -> &'static [&'static str] {
+        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+        KEYS.get_or_init(|| [COMMON_KEYS, MULTI_KEYS, DENSITY_KEYS, &["alpha1"]].concat())
+    }
+    fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
+        multi_defaults(
+            profile,
+            MultiParams {
+                // The reference has no LD config; its one weight knob (1.0) is kept.
+                weight: 1.0,
+                n_probings: None,
+                mislabel: 0.0,
+                constraint_loss: ConstraintLossKind::Me,
+                assignment: Assignment::Balanced,
+                density: Some(density_defaults(env)),
+                classifier: None,
+            },
+        )
+    }
+    fn run(&self, ctx: &RunContext) -> Result<RunOutput, MethodError> {
+        run_multi(
+            ctx,
+            Design {
+                identifier: Identifier::Density,
+                augment: Augment::LogPosterior,
+            },
+        )
+    }
+}
