@@ -23,6 +23,8 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
         },
         sample_rollouts: 20,
         solver: SolverParams {
+            // The reference's Gridworld value. 0.9 helps long detours and hurts
+            // short ones (experiments/gridworld-sanity.yaml; docs/deviations.md).
             gamma: 0.7,
             temperature: 0.01,
             nu_init: 0.1,

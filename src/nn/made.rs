@@ -35,6 +35,10 @@ use rand_chacha::ChaCha8Rng;
 use super::backend::single_threaded_matmul;
 use super::{Adam, NnError};
 
+/// Bound on every log-scale a_i: scales lie in [e^-8, e^8] ≈ [3e-4, 3e3], far
+/// wider than the data needs, and exp(−a) can no longer overflow.
+pub const A_MAX: f32 = 8.0;
+
 type Mat<T = NoneTape> = Tensor<(usize, usize), f32, Cpu, T>;
 type Vector<T = NoneTape> = Tensor<(usize,), f32, Cpu, T>;
 
@@ -535,7 +539,7 @@ impl Cfde {
         self.dev.tensor_from_vec(buf, (codes.len(), k))
     }
 
-    /// One MADE block: `(m, a)`, each `(n, D)`.
+    /// One MADE block: `(m, a)`, each `(n, D)`; `a` clamped to `[-A_MAX, A_MAX]`.
     fn made_t<T: Tape<f32, Cpu>>(&self, blk: &Block, x: Mat<T>, z: &Mat) -> (Mat<T>, Mat<T>) {
         // Code term C z (as rows: z · Cᵀ), carrying x's tape so C gets a gradient.
         let (x, tape) = x.split_tape();
@@ -553,7 +557,14 @@ impl Cfde {
         let (h, wm) = masked(h, &blk.wm, &self.out_mask);
         let m = affine(h, wm, &blk.bm);
         let (h2, wa) = masked(h2, &blk.wa, &self.out_mask);
+        // Log-scales are clamped to ±A_MAX: an unbounded a lets exp(−a)
+        // overflow on points far from the data (NaN likelihoods in training).
+        // Written with ReLUs, a − relu(a − A) + relu(−a − A), whose gradient
+        // is 1 inside the bound and 0 outside.
         let a = affine(h2, wa, &blk.ba);
+        let over = (a.retaped::<T>() - A_MAX).relu();
+        let under = (a.retaped::<T>().negate() - A_MAX).relu();
+        let a = a - over + under;
         (m, a)
     }
 
@@ -724,9 +735,11 @@ mod tests {
                             }
                         }
                     }
-                    // 6 strictly-lower entries per head; ReLU may kill a few.
+                    // 6 strictly-lower entries per head; ReLU may kill a few, and
+                    // at this scale the clamp can saturate a (da = 0), so ask for
+                    // half of one head's.
                     assert!(
-                        nonzero >= 6,
+                        nonzero >= 3,
                         "block {block}: only {nonzero} nonzero entries"
                     );
                 }
@@ -1122,6 +1135,20 @@ mod tests {
             lp[1].to_bits(),
             "codes give the same density"
         );
+    }
+
+    #[test]
+    fn log_scales_are_clamped_so_far_points_stay_finite() {
+        // Huge weights push the log-scale heads far past ±A_MAX; without the
+        // clamp exp(−a) overflows and log p is ±inf or NaN.
+        let mut cfde = Cfde::new(&spec(4, 2, &[16], 2), 9).unwrap();
+        let p: Vec<f32> = cfde.params().iter().map(|v| v * 400.0).collect();
+        cfde.set_params(&p).unwrap();
+        let x: Vec<f32> = (0..40).map(|i| (i as f32 - 20.0) * 3.0).collect();
+        let lp = cfde.log_prob_all(&x, 10);
+        assert!(lp.iter().all(|v| v.is_finite()), "{lp:?}");
+        let (nll, g) = cfde.nll_grad(&x, &[0; 10], 10);
+        assert!(nll.is_finite() && g.iter().all(|v| v.is_finite()));
     }
 
     #[test]
