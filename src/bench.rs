@@ -167,12 +167,12 @@ pub fn render(r: &BenchReport) -> String {
     }
     if !r.runs.is_empty() {
         s.push_str(&format!(
-            "\n{:<12} {:<16} {:>6} {:>10} {:>10}\n",
+            "\n{:<20} {:<16} {:>6} {:>10} {:>10}\n",
             "environment", "method", "seed", "iterations", "seconds"
         ));
         for x in &r.runs {
             s.push_str(&format!(
-                "{:<12} {:<16} {:>6} {:>10} {:>10.2}\n",
+                "{:<20} {:<16} {:>6} {:>10} {:>10.2}\n",
                 x.env, x.method, x.seed, x.iterations, x.seconds
             ));
         }

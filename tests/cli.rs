@@ -421,10 +421,11 @@ fn report_table_snapshot() {
 }
 
 #[test]
-fn meicrl_learns_a_single_type_constraint_end_to_end() {
-    // One agent type behind a wall: the experts detour through column 3+. MEICRL must
-    // learn a constraint under which its policy never enters the wall and reaches the
-    // goal, with the expert's return, on every seed.
+fn meicrl_and_mmicrl_learn_a_single_type_constraint_end_to_end() {
+    // One agent type behind a wall: the experts detour through column 3+. MEICRL and
+    // MMICRL (its multi-modal loop with one code) must learn a constraint under which
+    // the policy never enters the wall and reaches the goal, with the expert's
+    // return, on every seed.
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("s.db");
     let o = run(&[
@@ -436,7 +437,7 @@ fn meicrl_learns_a_single_type_constraint_end_to_end() {
     assert!(o.status.success(), "{}", text(&o));
     let s = Store::open(&db).unwrap();
     let evals = s.final_evals("single").unwrap();
-    assert_eq!(evals.len(), 3);
+    assert_eq!(evals.len(), 6);
     for e in &evals {
         assert_eq!(e.violation_rate, 0.0, "seed {} violates: {e:?}", e.seed);
         assert_eq!(e.reach_rate, 1.0, "seed {} does not reach: {e:?}", e.seed);
@@ -454,7 +455,7 @@ fn meicrl_learns_a_single_type_constraint_end_to_end() {
         .filter(|m| m.iteration == 20)
         .map(|m| m.value)
         .collect();
-    assert_eq!(iou.len(), 3);
+    assert_eq!(iou.len(), 6);
     assert!(iou.iter().all(|&v| v > 0.0), "{iou:?}");
 }
 

@@ -1,4 +1,4 @@
-# One agent type: the single-constraint setting MEICRL was made for.
+# One agent type: the single-constraint setting MEICRL was made for (and MMICRL with one code).
 name: single
 seeds: [1, 2, 3]
 expert_rollouts: 10
@@ -11,4 +11,4 @@ environments:
       goal: [4, 0]
       unsafe:
         - [[2, 0], [2, 1], [2, 2]]
-methods: [meicrl]
+methods: [meicrl, mmicrl]
