@@ -165,6 +165,43 @@ fn same_config_same_numbers_bit_for_bit() {
 }
 
 #[test]
+fn multi_modal_methods_are_bit_for_bit_repeatable() {
+    // The flow, the classifier, the probing sets and the Hungarian assignment
+    // must all be pure functions of the config: jobs 1 and 2 give equal bits.
+    let d = tempfile::tempdir().unwrap();
+    let spec = write_spec(
+        d.path(),
+        "name: mm\nseeds: [5]\nexpert_rollouts: 10\neval_episodes: 2\nenvironments:\n  - gridworld: {name: corridor, size: [4, 5], start: [0, 0], goal: [3, 4], unsafe: [[[1, 1], [2, 1]], [[1, 3], [2, 3]]]}\nmethods:\n  - {method: mmicrl, iterations: 2, density_epochs: 15, sample_rollouts: 6}\n  - {method: mmicrl-ld, iterations: 2, density_epochs: 15, sample_rollouts: 6}\n  - {method: infogail-icrl, iterations: 2, classifier_epochs: 15, sample_rollouts: 6}\n",
+    );
+    let mut all = Vec::new();
+    for jobs in ["1", "2"] {
+        let db = d.path().join(format!("j{jobs}.db"));
+        let o = run(&[
+            "--db",
+            db.to_str().unwrap(),
+            "run",
+            spec.to_str().unwrap(),
+            "--jobs",
+            jobs,
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let s = Store::open(&db).unwrap();
+        let mut m = Vec::new();
+        for r in s.experiment_runs("mm").unwrap() {
+            assert_eq!(r.status, "done");
+            for (it, name, v) in s.run_metrics(&r.run_id).unwrap() {
+                m.push((r.run_id.clone(), it, name, v.to_bits()));
+            }
+        }
+        assert!(
+            m.iter().any(|x| x.2 == "density/nll") && m.iter().any(|x| x.2 == "classifier/xent")
+        );
+        all.push(m);
+    }
+    assert_eq!(all[0], all[1], "two runs of the same config differ");
+}
+
+#[test]
 fn a_different_seed_gives_different_numbers() {
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("s.db");
