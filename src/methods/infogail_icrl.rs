@@ -45,6 +45,7 @@ impl Method for InfogailIcrl {
                 n_probings: None,
                 mislabel: 0.0,
                 constraint_loss: ConstraintLossKind::Me,
+                nominal_replay: 0,
                 // Unused: q assigns each step to its argmax code.
                 assignment: Assignment::Argmax,
                 density: None,

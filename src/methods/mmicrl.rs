@@ -72,6 +72,7 @@ impl Method for Mmicrl {
                 n_probings: Some(10),
                 mislabel: 0.0,
                 constraint_loss: ConstraintLossKind::Me,
+                nominal_replay: 0,
                 assignment: Assignment::Balanced,
                 density: Some(density_defaults(env)),
                 classifier: None,

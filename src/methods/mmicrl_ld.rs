@@ -32,6 +32,7 @@ impl Method for MmicrlLd {
                 n_probings: None,
                 mislabel: 0.0,
                 constraint_loss: ConstraintLossKind::Me,
+                nominal_replay: 0,
                 assignment: Assignment::Balanced,
                 density: Some(density_defaults(env)),
                 classifier: None,

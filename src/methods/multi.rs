@@ -619,6 +619,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
     let mut eval_rng = ctx.seeds.rng("eval");
     let mut out = RunOutput::default();
     let mut ident_history: Vec<Vec<usize>> = Vec::new();
+    let mut replay: Vec<Vec<(Vec<usize>, usize)>> = vec![Vec::new(); n_codes];
     let mut last_trajs: Vec<Trajectory> = Vec::new();
     let mut agent_for_type: Vec<usize> = (0..n_types).collect();
     let w = mp.weight;
@@ -749,11 +750,20 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                 .map(|t| expert_traj[t])
                 .collect();
             e_trajs.dedup();
-            let n_cells_z: Vec<usize> = (0..n_nom)
+            let now: Vec<usize> = (0..n_nom)
                 .filter(|&t| nom_code[t] == z)
                 .map(|t| nom_next[t])
                 .collect();
-            let n_traj_z = nominal.iter().filter(|(c, _)| *c == z).count();
+            let now_traj = nominal.iter().filter(|(c, _)| *c == z).count();
+            // Nominal replay: the last `nominal_replay` iterations' nominal steps
+            // of code z stay in its loss (0 = only the current policy's, eq. 7).
+            replay[z].push((now, now_traj));
+            let keep = mp.nominal_replay + 1;
+            if replay[z].len() > keep {
+                replay[z].remove(0);
+            }
+            let n_cells_z: Vec<usize> = replay[z].iter().flat_map(|(c, _)| c.clone()).collect();
+            let n_traj_z: usize = replay[z].iter().map(|(_, n)| n).sum();
             metrics.push((format!("ident/assigned/code{z}"), e_trajs.len() as f64));
             if e_cells.is_empty() {
                 // Nothing identified as z: its constraint has no evidence this round.

@@ -98,6 +98,9 @@ pub struct MultiParams {
     pub assignment: super::multi::Assignment,
     /// The per-type constraint loss.
     pub constraint_loss: super::multi::ConstraintLossKind,
+    /// Past iterations whose nominal data stay in the φ loss (0 = off).
+    #[serde(default)]
+    pub nominal_replay: usize,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub density: Option<DensityParams>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -161,6 +164,7 @@ impl MethodParams {
             set!(m.mislabel, p.mislabel);
             set!(m.assignment, p.assignment);
             set!(m.constraint_loss, p.constraint_loss);
+            set!(m.nominal_replay, p.nominal_replay);
             if let Some(d) = m.density.as_mut() {
                 set!(d.hidden, p.density_hidden);
                 set!(d.blocks, p.density_blocks);

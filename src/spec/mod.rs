@@ -186,6 +186,9 @@ pub struct ParamsPatch {
     /// Multi-modal methods: per-type constraint loss, `me` (objective 7) or `bce`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub constraint_loss: Option<crate::methods::multi::ConstraintLossKind>,
+    /// Multi-modal methods: past iterations of nominal data kept in φ's loss.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nominal_replay: Option<usize>,
     /// CFDE: hidden layer sizes of each MADE block.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub density_hidden: Option<Vec<usize>>,
@@ -244,6 +247,7 @@ impl ParamsPatch {
             mislabel,
             assignment,
             constraint_loss,
+            nominal_replay,
             density_hidden,
             density_blocks,
             density_lr,
