@@ -1128,6 +1128,19 @@ mod tests {
     }
 
     #[test]
+    fn log_posterior_by_hand_with_floor_and_underflow() {
+        // log p(x|z) = [ln 1, ln 3] → posterior [1/4, 3/4].
+        let lp = log_softmax_rows(&[0.0, 3f32.ln()], 2);
+        assert!((lp[0] - 0.25f64.ln()).abs() < 1e-6 && (lp[1] - 0.75f64.ln()).abs() < 1e-6);
+        // A code 200 nats less likely is floored at −50, not −200.
+        let lp = log_softmax_rows(&[0.0, -200.0], 2);
+        assert_eq!(lp[1], LOG_POSTERIOR_FLOOR);
+        // Every code underflowed (or NaN): uniform.
+        let lp = log_softmax_rows(&[f32::NEG_INFINITY, f32::NAN], 2);
+        assert!(lp.iter().all(|&v| (v - 0.5f64.ln()).abs() < 1e-12));
+    }
+
+    #[test]
     fn mislabelling_flips_exactly_the_fraction() {
         let labels: Vec<usize> = (0..20).map(|i| i % 2).collect();
         let mut rng = Rng::seed_from_u64(7);
