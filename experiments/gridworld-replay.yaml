@@ -15,3 +15,6 @@ environments:
 methods:
   - {method: mmicrl, label: mmicrl-replay, nominal_replay: 19}
   - {method: mmicrl, label: mmicrl-replay-w0, nominal_replay: 19, contrastive_weight: 0.0}
+# Measured with phi as the MLP [64, 64] (the default before the per-cell phi).
+overrides:
+  mmicrl: {hidden: [64, 64]}

@@ -14,3 +14,7 @@ methods:
   - {method: meicrl, label: meicrl-g0.9, gamma: 0.9}
   - {method: mmicrl, label: mmicrl-g0.7, gamma: 0.7}
   - {method: mmicrl, label: mmicrl-g0.9, gamma: 0.9}
+# Measured with phi as the MLP [64, 64] (the default before the per-cell phi).
+overrides:
+  meicrl: {hidden: [64, 64]}
+  mmicrl: {hidden: [64, 64]}

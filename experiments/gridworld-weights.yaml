@@ -22,3 +22,7 @@ methods:
   # The same at discount 0.9 (the single-type sanity check's better value for long detours).
   - {method: mmicrl, label: mmicrl-w0-g0.9, contrastive_weight: 0.0, gamma: 0.9}
   - {method: mmicrl, label: mmicrl-w0.01-g0.9, contrastive_weight: 0.01, gamma: 0.9}
+# Measured with phi as the MLP [64, 64] (the default before the per-cell phi).
+overrides:
+  mmicrl: {hidden: [64, 64]}
+  mmicrl-ld: {hidden: [64, 64]}

@@ -35,7 +35,12 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
             lagrange_steps: 20,
         },
         constraint: ConstraintParams {
-            hidden: vec![64, 64],
+            // Per cell: φ = σ(w·onehot(cell) + b). An MLP's hidden layers are
+            // shared across cells, so pushing expert cells to "safe" drags
+            // unvisited cells along and the ME loss forgets; over nine maps and
+            // nine seeds the per-cell φ halves violations for MMICRL and MEICRL
+            // (experiments/gridworld-phi.yaml; docs/deviations.md 24).
+            hidden: vec![],
             lr: 3e-3,
             lr_decay: 1.0,
             epochs: 50,
