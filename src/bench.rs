@@ -63,8 +63,15 @@ pub fn micro(iters: usize) -> Vec<MicroRow> {
             vs,
         ));
     };
-    // φ: one-hot cell (49) → [64, 64] → sigmoid; one forward over the 49 cells per epoch.
-    push_mlp("phi", mlp(49, &[64, 64], 1, Activation::Sigmoid), 49, None);
+    // φ on the one-hot cell (49), one forward over the 49 cells per epoch: the
+    // per-cell default, and the MLP [64, 64] it replaced.
+    push_mlp("phi-cell", mlp(49, &[], 1, Activation::Sigmoid), 49, None);
+    push_mlp(
+        "phi-mlp64",
+        mlp(49, &[64, 64], 1, Activation::Sigmoid),
+        49,
+        None,
+    );
     // InfoGAIL's posterior q(z|s,a) on the 4 features, at a nominal batch.
     push_mlp(
         "classifier",

@@ -534,7 +534,7 @@ fn bench_prints_network_timings() {
     let o = run(&["bench", "--micro-only", "--iters", "2"]);
     assert!(o.status.success(), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout);
-    for name in ["phi", "classifier", "cfde-3-block"] {
+    for name in ["phi-cell", "phi-mlp64", "classifier", "cfde-3-block"] {
         assert!(out.contains(name), "{out}");
     }
     assert!(out.contains("× mlp-made-sized"), "{out}");
