@@ -130,26 +130,8 @@ impl Method for Meicrl {
         "Maximum-entropy ICRL (Malik et al. 2021): one constraint for the whole mixture"
     }
     fn accepts(&self) -> &'static [&'static str] {
-        const KEYS: &[&str] = &[
-            "iterations",
-            "sample_rollouts",
-            "gamma",
-            "temperature",
-            "nu_init",
-            "nu_lr",
-            "budget",
-            "cost",
-            "lagrange_steps",
-            "hidden",
-            "lr",
-            "lr_decay",
-            "epochs",
-            "reg",
-            "kl_forward",
-            "kl_backward",
-        ];
-        debug_assert!(COMMON_KEYS.iter().all(|k| KEYS.contains(k)));
-        KEYS
+        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+        KEYS.get_or_init(|| [COMMON_KEYS, &["kl_forward", "kl_backward"]].concat())
     }
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
         match env {

@@ -410,16 +410,17 @@ fn log_softmax_rows(v: &[f32], k: usize) -> Vec<f64> {
 
 /// The trained identifier of a run.
 enum Model {
-    Density(Cfde, Adam),
-    Classifier(Mlp, Adam),
+    /// The flow, its optimiser and its epochs per iteration.
+    Density(Cfde, Adam, usize),
+    Classifier(Mlp, Adam, usize),
 }
 
 impl Model {
     /// n × n_codes: log p(x|k) (density) or log q(k|x) (classifier).
     fn scores(&self, x: &[f32], n: usize) -> Vec<f32> {
         match self {
-            Model::Density(m, _) => m.log_prob_all(x, n),
-            Model::Classifier(m, _) => {
+            Model::Density(m, _, _) => m.log_prob_all(x, n),
+            Model::Classifier(m, _, _) => {
                 let k = m.spec().output;
                 log_softmax_rows(&m.forward(x, n), k)
                     .into_iter()
@@ -561,6 +562,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                     lr: d.lr,
                     ..Default::default()
                 }),
+                d.epochs,
             )
         }
         Identifier::Classifier => {
@@ -576,11 +578,13 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                 output_activation: Activation::Identity,
             };
             Model::Classifier(
-                Mlp::new(&spec, ctx.seeds.seed("classifier/init")),
+                Mlp::try_new(&spec, ctx.seeds.seed("classifier/init"))
+                    .map_err(|e| MethodError::Other(e.to_string()))?,
                 Adam::new(AdamConfig {
                     lr: c.lr,
                     ..Default::default()
                 }),
+                c.epochs,
             )
         }
     };
@@ -656,11 +660,10 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
 
         // 2. Identifier training on the generated pairs and their codes.
         match &mut model {
-            Model::Density(m, opt) => {
-                let d = mp.density.as_ref().expect("checked above");
+            Model::Density(m, opt, epochs) => {
                 let mut nll = f32::NAN;
                 let w32: Vec<f32> = distinct.weights.iter().map(|&w| w as f32).collect();
-                for _ in 0..d.epochs {
+                for _ in 0..*epochs {
                     // Fresh noise per distinct row and epoch: in expectation the
                     // same dequantised likelihood as noising every step.
                     let mut x = distinct.x.clone();
@@ -674,10 +677,9 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                 }
                 metrics.push(("density/nll".into(), nll as f64));
             }
-            Model::Classifier(m, opt) => {
-                let c = mp.classifier.as_ref().expect("checked above");
+            Model::Classifier(m, opt, epochs) => {
                 let mut loss = f64::NAN;
-                for _ in 0..c.epochs {
+                for _ in 0..*epochs {
                     let logits = m.forward(&distinct.x, n_distinct);
                     let (l, g) = softmax_xent(&logits, &distinct.codes, &distinct.weights, n_codes);
                     m.backward_step(&distinct.x, n_distinct, &g, opt);
@@ -780,10 +782,11 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                         eq7_loss(&pe, e_trajs.len(), &pn, n_traj_z, p.constraint.reg)
                     }
                     ConstraintLossKind::Bce => {
-                        let (l, ge, gn, _) = Bce
-                            .grad(&(), &pe, &NO_STEPS, &pn, &NO_STEPS, p.constraint.reg)
-                            .expect("BCE never stops early");
-                        (l, ge, gn)
+                        match Bce.grad(&(), &pe, &NO_STEPS, &pn, &NO_STEPS, p.constraint.reg) {
+                            Some((l, ge, gn, _)) => (l, ge, gn),
+                            // BCE has no early stop; keep φ as it is if it ever had one.
+                            None => break,
+                        }
                     }
                 };
                 if !l.is_finite() {
