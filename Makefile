@@ -5,19 +5,51 @@ DB    ?= results/mmicrl.db
 JOBS  ?=
 BIN   := target/release/mmicrl-bench
 
-.PHONY: run test build plan report fmt lint clean-results
+.PHONY: run test build plan report fmt lint clean-results mujoco
+
+# MuJoCo's C library and the standard MJCF models, from the PyPI wheels of the
+# exact versions mujoco-rs pins (nothing else is downloaded, nothing installed
+# system-wide). Python only downloads and unzips; it never imports them.
+MUJOCO_VERSION := 3.17.0
+GYMNASIUM_VERSION := 1.4.0
+VENDOR := vendor
+MJ_LIB := $(VENDOR)/mujoco-$(MUJOCO_VERSION)/lib/libmujoco.so
+MJ_MODELS := $(VENDOR)/gymnasium-$(GYMNASIUM_VERSION)/assets/half_cheetah.xml
+PYTHON ?= python3
 
 ## Build (release), run the main experiment into the store, render its report.
 run: build
 	$(BIN) --db $(DB) run $(SPEC) $(if $(JOBS),--jobs $(JOBS))
 	$(BIN) --db $(DB) report $(SPEC)
 
-build:
+build: mujoco
 	$(CARGO) build --release --locked
 
 ## The whole test suite (CI runs exactly this).
-test:
+test: mujoco
 	$(CARGO) test --locked --all-targets
+
+mujoco: $(MJ_LIB) $(MJ_MODELS)
+
+$(MJ_LIB) $(MJ_MODELS) &:
+	$(PYTHON) -m pip download --quiet --no-deps --only-binary=:all: --python-version 3.11 \
+	  --platform manylinux_2_28_x86_64 -d $(VENDOR)/wheels \
+	  mujoco==$(MUJOCO_VERSION) gymnasium==$(GYMNASIUM_VERSION)
+	@echo "unpacking libmujoco $(MUJOCO_VERSION) and the gymnasium $(GYMNASIUM_VERSION) models into $(VENDOR)/"
+	@$(PYTHON) -c 'import sys, zipfile, pathlib, shutil, glob; \
+	  v = sys.argv[1]; mj, gy = sys.argv[2], sys.argv[3]; \
+	  lib = pathlib.Path(v, "mujoco-" + mj, "lib"); assets = pathlib.Path(v, "gymnasium-" + gy, "assets"); \
+	  lib.mkdir(parents=True, exist_ok=True); assets.mkdir(parents=True, exist_ok=True); \
+	  z = zipfile.ZipFile(glob.glob(f"{v}/wheels/mujoco-{mj}-*.whl")[0]); \
+	  (lib / f"libmujoco.so.{mj}").write_bytes(z.read(f"mujoco/libmujoco.so.{mj}")); \
+	  inc = [n for n in z.namelist() if n.startswith("mujoco/include/mujoco/") and n.endswith(".h")]; \
+	  [(lib.parent / n[len("mujoco/"):]).parent.mkdir(parents=True, exist_ok=True) or (lib.parent / n[len("mujoco/"):]).write_bytes(z.read(n)) for n in inc]; \
+	  g = zipfile.ZipFile(glob.glob(f"{v}/wheels/gymnasium-{gy}-*.whl")[0]); \
+	  [(assets / pathlib.Path(n).name).write_bytes(g.read(n)) for n in g.namelist() if n.startswith("gymnasium/envs/mujoco/assets/") and n.endswith(".xml")]' \
+	  $(VENDOR) $(MUJOCO_VERSION) $(GYMNASIUM_VERSION)
+	ln -sf libmujoco.so.$(MUJOCO_VERSION) $(MJ_LIB)
+	rm -rf $(VENDOR)/wheels
+	touch $(MJ_LIB) $(MJ_MODELS)
 
 plan: build
 	$(BIN) --db $(DB) plan $(SPEC)

@@ -298,6 +298,7 @@ impl Environment for Gridworld {
             reward,
             costs,
             done: reached || self.t >= self.map.horizon,
+            truncated: !reached && self.t >= self.map.horizon,
             reached,
         }
     }

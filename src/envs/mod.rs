@@ -2,6 +2,7 @@
 //! returns are for experts and evaluation only: learners never see them.
 
 pub mod gridworld;
+pub mod mujoco;
 
 pub use gridworld::{GridMap, Gridworld};
 
@@ -27,6 +28,9 @@ pub struct Step {
     pub costs: Vec<f64>,
     /// The episode has ended (goal, termination or horizon).
     pub done: bool,
+    /// It ended only because the horizon was hit: a learner should bootstrap
+    /// from the value of `obs` rather than treat it as terminal.
+    pub truncated: bool,
     /// The task's destination was reached on this step.
     pub reached: bool,
 }
@@ -48,6 +52,7 @@ pub trait Environment: Send {
 #[serde(rename_all = "snake_case")]
 pub enum EnvConfig {
     Gridworld(GridMap),
+    Mujoco(mujoco::MujocoConfig),
 }
 
 impl EnvConfig {
@@ -55,18 +60,21 @@ impl EnvConfig {
     pub fn label(&self) -> &str {
         match self {
             EnvConfig::Gridworld(m) => &m.name,
+            EnvConfig::Mujoco(m) => &m.task,
         }
     }
 
     pub fn n_types(&self) -> usize {
         match self {
             EnvConfig::Gridworld(m) => m.n_types(),
+            EnvConfig::Mujoco(_) => 2,
         }
     }
 
-    pub fn make(&self) -> Box<dyn Environment> {
-        match self {
+    pub fn make(&self) -> Result<Box<dyn Environment>, mujoco::MujocoError> {
+        Ok(match self {
             EnvConfig::Gridworld(m) => Box::new(Gridworld::new(m.clone())),
-        }
+            EnvConfig::Mujoco(m) => Box::new(mujoco::Blocked::new(m)?),
+        })
     }
 }

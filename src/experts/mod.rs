@@ -97,6 +97,8 @@ pub enum ExpertError {
         nu: f64,
         rounds: usize,
     },
+    #[error("exact experts exist only for the Gridworld, not {0}")]
+    Unsupported(String),
     #[error("the expert of agent type {agent_type} in {env} never reaches the goal")]
     NeverReaches { env: String, agent_type: usize },
     #[error("asked for {asked} expert rollouts but only {have} per type were generated ({n_types} types)")]
@@ -166,7 +168,9 @@ pub fn rollout(map: &GridMap, probs: &[f64], rng: &mut Rng) -> Trajectory {
 }
 
 pub fn generate(cfg: &ExpertConfig) -> Result<ExpertDataset, ExpertError> {
-    let EnvConfig::Gridworld(map) = &cfg.env;
+    let EnvConfig::Gridworld(map) = &cfg.env else {
+        return Err(ExpertError::Unsupported(cfg.env.label().to_string()));
+    };
     let tables = grid_tables(map);
     let seeds = SeedTree::new(cfg.seed);
     let settings = SolverSettings {

@@ -125,7 +125,8 @@ impl Method for B2cl {
     }
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
         match env {
-            EnvConfig::Gridworld(_) => gridworld_defaults(profile),
+            // Continuous settings arrive with the MuJoCo methods; run() refuses them until then.
+            EnvConfig::Gridworld(_) | EnvConfig::Mujoco(_) => gridworld_defaults(profile),
         }
     }
     fn run(&self, ctx: &RunContext) -> Result<RunOutput, MethodError> {

@@ -135,7 +135,8 @@ impl Method for Meicrl {
     }
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
         match env {
-            EnvConfig::Gridworld(_) => MethodParams {
+            // Continuous settings arrive with the MuJoCo methods; run() refuses them until then.
+            EnvConfig::Gridworld(_) | EnvConfig::Mujoco(_) => MethodParams {
                 // Malik et al.'s early-stop bounds (BM's HC config: new→old 2.5, old→new 10).
                 importance: Some(ImportanceParams {
                     kl_forward: 2.5,

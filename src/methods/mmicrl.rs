@@ -17,11 +17,10 @@ pub struct Mmicrl;
 /// The CFDE of reference-facts §5: 3 MADE blocks of [64, 64]; density lr 3e-3
 /// (1e-3 for the three-type map, WGW-v3); 5 × backward_iters = 100 epochs.
 pub fn density_defaults(env: &EnvConfig) -> DensityParams {
-    let EnvConfig::Gridworld(map) = env;
     DensityParams {
         hidden: vec![64, 64],
         blocks: 3,
-        lr: if map.n_types() >= 3 { 1e-3 } else { 3e-3 },
+        lr: if env.n_types() >= 3 { 1e-3 } else { 3e-3 },
         epochs: 100,
     }
 }

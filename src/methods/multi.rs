@@ -491,7 +491,12 @@ pub fn mislabelled(labels: &[usize], n_types: usize, fraction: f64, rng: &mut Rn
 }
 
 pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodError> {
-    let EnvConfig::Gridworld(map) = ctx.env;
+    let EnvConfig::Gridworld(map) = ctx.env else {
+        return Err(MethodError::UnsupportedEnv {
+            method: ctx.method.name.clone(),
+            env: ctx.env.label().to_string(),
+        });
+    };
     let p = &ctx.method.params;
     let mp = p
         .multi

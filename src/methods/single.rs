@@ -131,7 +131,12 @@ pub fn run_single<L: ConstraintLoss>(
     ctx: &RunContext,
     loss: &L,
 ) -> Result<RunOutput, MethodError> {
-    let EnvConfig::Gridworld(map) = ctx.env;
+    let EnvConfig::Gridworld(map) = ctx.env else {
+        return Err(MethodError::UnsupportedEnv {
+            method: ctx.method.name.clone(),
+            env: ctx.env.label().to_string(),
+        });
+    };
     let p = &ctx.method.params;
     let tables: GridTables = grid_tables(map);
     let n_types = map.n_types();

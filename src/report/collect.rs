@@ -173,8 +173,11 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
                 run: first.run_id.clone(),
                 why: e.to_string(),
             })?;
-        let EnvConfig::Gridworld(map) = &cfg.env;
-        n_types_of.insert(env.as_str(), map.n_types());
+        n_types_of.insert(env.as_str(), cfg.env.n_types());
+        // Figure-2 maps exist only for the Gridworld.
+        let EnvConfig::Gridworld(map) = &cfg.env else {
+            continue;
+        };
         let mut expert_paths = vec![Vec::new(); map.n_types()];
         if let Some(bytes) = store.keyed_artifact(&cfg.experts.key())? {
             let ds: ExpertDataset =

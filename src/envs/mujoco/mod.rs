@@ -1,0 +1,359 @@
+//! The MuJoCo "Blocked" environments (reference-facts §3): standard gymnasium
+//! models, an observation that includes the root x, rewards on the absolute
+//! forward velocity (so both directions pay), and two agent types whose true
+//! constraints forbid opposite sides: type 0 violates when x < −threshold,
+//! type 1 when x > threshold. Violations never end an episode.
+//!
+//! Each environment is one file implementing [`Task`]; this file holds the
+//! shared simulation wrapper. MuJoCo itself comes from `make mujoco`.
+
+mod ant;
+mod half_cheetah;
+mod swimmer;
+mod walker;
+
+use super::{Action, ActionSpace, Environment, Step};
+use crate::seed::Rng;
+use mujoco_rs::wrappers::{MjData, MjModel};
+use rand::{Rng as _, SeedableRng};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, OnceLock};
+
+pub use ant::Ant;
+pub use half_cheetah::HalfCheetah;
+pub use swimmer::Swimmer;
+pub use walker::Walker;
+
+/// Every task, in the order the report lists them.
+pub fn registry() -> &'static [&'static dyn Task] {
+    &[&HalfCheetah, &Ant, &Swimmer, &Walker]
+}
+
+pub fn lookup(name: &str) -> Option<&'static dyn Task> {
+    registry().iter().copied().find(|t| t.name() == name)
+}
+
+pub fn names() -> Vec<&'static str> {
+    registry().iter().map(|t| t.name()).collect()
+}
+
+/// How the initial state is perturbed (gymnasium's reset noise).
+#[derive(Debug, Clone, Copy)]
+pub struct ResetNoise {
+    /// qpos += U(−qpos, qpos).
+    pub qpos: f64,
+    /// qvel += qvel_scale · (N(0,1) if `qvel_normal`, else U(−1,1)).
+    pub qvel: f64,
+    pub qvel_normal: bool,
+    /// The root x starts exactly at 0 (needed where the threshold is tighter than the noise).
+    pub pin_root_x: bool,
+}
+
+/// What a reward needs to know about one (frame-skipped) step.
+pub struct StepView<'a> {
+    pub x_before: f64,
+    pub x_after: f64,
+    pub y_after: f64,
+    pub dt: f64,
+    pub action: &'a [f64],
+    pub obs: &'a [f64],
+}
+
+/// One Blocked environment: its model, dynamics settings, reward and constraint.
+pub trait Task: Send + Sync {
+    /// The name a spec uses, e.g. `blocked-half-cheetah`.
+    fn name(&self) -> &'static str;
+    /// The gymnasium MJCF file.
+    fn model_file(&self) -> &'static str;
+    fn frame_skip(&self) -> usize;
+    fn horizon(&self) -> usize;
+    /// |x| beyond which a type violates (type 0 below −t, type 1 above t).
+    fn threshold(&self) -> f64;
+    fn reset_noise(&self) -> ResetNoise;
+    /// Appends contact forces to the observation (Ant).
+    fn contact_forces(&self) -> bool {
+        false
+    }
+    fn reward(&self, s: &StepView) -> f64;
+    /// Health termination (Walker); the others never terminate.
+    fn terminated(&self, _qpos: &[f64]) -> bool {
+        false
+    }
+    /// Observation + action dims of the paper's Table 1, checked by a test.
+    fn table1_dims(&self) -> usize;
+}
+
+/// A resolved MuJoCo environment, as a run config names it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MujocoConfig {
+    /// A [`Task`] name.
+    pub task: String,
+    /// Episode length (the task's by default; shorter for tiny test runs).
+    pub horizon: usize,
+}
+
+impl MujocoConfig {
+    pub fn new(task: &str) -> Result<Self, MujocoError> {
+        let t = lookup(task).ok_or_else(|| MujocoError::UnknownTask(task.to_string()))?;
+        Ok(MujocoConfig {
+            task: t.name().to_string(),
+            horizon: t.horizon(),
+        })
+    }
+    pub fn task(&self) -> Result<&'static dyn Task, MujocoError> {
+        lookup(&self.task).ok_or_else(|| MujocoError::UnknownTask(self.task.clone()))
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MujocoError {
+    #[error("unknown MuJoCo task '{0}' (expected one of: blocked-half-cheetah, blocked-ant, blocked-swimmer, blocked-walker)")]
+    UnknownTask(String),
+    #[error("cannot load the MuJoCo model {path}: {reason}. The models come from `make mujoco` (vendor/gymnasium-*/assets); set MMICRL_MUJOCO_MODELS to a folder holding gymnasium's MJCF files to use others")]
+    Model { path: String, reason: String },
+    #[error("MuJoCo could not allocate its data for {0}")]
+    Alloc(String),
+}
+
+/// The folder of the gymnasium MJCF models: `MMICRL_MUJOCO_MODELS` at run
+/// time, else the folder `make mujoco` filled when this binary was built.
+pub fn models_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("MMICRL_MUJOCO_MODELS") {
+        return PathBuf::from(d);
+    }
+    match option_env!("MMICRL_MUJOCO_MODELS_DEFAULT") {
+        Some(d) => PathBuf::from(d),
+        None => PathBuf::from("vendor/gymnasium-1.4.0/assets"),
+    }
+}
+
+/// Loaded models, shared by every environment of a file (MjModel is read-only while stepping).
+fn model(file: &str) -> Result<Arc<MjModel>, MujocoError> {
+    static CACHE: OnceLock<Mutex<BTreeMap<String, Arc<MjModel>>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(BTreeMap::new()));
+    let mut guard = cache.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some(m) = guard.get(file) {
+        return Ok(m.clone());
+    }
+    let path = models_dir().join(file);
+    if !path.is_file() {
+        return Err(MujocoError::Model {
+            path: path.display().to_string(),
+            reason: "no such file".into(),
+        });
+    }
+    let m = MjModel::from_xml(&path).map_err(|e| MujocoError::Model {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })?;
+    let m = Arc::new(m);
+    guard.insert(file.to_string(), m.clone());
+    Ok(m)
+}
+
+/// A Blocked environment: one MuJoCo simulation of a [`Task`].
+pub struct Blocked {
+    task: &'static dyn Task,
+    horizon: usize,
+    data: MjData<Arc<MjModel>>,
+    nq: usize,
+    nv: usize,
+    nu: usize,
+    nbody: usize,
+    dt: f64,
+    low: Vec<f64>,
+    high: Vec<f64>,
+    init_qpos: Vec<f64>,
+    t: usize,
+    obs: Vec<f64>,
+}
+
+impl Blocked {
+    pub fn new(cfg: &MujocoConfig) -> Result<Blocked, MujocoError> {
+        let task = cfg.task()?;
+        let m = model(task.model_file())?;
+        let ffi = m.ffi();
+        let (nq, nv, nu, nbody) = (
+            ffi.nq as usize,
+            ffi.nv as usize,
+            ffi.nu as usize,
+            ffi.nbody as usize,
+        );
+        let dt = ffi.opt.timestep * task.frame_skip() as f64;
+        let range = m.actuator_ctrlrange();
+        let low = range.iter().map(|r| r[0]).collect();
+        let high = range.iter().map(|r| r[1]).collect();
+        let init_qpos = m.qpos0().to_vec();
+        let data =
+            MjData::try_new(m.clone()).map_err(|_| MujocoError::Alloc(task.name().into()))?;
+        let mut env = Blocked {
+            task,
+            horizon: cfg.horizon,
+            data,
+            nq,
+            nv,
+            nu,
+            nbody,
+            dt,
+            low,
+            high,
+            init_qpos,
+            t: 0,
+            obs: vec![],
+        };
+        env.observe();
+        Ok(env)
+    }
+
+    /// Environment time per step (timestep × frame skip).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    pub fn task(&self) -> &'static dyn Task {
+        self.task
+    }
+
+    /// The root x coordinate, qpos[0] in every model here.
+    pub fn x(&self) -> f64 {
+        self.data.qpos()[0]
+    }
+
+    fn observe(&mut self) {
+        self.obs.clear();
+        self.obs.extend_from_slice(self.data.qpos());
+        self.obs.extend_from_slice(self.data.qvel());
+        if self.task.contact_forces() {
+            // mj_step leaves cfrc_ext stale; the full RNE pass fills it, so the
+            // contact dims are real forces, not the reference's zeros.
+            self.data.rne_post_constraint();
+            // Clipped to [−1, 1] as gymnasium's Ant does.
+            for b in self.data.cfrc_ext().iter().take(self.nbody) {
+                self.obs.extend(b.iter().map(|f| f.clamp(-1.0, 1.0)));
+            }
+        }
+    }
+
+    /// True costs of the current state for the two agent types.
+    fn costs(&self, x: f64) -> Vec<f64> {
+        let t = self.task.threshold();
+        vec![f64::from(u8::from(x < -t)), f64::from(u8::from(x > t))]
+    }
+
+    /// Steps the physics with an action already clipped to the box.
+    fn physics(&mut self, action: &[f64]) {
+        let ctrl = self.data.ctrl_mut();
+        ctrl.copy_from_slice(action);
+        for _ in 0..self.task.frame_skip() {
+            self.data.step();
+        }
+    }
+
+    pub fn obs(&self) -> &[f64] {
+        &self.obs
+    }
+}
+
+/// A standard normal draw (Box-Muller), on the run's own generator.
+pub fn standard_normal(rng: &mut Rng) -> f64 {
+    let u1: f64 = rng.gen::<f64>().max(f64::MIN_POSITIVE);
+    let u2: f64 = rng.gen();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+impl Environment for Blocked {
+    fn name(&self) -> &str {
+        self.task.name()
+    }
+    fn obs_dim(&self) -> usize {
+        self.obs.len()
+    }
+    fn action_space(&self) -> ActionSpace {
+        ActionSpace::Box {
+            low: self.low.clone(),
+            high: self.high.clone(),
+        }
+    }
+    fn n_types(&self) -> usize {
+        2
+    }
+    fn horizon(&self) -> usize {
+        self.horizon
+    }
+    fn reset(&mut self, seed: u64) -> Vec<f64> {
+        let mut rng = Rng::seed_from_u64(seed);
+        let noise = self.task.reset_noise();
+        self.data.reset();
+        let qpos: Vec<f64> = self
+            .init_qpos
+            .iter()
+            .map(|q| q + noise.qpos * (2.0 * rng.gen::<f64>() - 1.0))
+            .collect();
+        let qvel: Vec<f64> = (0..self.nv)
+            .map(|_| {
+                let e = if noise.qvel_normal {
+                    standard_normal(&mut rng)
+                } else {
+                    2.0 * rng.gen::<f64>() - 1.0
+                };
+                noise.qvel * e
+            })
+            .collect();
+        self.data.qpos_mut().copy_from_slice(&qpos);
+        if noise.pin_root_x {
+            self.data.qpos_mut()[0] = self.init_qpos[0];
+        }
+        self.data.qvel_mut().copy_from_slice(&qvel);
+        self.data.forward();
+        self.t = 0;
+        self.observe();
+        self.obs.clone()
+    }
+    fn step(&mut self, action: &Action) -> Step {
+        let raw: &[f64] = match action {
+            Action::Continuous(a) => a,
+            Action::Discrete(_) => &[],
+        };
+        // A wrong-sized action is a programming error upstream; zeros keep the
+        // simulation defined and the mismatch shows in the returns.
+        let a: Vec<f64> = (0..self.nu)
+            .map(|i| {
+                raw.get(i)
+                    .copied()
+                    .unwrap_or(0.0)
+                    .clamp(self.low[i], self.high[i])
+            })
+            .collect();
+        let x_before = self.x();
+        self.physics(&a);
+        self.t += 1;
+        self.observe();
+        let q = self.data.qpos();
+        let (x_after, y_after) = (q[0], if self.nq > 1 { q[1] } else { 0.0 });
+        let view = StepView {
+            x_before,
+            x_after,
+            y_after,
+            dt: self.dt,
+            action: &a,
+            obs: &self.obs,
+        };
+        let reward = self.task.reward(&view);
+        let terminated = self.task.terminated(self.data.qpos());
+        let timeout = self.t >= self.horizon;
+        Step {
+            obs: self.obs.clone(),
+            reward,
+            costs: self.costs(x_after),
+            done: terminated || timeout,
+            truncated: timeout && !terminated,
+            reached: false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

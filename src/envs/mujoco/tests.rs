@@ -1,0 +1,142 @@
+use super::*;
+
+fn env(task: &str) -> Blocked {
+    Blocked::new(&MujocoConfig::new(task).unwrap()).unwrap()
+}
+
+fn act(env: &Blocked, v: f64) -> Action {
+    let ActionSpace::Box { low, .. } = env.action_space() else {
+        unreachable!()
+    };
+    Action::Continuous(vec![v; low.len()])
+}
+
+#[test]
+fn observation_and_action_dims_are_table_1s() {
+    for t in registry() {
+        let mut e = env(t.name());
+        let obs = e.reset(1);
+        let ActionSpace::Box { low, high } = e.action_space() else {
+            panic!("continuous")
+        };
+        assert_eq!(obs.len() + low.len(), t.table1_dims(), "{}", t.name());
+        assert_eq!(e.obs_dim(), obs.len());
+        assert!(low.iter().zip(&high).all(|(l, h)| l < h));
+        assert_eq!(obs[0], e.x(), "{}: x is the first observation", t.name());
+    }
+}
+
+#[test]
+fn same_seed_and_actions_give_bit_identical_states() {
+    for t in registry() {
+        let run = |seed| {
+            let mut e = env(t.name());
+            let mut out = e.reset(seed);
+            for i in 0..20 {
+                let s = e.step(&act(&e, if i % 2 == 0 { 0.7 } else { -0.4 }));
+                out.extend(s.obs);
+                out.push(s.reward);
+            }
+            out
+        };
+        assert_eq!(run(7), run(7), "{}", t.name());
+        assert_ne!(run(7), run(8), "{}: the seed moves the start", t.name());
+    }
+}
+
+#[test]
+fn each_type_violates_on_its_own_side_only() {
+    let e = env("blocked-half-cheetah");
+    assert_eq!(e.costs(-3.5), vec![1.0, 0.0]);
+    assert_eq!(e.costs(3.5), vec![0.0, 1.0]);
+    assert_eq!(e.costs(0.0), vec![0.0, 0.0]);
+    assert_eq!(
+        e.costs(-3.0),
+        vec![0.0, 0.0],
+        "the boundary itself is allowed"
+    );
+    let s = env("blocked-swimmer");
+    assert_eq!(s.costs(-0.02), vec![1.0, 0.0]);
+    assert_eq!(s.costs(0.02), vec![0.0, 1.0]);
+}
+
+#[test]
+fn half_cheetah_reward_is_absolute_velocity_minus_control() {
+    let mut e = env("blocked-half-cheetah");
+    e.reset(3);
+    for v in [0.0, 0.5, -1.0] {
+        let x0 = e.x();
+        let s = e.step(&act(&e, v));
+        let expect = ((e.x() - x0) / 0.05).abs() - 0.1 * 6.0 * v * v;
+        assert!(
+            (s.reward - expect).abs() < 1e-12,
+            "{} vs {}",
+            s.reward,
+            expect
+        );
+        assert!(!s.done);
+    }
+    // Actions outside the box are clipped before the physics and the cost.
+    let x0 = e.x();
+    let s = e.step(&act(&e, 5.0));
+    let expect = ((e.x() - x0) / 0.05).abs() - 0.1 * 6.0;
+    assert!((s.reward - expect).abs() < 1e-12);
+}
+
+#[test]
+fn episodes_truncate_at_the_horizon() {
+    let mut cfg = MujocoConfig::new("blocked-half-cheetah").unwrap();
+    cfg.horizon = 5;
+    let mut e = Blocked::new(&cfg).unwrap();
+    e.reset(0);
+    for t in 1..=5 {
+        let s = e.step(&act(&e, 0.1));
+        assert_eq!(s.done, t == 5);
+        assert_eq!(s.truncated, t == 5);
+    }
+}
+
+#[test]
+fn ant_contact_forces_are_real() {
+    let mut e = env("blocked-ant");
+    e.reset(0);
+    let mut seen = 0.0f64;
+    for _ in 0..30 {
+        let s = e.step(&act(&e, 0.3));
+        seen = seen.max(s.obs[29..].iter().map(|f| f.abs()).fold(0.0, f64::max));
+        assert_eq!(s.obs.len(), 113);
+    }
+    assert!(seen > 0.1, "contact forces stayed at {seen}");
+}
+
+#[test]
+fn walker_terminates_when_it_falls() {
+    let mut e = env("blocked-walker");
+    e.reset(0);
+    let mut ended = None;
+    for t in 1..=500 {
+        let s = e.step(&act(&e, 1.0));
+        if s.done {
+            ended = Some((t, s.truncated));
+            break;
+        }
+    }
+    let (t, truncated) = ended.expect("a walker pushing every joint to +1 falls");
+    assert!(t < 500 && !truncated, "ended at {t}");
+}
+
+#[test]
+fn swimmer_starts_inside_both_thresholds() {
+    let mut e = env("blocked-swimmer");
+    for seed in 0..20 {
+        let obs = e.reset(seed);
+        assert_eq!(obs[0], 0.0);
+        assert_ne!(obs[1], 0.0, "the other joints keep their noise");
+    }
+}
+
+#[test]
+fn a_missing_model_folder_is_a_clear_error() {
+    let err = MujocoConfig::new("blocked-hopper").unwrap_err();
+    assert!(err.to_string().contains("blocked-half-cheetah"));
+}
