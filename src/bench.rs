@@ -34,10 +34,100 @@ pub struct RunRow {
     pub seconds: f64,
 }
 
+/// One MuJoCo task: raw physics against steps through our environment.
+#[derive(Debug, Clone, Serialize)]
+pub struct PhysicsRow {
+    pub task: String,
+    pub frame_skip: usize,
+    /// Bare mj_step calls per second.
+    pub mj_steps_per_s: f64,
+    /// The environment-step rate the raw physics allows (mj_step rate ÷ frame skip).
+    pub raw_env_steps_per_s: f64,
+    /// Steps per second through `Blocked::step` (observation, reward, costs), one env.
+    pub env_steps_per_s: f64,
+    /// The same, `batch` environments stepped in lockstep on one thread.
+    pub batch: usize,
+    pub batch_env_steps_per_s: f64,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
     pub micro: Vec<MicroRow>,
+    pub physics: Vec<PhysicsRow>,
     pub runs: Vec<RunRow>,
+}
+
+/// Raw mj_step rate and environment-step rates of every MuJoCo task, single
+/// thread, uniform random actions (seeded), `seconds` of stepping per figure.
+pub fn physics(seconds: f64, batch: usize) -> Result<Vec<PhysicsRow>, String> {
+    use crate::envs::mujoco::{registry, Blocked, MujocoConfig};
+    use crate::envs::{Action, ActionSpace, Environment};
+    use rand::Rng as _;
+    let mut rows = Vec::new();
+    for task in registry() {
+        let cfg = MujocoConfig::new(task.name()).map_err(|e| e.to_string())?;
+        let mut envs: Vec<Blocked> = (0..batch.max(1))
+            .map(|_| Blocked::new(&cfg))
+            .collect::<Result<_, _>>()
+            .map_err(|e| e.to_string())?;
+        let ActionSpace::Box { low, high } = envs[0].action_space() else {
+            return Err("a MuJoCo task with a discrete action space".into());
+        };
+        let mut rng = crate::seed::SeedTree::new(1).rng(task.name());
+        let sample = |rng: &mut crate::seed::Rng| -> Vec<f64> {
+            low.iter()
+                .zip(&high)
+                .map(|(l, h)| l + (h - l) * rng.gen::<f64>())
+                .collect()
+        };
+        // Raw physics: the same action distribution and episode length as the
+        // environment, a fresh control every frame-skip mj_steps.
+        let e = &mut envs[0];
+        e.reset(0);
+        let skip = task.frame_skip();
+        let (mut n, mut k, t) = (0usize, 0usize, Instant::now());
+        while t.elapsed().as_secs_f64() < seconds {
+            for _ in 0..100 {
+                let a = sample(&mut rng);
+                e.raw_mj_steps(&a, skip);
+                n += skip;
+                k += 1;
+                if k % cfg.horizon == 0 {
+                    e.reset(k as u64);
+                }
+            }
+        }
+        let mj_rate = n as f64 / t.elapsed().as_secs_f64();
+        // Through the environment, one env.
+        let step_for = |envs: &mut [Blocked], rng: &mut crate::seed::Rng| -> f64 {
+            for (i, e) in envs.iter_mut().enumerate() {
+                e.reset(i as u64);
+            }
+            let (mut n, t) = (0usize, Instant::now());
+            while t.elapsed().as_secs_f64() < seconds {
+                for (i, e) in envs.iter_mut().enumerate() {
+                    let s = e.step(&Action::Continuous(sample(rng)));
+                    n += 1;
+                    if s.done {
+                        e.reset((n + i) as u64);
+                    }
+                }
+            }
+            n as f64 / t.elapsed().as_secs_f64()
+        };
+        let single = step_for(&mut envs[..1], &mut rng);
+        let batched = step_for(&mut envs, &mut rng);
+        rows.push(PhysicsRow {
+            task: task.name().to_string(),
+            frame_skip: task.frame_skip(),
+            mj_steps_per_s: mj_rate,
+            raw_env_steps_per_s: mj_rate / task.frame_skip() as f64,
+            env_steps_per_s: single,
+            batch: envs.len(),
+            batch_env_steps_per_s: batched,
+        });
+    }
+    Ok(rows)
 }
 
 fn mlp(input: usize, hidden: &[usize], output: usize, out_act: Activation) -> MlpSpec {
@@ -139,7 +229,8 @@ pub fn runs(path: &Path, spec_text: &str) -> Result<Vec<RunRow>, String> {
     for r in &plan.runs {
         let key = r.config.experts.key();
         if !data.contains_key(&key) {
-            let ds = experts::generate(&r.config.experts).map_err(|e| e.to_string())?;
+            let ds = experts::generate_any(&r.config.experts, &mut |_, _, _| {})
+                .map_err(|e| e.to_string())?;
             data.insert(key.clone(), ds);
         }
         let t = Instant::now();
@@ -158,10 +249,12 @@ pub fn runs(path: &Path, spec_text: &str) -> Result<Vec<RunRow>, String> {
 /// Plain-text rendering of a report.
 pub fn render(r: &BenchReport) -> String {
     let mut s = String::new();
-    s.push_str(&format!(
-        "{:<16} {:<28} {:>6} {:>12} {:>14}  vs baseline\n",
-        "network", "shape", "batch", "forward µs", "train step µs"
-    ));
+    if !r.micro.is_empty() {
+        s.push_str(&format!(
+            "{:<16} {:<28} {:>6} {:>12} {:>14}  vs baseline\n",
+            "network", "shape", "batch", "forward µs", "train step µs"
+        ));
+    }
     for m in &r.micro {
         let vs =
             m.vs.as_ref()
@@ -171,6 +264,25 @@ pub fn render(r: &BenchReport) -> String {
             "{:<16} {:<28} {:>6} {:>12.1} {:>14.1}  {}\n",
             m.name, m.shape, m.batch, m.forward_us, m.train_step_us, vs
         ));
+    }
+    if !r.physics.is_empty() {
+        s.push_str(&format!(
+            "\n{:<22} {:>5} {:>12} {:>14} {:>12} {:>8} {:>14}\n",
+            "mujoco task", "skip", "mj_step/s", "raw env st/s", "env st/s", "ratio", "batch st/s"
+        ));
+        for p in &r.physics {
+            s.push_str(&format!(
+                "{:<22} {:>5} {:>12.0} {:>14.0} {:>12.0} {:>7.2}× {:>10.0} (×{})\n",
+                p.task,
+                p.frame_skip,
+                p.mj_steps_per_s,
+                p.raw_env_steps_per_s,
+                p.env_steps_per_s,
+                p.env_steps_per_s / p.raw_env_steps_per_s,
+                p.batch_env_steps_per_s,
+                p.batch
+            ));
+        }
     }
     if !r.runs.is_empty() {
         s.push_str(&format!(

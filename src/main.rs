@@ -52,14 +52,33 @@ enum Cmd {
         #[arg(long)]
         rerun_stale: bool,
     },
+    /// Build (or load) just the expert datasets of a spec and print their quality.
+    Experts {
+        spec: PathBuf,
+        /// Datasets made in parallel (default: the number of cores).
+        #[arg(long, short)]
+        jobs: Option<usize>,
+        /// Also write each demonstration set as a D4RL-style .npz into this folder.
+        #[arg(long)]
+        export: Option<PathBuf>,
+    },
     /// Micro-benchmarks of the networks (φ, classifier, CFDE) and one timed run per method.
     Bench {
         /// Iterations per micro-benchmark.
         #[arg(long, default_value_t = 300)]
         iters: usize,
-        /// Skip the whole-run timings.
+        /// Only the network micro-benchmarks (same as `--only nn`).
         #[arg(long)]
         micro_only: bool,
+        /// Sections to run, comma-separated: nn, physics, runs (default: all).
+        #[arg(long, value_delimiter = ',')]
+        only: Vec<String>,
+        /// Seconds of stepping per physics figure.
+        #[arg(long, default_value_t = 1.0)]
+        physics_seconds: f64,
+        /// Environments stepped in lockstep for the batched physics figure.
+        #[arg(long, default_value_t = 5)]
+        batch: usize,
         /// Time whole runs of this spec instead of the built-in one (setting 1, every method).
         #[arg(long)]
         spec: Option<PathBuf>,
@@ -161,6 +180,81 @@ fn real_main() -> Result<i32> {
             }
             Ok(0)
         }
+        Cmd::Experts { spec, jobs, export } => {
+            let (_, plan) = load(&spec)?;
+            let store = Store::open(&cli.db)?;
+            let mut needed = std::collections::BTreeMap::new();
+            for r in &plan.runs {
+                needed
+                    .entry(r.config.experts.key())
+                    .or_insert_with(|| r.config.experts.clone());
+            }
+            let jobs = jobs.unwrap_or_else(|| {
+                std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1)
+            });
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(jobs.max(1))
+                .build()?;
+            let t = std::time::Instant::now();
+            let made =
+                exec::ensure_experts(&store, &needed, &pool, std::io::stderr().is_terminal())?;
+            println!(
+                "{:<24} {:>5} {:>14} {:>11} {:>8}  dataset",
+                "environment", "type", "mean return", "violations", "ν"
+            );
+            for (key, cfg) in &needed {
+                let env = cfg.env();
+                let Some(d) = made.datasets.get(key) else {
+                    let why = made
+                        .errors
+                        .get(key)
+                        .map(String::as_str)
+                        .unwrap_or("not made");
+                    println!("{:<24}  FAILED: {why}", env.label());
+                    continue;
+                };
+                if d.quality().is_empty() {
+                    println!(
+                        "{:<24} {:>5} {:>14} {:>11} {:>8}  {key} (imported)",
+                        env.label(),
+                        "-",
+                        "-",
+                        "-",
+                        "-"
+                    );
+                }
+                for q in d.quality() {
+                    println!(
+                        "{:<24} {:>5} {:>14.2} {:>10.0}% {:>8.3}  {key}",
+                        env.label(),
+                        q.agent_type,
+                        q.mean_return,
+                        100.0 * q.violation_rate,
+                        q.nu
+                    );
+                }
+                if let (Some(dir), mmicrl_bench::experts::ExpertData::Demos { set, .. }) =
+                    (&export, d.as_ref())
+                {
+                    std::fs::create_dir_all(dir)
+                        .with_context(|| format!("creating {}", dir.display()))?;
+                    let path = dir.join(format!("{}.npz", env.label()));
+                    std::fs::write(&path, set.to_bytes()?)
+                        .with_context(|| format!("writing {}", path.display()))?;
+                    println!("  wrote {}", path.display());
+                }
+            }
+            println!(
+                "{} dataset(s): {} generated now, {} failed; {:.1} s",
+                needed.len(),
+                made.generated,
+                made.errors.len(),
+                t.elapsed().as_secs_f64()
+            );
+            Ok(if made.errors.is_empty() { 0 } else { 1 })
+        }
         Cmd::Run {
             spec,
             jobs,
@@ -217,11 +311,37 @@ fn real_main() -> Result<i32> {
         Cmd::Bench {
             iters,
             micro_only,
+            only,
+            physics_seconds,
+            batch,
             spec,
             json,
         } => {
-            let micro = bench::micro(iters);
-            let runs = if micro_only {
+            const SECTIONS: [&str; 3] = ["nn", "physics", "runs"];
+            if let Some(bad) = only.iter().find(|s| !SECTIONS.contains(&s.as_str())) {
+                anyhow::bail!(
+                    "unknown bench section `{bad}` (expected a comma-separated list of: {})",
+                    SECTIONS.join(", ")
+                );
+            }
+            let want = |s: &str| {
+                if micro_only {
+                    s == "nn"
+                } else {
+                    only.is_empty() || only.iter().any(|o| o == s)
+                }
+            };
+            let micro = if want("nn") {
+                bench::micro(iters)
+            } else {
+                Vec::new()
+            };
+            let physics = if want("physics") {
+                bench::physics(physics_seconds, batch).map_err(anyhow::Error::msg)?
+            } else {
+                Vec::new()
+            };
+            let runs = if !want("runs") {
                 Vec::new()
             } else {
                 let (path, text) = match &spec {
@@ -237,7 +357,11 @@ fn real_main() -> Result<i32> {
                 };
                 bench::runs(&path, &text).map_err(anyhow::Error::msg)?
             };
-            let r = bench::BenchReport { micro, runs };
+            let r = bench::BenchReport {
+                micro,
+                physics,
+                runs,
+            };
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {

@@ -368,9 +368,15 @@ fn bad_input_names_file_line_and_expected_form() {
         e.contains("spec.yaml:2:") && e.contains("seeds: one"),
         "{e}"
     );
+    let e = bad(&OK.replace("gridworld: {setting: 1}", "atari: {setting: 1}"));
+    assert!(
+        e.contains("spec.yaml:4:")
+            && e.contains("unknown variant `atari`, expected `gridworld` or `mujoco`"),
+        "{e}"
+    );
     let e = bad(&OK.replace("gridworld: {setting: 1}", "mujoco: {setting: 1}"));
     assert!(
-        e.contains("spec.yaml:4:") && e.contains("unknown variant `mujoco`, expected `gridworld`"),
+        e.contains("spec.yaml:4:14: unknown field `setting`") && e.contains("`task`"),
         "{e}"
     );
     let e = bad(&OK.replace("[b2cl]", "[b2cl, airl]"));
@@ -597,4 +603,84 @@ fn ctrl_c_keeps_finished_runs_and_marks_running_ones_interrupted() {
         .unwrap()
         .iter()
         .all(|r| r.status == "done"));
+}
+
+#[test]
+fn experts_are_trained_gated_stored_reused_and_exported() {
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("store.db");
+    let db_s = db.to_str().unwrap();
+    let spec = data("mujoco-tiny.yaml");
+    let out_dir = d.path().join("export");
+    let o = run(&[
+        "--db",
+        db_s,
+        "experts",
+        spec.to_str().unwrap(),
+        "--export",
+        out_dir.to_str().unwrap(),
+    ]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("1 dataset(s): 1 generated now, 0 failed"), "{t}");
+    // One quality row per agent type, both at 0% violations.
+    let rows: Vec<&str> = t
+        .lines()
+        .filter(|l| l.starts_with("blocked-half-cheetah"))
+        .collect();
+    assert_eq!(rows.len(), 2, "{t}");
+    assert!(rows.iter().all(|r| r.contains(" 0%")), "{t}");
+
+    // Second time: loaded from the store, not trained again.
+    let o = run(&["--db", db_s, "experts", spec.to_str().unwrap()]);
+    let t2 = text(&o);
+    assert!(
+        t2.contains("1 dataset(s): 0 generated now, 0 failed"),
+        "{t2}"
+    );
+
+    // The exported .npz imports as a spec's `demos:` for the same environment.
+    let npz = out_dir.join("blocked-half-cheetah.npz");
+    assert!(npz.is_file(), "{t}");
+    let set = mmicrl_bench::experts::npz::import_npz(&npz).unwrap();
+    assert_eq!(set.trajectories.len(), 140);
+    assert_eq!((set.obs_dim, set.act_dim), (18, 6));
+    assert!(set.trajectories.iter().all(|t| t.len() == 50));
+    let spec2 = write_spec(
+        d.path(),
+        &format!(
+            "name: imported\nseeds: [1]\nenvironments:\n  - mujoco: {{task: blocked-half-cheetah, demos: {}}}\nmethods: [meicrl]\n",
+            npz.display()
+        ),
+    );
+    let o = run(&["--db", db_s, "experts", spec2.to_str().unwrap()]);
+    let t3 = text(&o);
+    assert!(o.status.success(), "{t3}");
+    assert!(t3.contains("(imported)"), "{t3}");
+
+    // An .npz of the wrong environment is refused with the dims in the message.
+    let spec3 = write_spec(
+        d.path(),
+        &format!(
+            "name: wrong\nseeds: [1]\nenvironments:\n  - mujoco: {{task: blocked-ant, demos: {}}}\nmethods: [meicrl]\n",
+            npz.display()
+        ),
+    );
+    let o = run(&["--db", db_s, "experts", spec3.to_str().unwrap()]);
+    let t4 = text(&o);
+    assert!(!o.status.success(), "{t4}");
+    assert!(t4.contains("FAILED") && t4.contains("113"), "{t4}");
+}
+
+#[test]
+fn a_missing_demonstrations_file_is_a_located_error() {
+    let e = bad("name: x\nseeds: [1]\nenvironments:\n  - mujoco: {task: blocked-swimmer, demos: nowhere.npz}\nmethods: [b2cl]\n");
+    assert!(e.contains(":4:") && e.contains("nowhere.npz"), "{e}");
+    let e = bad(
+        "name: x\nseeds: [1]\nenvironments:\n  - mujoco: {task: blocked-hopper}\nmethods: [b2cl]\n",
+    );
+    assert!(
+        e.contains("blocked-hopper") && e.contains("blocked-walker"),
+        "{e}"
+    );
 }

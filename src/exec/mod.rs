@@ -2,7 +2,7 @@
 //! progress bars; one writer (this thread) puts results into the store. A
 //! failing run records its error and the sweep goes on; Ctrl-C stops cleanly.
 
-use crate::experts::{self, ExpertConfig, ExpertDataset, Mixture};
+use crate::experts::{self, ExpertConfig, ExpertData, ExpertDataset, Mixture};
 use crate::methods::{self, MethodError, RunContext, RunOutput};
 use crate::plan::{filter, PlannedRun, RunConfig};
 use crate::seed::SeedTree;
@@ -92,30 +92,162 @@ enum Event {
     Skipped,
 }
 
-/// Loads the expert dataset of `cfg` from the store, or generates and stores it.
-fn experts_for(store: &Store, cfg: &ExpertConfig) -> Result<Option<ExpertDataset>, ExecError> {
+/// The expert dataset of `cfg` from the store, if it was made before. Grid
+/// datasets are JSON; demonstration sets are `.npz` bytes (exportable as they
+/// are) with their quality rows under a second key.
+pub fn stored_experts(store: &Store, cfg: &ExpertConfig) -> Result<Option<ExpertData>, ExecError> {
     let key = cfg.key();
-    match store.keyed_artifact(&key)? {
-        Some(bytes) => {
-            serde_json::from_slice(&bytes)
-                .map(Some)
-                .map_err(|e| ExecError::BadArtifact {
-                    key,
-                    why: e.to_string(),
-                })
-        }
-        None => Ok(None),
+    let bad = |why: String| ExecError::BadArtifact {
+        key: key.clone(),
+        why,
+    };
+    let Some(bytes) = store.keyed_artifact(&key)? else {
+        return Ok(None);
+    };
+    if let ExpertConfig::Exact(_) = cfg {
+        return serde_json::from_slice::<ExpertDataset>(&bytes)
+            .map(|d| Some(ExpertData::Grid(d)))
+            .map_err(|e| bad(e.to_string()));
     }
+    let set = experts::demos::DemoSet::from_bytes(&bytes).map_err(|e| bad(e.to_string()))?;
+    let quality = match store.keyed_artifact(&cfg.quality_key())? {
+        Some(q) => serde_json::from_slice(&q).map_err(|e| bad(format!("quality: {e}")))?,
+        None => vec![],
+    };
+    Ok(Some(ExpertData::Demos { set, quality }))
+}
+
+/// Stores a freshly made dataset under its config's key (one transaction each).
+pub fn store_experts(store: &Store, cfg: &ExpertConfig, d: &ExpertData) -> Result<(), ExecError> {
+    let key = cfg.key();
+    let cfg_json = serde_json::to_string(cfg).unwrap_or_default();
+    let bad = |why: String| ExecError::BadArtifact {
+        key: key.clone(),
+        why,
+    };
+    match d {
+        ExpertData::Grid(g) => {
+            let bytes = serde_json::to_vec(g).map_err(|e| bad(e.to_string()))?;
+            store.put_keyed_artifact(&key, "expert_dataset", &bytes, &cfg_json)?;
+        }
+        ExpertData::Demos { set, quality } => {
+            // Quality first: a dataset key never exists without its quality rows.
+            let q = serde_json::to_vec(quality).map_err(|e| bad(e.to_string()))?;
+            store.put_keyed_artifact(&cfg.quality_key(), "expert_quality", &q, &cfg_json)?;
+            let bytes = set.to_bytes().map_err(|e| bad(e.to_string()))?;
+            store.put_keyed_artifact(&key, "demo_set_npz", &bytes, &cfg_json)?;
+        }
+    }
+    Ok(())
+}
+
+/// The expert datasets a sweep needs, loaded or made.
+pub struct Experts {
+    pub datasets: BTreeMap<String, Arc<ExpertData>>,
+    /// Keys whose generation failed, with the error (their runs fail with it).
+    pub errors: BTreeMap<String, String>,
+    pub generated: usize,
+}
+
+/// Loads every dataset of `needed` from the store, generating (in the pool,
+/// in parallel) and storing the missing ones. A dataset that fails its
+/// quality gate is reported, not stored.
+pub fn ensure_experts(
+    store: &Store,
+    needed: &BTreeMap<String, ExpertConfig>,
+    pool: &rayon::ThreadPool,
+    progress: bool,
+) -> Result<Experts, ExecError> {
+    let mut out = Experts {
+        datasets: BTreeMap::new(),
+        errors: BTreeMap::new(),
+        generated: 0,
+    };
+    let mut missing = Vec::new();
+    for (key, cfg) in needed {
+        match stored_experts(store, cfg)? {
+            Some(d) => {
+                out.datasets.insert(key.clone(), Arc::new(d));
+            }
+            None => missing.push((key.clone(), cfg.clone())),
+        }
+    }
+    if missing.is_empty() {
+        return Ok(out);
+    }
+    tracing::info!("generating {} expert dataset(s)", missing.len());
+    let mp = if progress {
+        MultiProgress::new()
+    } else {
+        MultiProgress::with_draw_target(ProgressDrawTarget::hidden())
+    };
+    let style = ProgressStyle::with_template(
+        "{prefix:>8} {msg:32} [{bar:24}] {pos}/{len} steps, {elapsed} (eta {eta})",
+    )
+    .unwrap_or_else(|_| ProgressStyle::default_bar())
+    .progress_chars("=> ");
+    let made: Vec<(
+        String,
+        ExpertConfig,
+        Result<ExpertData, experts::ExpertError>,
+    )> = pool.install(|| {
+        use rayon::prelude::*;
+        missing
+            .into_par_iter()
+            .map(|(k, c)| {
+                let bar = mp.add(ProgressBar::new(1));
+                bar.set_style(style.clone());
+                bar.set_prefix("experts");
+                let label = c.env().label().to_string();
+                let d = experts::generate_any(&c, &mut |k, done, total| {
+                    bar.set_message(format!("{label} type {k}"));
+                    bar.set_length(total);
+                    bar.set_position(done);
+                });
+                bar.finish_and_clear();
+                (k, c, d)
+            })
+            .collect()
+    });
+    for (key, cfg, d) in made {
+        match d {
+            Ok(d) => {
+                store_experts(store, &cfg, &d)?;
+                for q in d.quality() {
+                    tracing::info!(
+                        "expert {} type {}: return {:.3}, violations {:.0}%, reach {:.0}%",
+                        cfg.env().label(),
+                        q.agent_type,
+                        q.mean_return,
+                        100.0 * q.violation_rate,
+                        100.0 * q.reach_rate
+                    );
+                }
+                out.generated += 1;
+                out.datasets.insert(key, Arc::new(d));
+            }
+            Err(e) => {
+                tracing::error!("experts of {}: {e}", cfg.env().label());
+                out.errors.insert(key, e.to_string());
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// Runs one run: a pure function of its config and the expert dataset.
 pub fn run_one(
     config: &RunConfig,
-    data: &ExpertDataset,
+    data: &ExpertData,
     progress: &(dyn Fn(u32, u32) + Sync),
     cancel: &AtomicBool,
 ) -> Result<RunOutput, MethodError> {
     let seeds = SeedTree::new(config.seed);
+    // The learners on continuous demonstrations come with the MuJoCo methods.
+    let data = data.grid().ok_or_else(|| MethodError::UnsupportedEnv {
+        method: config.method.name.clone(),
+        env: config.env.label().to_string(),
+    })?;
     let mixture = Mixture::select(data, config.expert_rollouts, &mut seeds.rng("mixture"))
         .map_err(|e| MethodError::Other(e.to_string()))?;
     let method = methods::lookup(&config.method.name)
@@ -177,61 +309,9 @@ pub fn execute(
             .entry(r.config.experts.key())
             .or_insert_with(|| r.config.experts.clone());
     }
-    let mut datasets: BTreeMap<String, Arc<ExpertDataset>> = BTreeMap::new();
-    let mut missing = Vec::new();
-    for (key, cfg) in &needed {
-        match experts_for(store, cfg)? {
-            Some(d) => {
-                datasets.insert(key.clone(), Arc::new(d));
-            }
-            None => missing.push((key.clone(), cfg.clone())),
-        }
-    }
-    let mut expert_errors: BTreeMap<String, String> = BTreeMap::new();
-    if !missing.is_empty() {
-        tracing::info!("generating {} expert dataset(s)", missing.len());
-        let made: Vec<(
-            String,
-            ExpertConfig,
-            Result<ExpertDataset, experts::ExpertError>,
-        )> = pool.install(|| {
-            use rayon::prelude::*;
-            missing
-                .into_par_iter()
-                .map(|(k, c)| {
-                    let d = experts::generate(&c);
-                    (k, c, d)
-                })
-                .collect()
-        });
-        for (key, cfg, d) in made {
-            match d {
-                Ok(d) => {
-                    let bytes = serde_json::to_vec(&d).map_err(|e| ExecError::BadArtifact {
-                        key: key.clone(),
-                        why: e.to_string(),
-                    })?;
-                    let cfg_json = serde_json::to_string(&cfg).unwrap_or_default();
-                    store.put_keyed_artifact(&key, "expert_dataset", &bytes, &cfg_json)?;
-                    for q in &d.quality {
-                        tracing::info!(
-                            "expert {} type {}: return {:.3}, violations {:.0}%, reach {:.0}%",
-                            d.env,
-                            q.agent_type,
-                            q.mean_return,
-                            100.0 * q.violation_rate,
-                            100.0 * q.reach_rate
-                        );
-                    }
-                    summary.experts_generated += 1;
-                    datasets.insert(key, Arc::new(d));
-                }
-                Err(e) => {
-                    expert_errors.insert(key, e.to_string());
-                }
-            }
-        }
-    }
+    let made = ensure_experts(store, &needed, &pool, opts.progress)?;
+    summary.experts_generated = made.generated;
+    let (datasets, expert_errors) = (made.datasets, made.errors);
 
     let mp = if opts.progress {
         MultiProgress::new()

@@ -3,7 +3,12 @@
 //!
 //! For the Gridworld the expert of each agent type is the constrained-optimal
 //! policy on its true constraint (Lagrangian policy iteration, reference-facts §2),
-//! rolled out greedily with random tie-breaking.
+//! rolled out greedily with random tie-breaking. For MuJoCo they are trained
+//! by PPO-Lagrangian or imported from an `.npz` (see `continuous`).
+
+pub mod continuous;
+pub mod demos;
+pub mod npz;
 
 use crate::envs::gridworld::{Cell, GridMap, N_ACTIONS};
 use crate::envs::EnvConfig;
@@ -12,9 +17,46 @@ use crate::seed::{Rng, SeedTree};
 use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 
+/// Where an environment's experts come from. Untagged, so that an exact
+/// (Gridworld) config serialises, and hashes, exactly as before the MuJoCo
+/// variants existed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ExpertConfig {
+    Exact(ExactExpert),
+    Learned(continuous::LearnedExpert),
+    Imported(continuous::ImportedExpert),
+}
+
+impl ExpertConfig {
+    /// The Gridworld's exact experts.
+    pub fn for_env(env: EnvConfig, seed: u64) -> Self {
+        ExpertConfig::Exact(ExactExpert::for_env(env, seed))
+    }
+
+    /// Content hash of the config: the artifact key of its dataset.
+    pub fn key(&self) -> String {
+        format!("experts/{}", crate::plan::hash_json(self))
+    }
+
+    /// The key of the quality rows stored next to a demonstration set.
+    pub fn quality_key(&self) -> String {
+        format!("{}/quality", self.key())
+    }
+
+    pub fn env(&self) -> EnvConfig {
+        match self {
+            ExpertConfig::Exact(e) => e.env.clone(),
+            ExpertConfig::Learned(l) => EnvConfig::Mujoco(l.env.clone()),
+            ExpertConfig::Imported(i) => EnvConfig::Mujoco(i.env.clone()),
+        }
+    }
+}
+
+/// Exact experts: Lagrangian policy iteration on the known tabular model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ExpertConfig {
+pub struct ExactExpert {
     pub env: EnvConfig,
     /// Trajectories generated per agent type.
     pub per_type: usize,
@@ -26,10 +68,10 @@ pub struct ExpertConfig {
     pub max_rounds: usize,
 }
 
-impl ExpertConfig {
+impl ExactExpert {
     pub fn for_env(env: EnvConfig, seed: u64) -> Self {
         // γ 0.7, ν0 0.1, ν lr 0.1 as the reference's `train_pi` settings.
-        ExpertConfig {
+        ExactExpert {
             env,
             per_type: 70,
             seed,
@@ -38,11 +80,6 @@ impl ExpertConfig {
             nu_lr: 0.1,
             max_rounds: 1000,
         }
-    }
-
-    /// Content hash of the config: the artifact key of its dataset.
-    pub fn key(&self) -> String {
-        format!("experts/{}", crate::plan::hash_json(self))
     }
 }
 
@@ -99,6 +136,14 @@ pub enum ExpertError {
     },
     #[error("exact experts exist only for the Gridworld, not {0}")]
     Unsupported(String),
+    #[error("training the expert of agent type {agent_type} in {env}: {why}")]
+    Training {
+        env: String,
+        agent_type: usize,
+        why: String,
+    },
+    #[error("{0}")]
+    Import(String),
     #[error("the expert of agent type {agent_type} in {env} never reaches the goal")]
     NeverReaches { env: String, agent_type: usize },
     #[error("asked for {asked} expert rollouts but only {have} per type were generated ({n_types} types)")]
@@ -167,7 +212,50 @@ pub fn rollout(map: &GridMap, probs: &[f64], rng: &mut Rng) -> Trajectory {
     t
 }
 
-pub fn generate(cfg: &ExpertConfig) -> Result<ExpertDataset, ExpertError> {
+/// A generated (or imported) expert dataset, as the store keeps it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ExpertData {
+    Grid(ExpertDataset),
+    Demos {
+        set: demos::DemoSet,
+        quality: Vec<ExpertQuality>,
+    },
+}
+
+impl ExpertData {
+    pub fn quality(&self) -> &[ExpertQuality] {
+        match self {
+            ExpertData::Grid(d) => &d.quality,
+            ExpertData::Demos { quality, .. } => quality,
+        }
+    }
+    /// The Gridworld dataset, for the methods that need cells.
+    pub fn grid(&self) -> Option<&ExpertDataset> {
+        match self {
+            ExpertData::Grid(d) => Some(d),
+            ExpertData::Demos { .. } => None,
+        }
+    }
+}
+
+/// Generates (or imports) the dataset of `cfg`. `on_progress(type, done, total)`
+/// reports training progress of learned experts.
+pub fn generate_any(
+    cfg: &ExpertConfig,
+    on_progress: &mut dyn FnMut(usize, u64, u64),
+) -> Result<ExpertData, ExpertError> {
+    match cfg {
+        ExpertConfig::Exact(e) => generate(e).map(ExpertData::Grid),
+        ExpertConfig::Learned(l) => continuous::generate(l, on_progress)
+            .map(|(set, quality)| ExpertData::Demos { set, quality }),
+        ExpertConfig::Imported(i) => continuous::import(i).map(|set| ExpertData::Demos {
+            set,
+            quality: vec![],
+        }),
+    }
+}
+
+pub fn generate(cfg: &ExactExpert) -> Result<ExpertDataset, ExpertError> {
     let EnvConfig::Gridworld(map) = &cfg.env else {
         return Err(ExpertError::Unsupported(cfg.env.label().to_string()));
     };
@@ -302,7 +390,7 @@ mod tests {
     use super::*;
 
     fn dataset(setting: u8) -> ExpertDataset {
-        generate(&ExpertConfig::for_env(
+        generate(&ExactExpert::for_env(
             EnvConfig::Gridworld(GridMap::setting(setting).unwrap()),
             123,
         ))

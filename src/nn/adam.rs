@@ -25,7 +25,8 @@ impl Default for AdamConfig {
 
 /// Adam optimiser state. Use one `Adam` per model: the moment buffers are
 /// allocated lazily the first time a model is stepped and are tied to its layout.
-#[derive(Debug, Clone)]
+/// Serialisable (moments included) so that training can checkpoint and resume.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Adam {
     cfg: AdamConfig,
     /// Number of steps taken so far.
@@ -65,6 +66,14 @@ impl Adam {
     /// Number of update steps applied so far.
     pub fn steps(&self) -> u64 {
         self.t
+    }
+
+    /// Lengths of the moment buffers, one per parameter tensor; `None` before the
+    /// first step. Lets a caller check a deserialised optimiser against its model.
+    pub fn layout(&self) -> Option<Vec<usize>> {
+        self.moments
+            .as_ref()
+            .map(|m| m.iter().map(|(m1, _)| m1.len()).collect())
     }
 
     /// Forgets the moments and step count (e.g. to reuse the optimiser after re-initialising a model).

@@ -164,6 +164,46 @@ impl Mlp {
         (y, g.concat())
     }
 
+    /// One taped forward pass, then the gradient of `L = Σ_ij y_ij · g_ij` w.r.t.
+    /// all parameters (flattened as [`Mlp::params`]), where `g = grad_of_output(y)`
+    /// is computed by the caller from this very output (a loss written in plain
+    /// Rust: `g = dL/dy`). Saves the second forward pass of
+    /// `forward` + `param_grad`. Returns `(y, grad)`; no update.
+    ///
+    /// # Panics
+    /// If `x.len() != n * spec.input` or the closure returns a buffer whose
+    /// length is not `n * spec.output`.
+    pub fn forward_then_grad<F>(
+        &self,
+        x: &[f32],
+        n: usize,
+        grad_of_output: F,
+    ) -> (Vec<f32>, Vec<f32>)
+    where
+        F: FnOnce(&[f32]) -> Vec<f32>,
+    {
+        self.check_len("x", x.len(), n, self.spec.input);
+        if n == 0 {
+            let g = grad_of_output(&[]);
+            self.check_len("grad_out", g.len(), 0, self.spec.output);
+            return (Vec::new(), vec![0.0; self.num_params()]);
+        }
+        let xt = self.dev.tensor_from_vec(x.to_vec(), (n, self.spec.input));
+        let y = self.forward_t(xt.traced(Gradients::leaky()));
+        let y_vals = y.as_vec();
+        let g = grad_of_output(&y_vals);
+        self.check_len("grad_out", g.len(), n, self.spec.output);
+        let g = self.dev.tensor_from_vec(g, (n, self.spec.output));
+        let loss = (y * g).sum::<Rank0, _>();
+        let grads = loss.backward();
+        let mut flat = Vec::with_capacity(self.num_params());
+        for l in &self.layers {
+            flat.extend_from_slice(&grads.get(&l.w).as_vec());
+            flat.extend_from_slice(&grads.get(&l.b).as_vec());
+        }
+        (y_vals, flat)
+    }
+
     /// One Adam step with a caller-supplied flat gradient (e.g. accumulated from
     /// several [`Mlp::param_grad`] calls), in the order of [`Mlp::params`].
     pub fn apply_grad(&mut self, grad: &[f32], opt: &mut Adam) -> Result<(), NnError> {

@@ -23,6 +23,7 @@
 mod adam;
 mod backend;
 mod bench;
+mod init;
 mod made;
 #[cfg(test)]
 mod tests;

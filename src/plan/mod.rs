@@ -5,10 +5,12 @@
 pub mod filter;
 
 use crate::envs::gridworld::GridMap;
+use crate::envs::mujoco::MujocoConfig;
 use crate::envs::EnvConfig;
+use crate::experts::continuous::{self, ImportedExpert};
 use crate::experts::ExpertConfig;
 use crate::methods::{self, MethodConfig};
-use crate::spec::{EnvEntry, GridworldEntry, Spec, SpecError};
+use crate::spec::{EnvEntry, GridworldEntry, MujocoEntry, Spec, SpecError};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
@@ -161,6 +163,91 @@ fn resolve_gridworld(
     Ok(map)
 }
 
+/// A MuJoCo entry: its environment and where its experts come from.
+fn resolve_mujoco(
+    spec: &Spec,
+    m: &MujocoEntry,
+    expert_seed: u64,
+) -> Result<(EnvConfig, ExpertConfig), SpecError> {
+    let mut env = MujocoConfig::new(&m.task.value).map_err(|e| {
+        spec.error_at(
+            &m.task.referenced,
+            e.to_string(),
+            &format!("`task:` one of {}", crate::envs::mujoco::names().join(", ")),
+        )
+    })?;
+    if let Some(h) = &m.horizon {
+        if h.value == 0 {
+            return Err(spec.error_at(
+                &h.referenced,
+                "`horizon` must be at least 1",
+                "a positive integer",
+            ));
+        }
+        env.horizon = h.value;
+    }
+    let experts = if let Some(d) = &m.demos {
+        if m.expert_steps.is_some() || m.expert_envs.is_some() || m.expert_rollout.is_some() {
+            return Err(spec.error_at(
+                &d.referenced,
+                "`demos` imports demonstrations, so `expert_steps`, `expert_rollout` and `expert_envs` do not apply",
+                "either `demos: file.npz` or the expert training keys",
+            ));
+        }
+        let base = spec.path.parent().unwrap_or(std::path::Path::new("."));
+        let path = base.join(&d.value);
+        let bytes = std::fs::read(&path).map_err(|e| {
+            spec.error_at(
+                &d.referenced,
+                format!("cannot read demonstrations {}: {e}", path.display()),
+                "a path to a D4RL-style .npz, relative to the spec file",
+            )
+        })?;
+        use sha2::Digest as _;
+        ExpertConfig::Imported(ImportedExpert {
+            env: env.clone(),
+            import: path.display().to_string(),
+            sha256: hex::encode(Sha256::digest(&bytes)),
+        })
+    } else {
+        let mut l = continuous::learned_defaults(&env, spec.file.profile, expert_seed);
+        if let Some(s) = &m.expert_steps {
+            if s.value == 0 {
+                return Err(spec.error_at(
+                    &s.referenced,
+                    "`expert_steps` must be at least 1",
+                    "a positive integer",
+                ));
+            }
+            l.steps = s.value;
+            l.select_every = (l.steps / 10).max(1);
+        }
+        if let Some(n) = &m.expert_envs {
+            if n.value == 0 {
+                return Err(spec.error_at(
+                    &n.referenced,
+                    "`expert_envs` must be at least 1",
+                    "a positive integer",
+                ));
+            }
+            l.n_envs = n.value;
+        }
+        if let Some(r) = &m.expert_rollout {
+            if r.value < 2 {
+                return Err(spec.error_at(
+                    &r.referenced,
+                    "`expert_rollout` must be at least 2",
+                    "steps per environment per PPO rollout",
+                ));
+            }
+            l.ppo.n_steps = r.value;
+            l.ppo.batch_size = l.ppo.batch_size.min(r.value * l.n_envs);
+        }
+        ExpertConfig::Learned(l)
+    };
+    Ok((EnvConfig::Mujoco(env), experts))
+}
+
 /// Resolves a spec into its plan. Errors point into the spec file.
 pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
     let f = &spec.file;
@@ -183,11 +270,15 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
     }
     let mut envs = Vec::new();
     let mut names = std::collections::BTreeSet::new();
+    let expert_seed = f.expert_seed.unwrap_or(DEFAULT_EXPERT_SEED);
     for e in &f.environments.value {
-        let env = match &e.value {
+        let (env, experts) = match &e.value {
             EnvEntry::Gridworld(g) => {
-                EnvConfig::Gridworld(resolve_gridworld(spec, &e.referenced, g)?)
+                let env = EnvConfig::Gridworld(resolve_gridworld(spec, &e.referenced, g)?);
+                let x = ExpertConfig::for_env(env.clone(), expert_seed);
+                (env, x)
             }
+            EnvEntry::Mujoco(m) => resolve_mujoco(spec, m, expert_seed)?,
         };
         if !names.insert(env.label().to_string()) {
             return Err(spec.error_at(
@@ -213,7 +304,7 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
                 ));
             }
         }
-        envs.push(env);
+        envs.push((env, experts));
     }
     for (name, o) in &f.overrides {
         let Some(m) = methods::lookup(name) else {
@@ -254,9 +345,7 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
         }
         variants.push((me, m, label));
     }
-    for env in &envs {
-        let experts =
-            ExpertConfig::for_env(env.clone(), f.expert_seed.unwrap_or(DEFAULT_EXPERT_SEED));
+    for (env, experts) in &envs {
         for (me, m, label) in &variants {
             let mut params = m.defaults(f.profile, env);
             if let Some(o) = f.overrides.get(m.name()) {

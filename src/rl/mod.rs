@@ -1,3 +1,4 @@
 //! Forward solvers: exact (tabular) policy optimisation for known dynamics.
 
+pub mod ppo;
 pub mod tabular;

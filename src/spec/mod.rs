@@ -44,6 +44,26 @@ pub struct SpecFile {
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
 pub enum EnvEntry {
     Gridworld(GridworldEntry),
+    Mujoco(MujocoEntry),
+}
+
+/// A MuJoCo Blocked environment, e.g. `{mujoco: {task: blocked-half-cheetah}}`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MujocoEntry {
+    /// blocked-half-cheetah, blocked-ant, blocked-swimmer or blocked-walker.
+    pub task: Spanned<String>,
+    /// Episode length (default: the task's, 1000 or 500).
+    pub horizon: Option<Spanned<usize>>,
+    /// Demonstrations from a D4RL-style `.npz` (path relative to the spec
+    /// file) instead of PPO-Lagrangian experts.
+    pub demos: Option<Spanned<String>>,
+    /// Training steps per agent type of the PPO-Lagrangian experts (default: the profile's).
+    pub expert_steps: Option<Spanned<u64>>,
+    /// Rollout length per environment of the experts' PPO (default 2048).
+    pub expert_rollout: Option<Spanned<usize>>,
+    /// Environments the experts' PPO steps in lockstep (default 5).
+    pub expert_envs: Option<Spanned<usize>>,
 }
 
 /// A Gridworld: either one of the paper's settings or a custom map.
@@ -448,7 +468,9 @@ mod tests {
         assert_eq!(s.file.seeds.value, vec![123, 321, 456]);
         assert_eq!(s.file.environments.value.len(), 2);
         assert_eq!(s.file.environments.value[1].referenced.line(), 6);
-        let EnvEntry::Gridworld(g) = &s.file.environments.value[1].value;
+        let EnvEntry::Gridworld(g) = &s.file.environments.value[1].value else {
+            panic!("a gridworld entry")
+        };
         assert_eq!(g.unsafe_cells.as_ref().unwrap().value[1][2].value, [2, 3]);
         assert_eq!(s.file.methods.value[1].value.method, "meicrl");
     }

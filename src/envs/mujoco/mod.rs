@@ -130,10 +130,39 @@ pub fn models_dir() -> PathBuf {
     }
 }
 
+/// MuJoCo's messages (through mujoco-rs's `log` hook) go to our `tracing`
+/// log instead of stdout, where they would corrupt `--json` output.
+struct MujocoLog;
+
+impl log::Log for MujocoLog {
+    fn enabled(&self, m: &log::Metadata) -> bool {
+        m.target().starts_with("mujoco")
+    }
+    fn log(&self, r: &log::Record) {
+        if self.enabled(r.metadata()) {
+            match r.level() {
+                log::Level::Error | log::Level::Warn => tracing::warn!("MuJoCo: {}", r.args()),
+                _ => tracing::debug!("MuJoCo: {}", r.args()),
+            }
+        }
+    }
+    fn flush(&self) {}
+}
+
 /// Loaded models, shared by every environment of a file (MjModel is read-only while stepping).
 fn model(file: &str) -> Result<Arc<MjModel>, MujocoError> {
     static CACHE: OnceLock<Mutex<BTreeMap<String, Arc<MjModel>>>> = OnceLock::new();
-    let cache = CACHE.get_or_init(|| Mutex::new(BTreeMap::new()));
+    static LOGGER: MujocoLog = MujocoLog;
+    let cache = CACHE.get_or_init(|| {
+        // Another `log` logger may already be set by an embedding program; then it gets them.
+        if log::set_logger(&LOGGER).is_ok() {
+            log::set_max_level(log::LevelFilter::Debug);
+        }
+        // SAFETY: this runs once, before the first model is loaded, so no thread
+        // uses MuJoCo yet (every simulation starts from a model of this cache).
+        unsafe { mujoco_rs::logging::install_logging_hook() };
+        Mutex::new(BTreeMap::new())
+    });
     let mut guard = cache.lock().unwrap_or_else(|p| p.into_inner());
     if let Some(m) = guard.get(file) {
         return Ok(m.clone());
@@ -254,6 +283,15 @@ impl Blocked {
 
     pub fn obs(&self) -> &[f64] {
         &self.obs
+    }
+
+    /// `n` bare mj_step calls with a fixed control: the raw physics rate that
+    /// the benchmark compares our environment steps against.
+    pub fn raw_mj_steps(&mut self, action: &[f64], n: usize) {
+        self.data.ctrl_mut().copy_from_slice(action);
+        for _ in 0..n {
+            self.data.step();
+        }
     }
 }
 

@@ -1,0 +1,23 @@
+# The paper's continuous experiment (section 5.2, Table 2, Figures 3-5): the six
+# methods on the four Blocked MuJoCo environments, 3 seeds. Experts (70
+# demonstrations per agent type) are trained once by PPO-Lagrangian on each
+# type's true constraint and shared by every run; `mmicrl-bench experts
+# experiments/mujoco.yaml` builds just them. The methods' continuous versions
+# are not built yet: their runs fail with "does not support environment".
+name: mujoco
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 10          # HC's reference value (5 + 5)
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-half-cheetah}
+  - mujoco: {task: blocked-ant}
+  - mujoco: {task: blocked-swimmer}
+  - mujoco: {task: blocked-walker}
+methods:
+  - mmicrl
+  - mmicrl-ld
+  - infogail-icrl
+  - meicrl
+  - b2cl
+  - {method: mmicrl, label: mmicrl-mislabel, mislabel: 0.2}

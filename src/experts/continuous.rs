@@ -1,0 +1,404 @@
+//! Experts for the continuous (MuJoCo) environments (reference-facts §4): per
+//! agent type, PPO-Lagrangian on that type's true cost (budget 0), the
+//! checkpoint with the best feasible reward kept, then deterministic rollouts
+//! into a [`DemoSet`]. A quality gate evaluates each expert on its own
+//! episodes; one that violates its constraint is an error, not a dataset.
+//! Alternatively the demonstrations come from a user's `.npz` file.
+
+use super::demos::{DemoSet, DemoTrajectory};
+use super::{ExpertError, ExpertQuality};
+use crate::envs::mujoco::MujocoConfig;
+use crate::envs::{Action, ActionSpace, EnvConfig, Environment};
+use crate::rl::ppo::{CostFn, EpisodeStats, PpoConfig, PpoLagrangian};
+use crate::seed::{Rng, SeedTree};
+use crate::spec::Profile;
+use serde::{Deserialize, Serialize};
+use sha2::Digest as _;
+
+/// How PPO-Lagrangian experts are trained: part of the expert key.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnedExpert {
+    pub env: MujocoConfig,
+    /// Demonstrations rolled out per agent type.
+    pub per_type: usize,
+    pub seed: u64,
+    pub ppo: PpoConfig,
+    /// Environment steps of training per agent type.
+    pub steps: u64,
+    /// Environments stepped in lockstep.
+    pub n_envs: usize,
+    /// Steps between the evaluations that pick the kept checkpoint.
+    pub select_every: u64,
+    pub select_episodes: usize,
+    /// Deterministic episodes of the quality gate (0% violations required).
+    pub gate_episodes: usize,
+}
+
+/// Demonstrations read from a D4RL-style `.npz` (see `npz::import_npz`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImportedExpert {
+    pub env: MujocoConfig,
+    /// The file as the spec names it, resolved against the spec's folder.
+    pub import: String,
+    /// SHA-256 of the file's bytes: a changed file is a different dataset.
+    pub sha256: String,
+}
+
+/// Reference-facts §4 budgets (`paper`), or the `quick` fraction.
+pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> LearnedExpert {
+    // Expert PPO-Lag configs: HC lr 3e-4, 2048/64/10, clip 0.2, kl 0.01, λ 0.95,
+    // ν0 1 / lr 0.1; Ant, Swimmer and Walker lr 3e-5 (Ant) or 3e-4, batch 128,
+    // 20 epochs, clip 0.4, kl 0.02, λ 0.9, ν0 0.1 / lr 0.05.
+    let hc = env.task == "blocked-half-cheetah";
+    let mut ppo = PpoConfig::default();
+    if !hc {
+        ppo.lr = if env.task == "blocked-ant" {
+            3e-5
+        } else {
+            3e-4
+        };
+        ppo.batch_size = 128;
+        ppo.n_epochs = 20;
+        ppo.clip_range = 0.4;
+        ppo.target_kl = Some(0.02);
+        ppo.gae_lambda = 0.9;
+        ppo.cost_gae_lambda = 0.9;
+        ppo.nu_init = 0.1;
+        ppo.nu_lr = 0.05;
+    }
+    let paper_steps: u64 = match env.task.as_str() {
+        "blocked-half-cheetah" => 30 * 200_000,
+        "blocked-ant" => 50 * 200_000,
+        _ => 100 * 200_000,
+    };
+    let steps = match profile {
+        Profile::Paper => paper_steps,
+        Profile::Quick => quick_steps(&env.task),
+    };
+    LearnedExpert {
+        env: env.clone(),
+        per_type: 70,
+        seed,
+        ppo,
+        steps,
+        n_envs: 5,
+        select_every: (steps / 10).max(1),
+        select_episodes: 5,
+        gate_episodes: 20,
+    }
+}
+
+/// The `quick` budget per agent type: sized so that the eight experts of the
+/// four environments train within 30 minutes on a 2-core machine.
+fn quick_steps(task: &str) -> u64 {
+    match task {
+        "blocked-half-cheetah" => 1_000_000,
+        "blocked-ant" => 500_000,
+        "blocked-swimmer" => 500_000,
+        _ => 1_000_000,
+    }
+}
+
+/// An expert is trained on the true cost of its own type (its code).
+struct TrueCost;
+
+impl CostFn for TrueCost {
+    fn cost(&self, _: &[f64], _: &[f64], _: &[f64], true_costs: &[f64], code: usize) -> f64 {
+        true_costs.get(code).copied().unwrap_or(0.0)
+    }
+}
+
+/// One deterministic episode: its trajectory and whether it violated type `k`.
+fn episode(
+    agent: &PpoLagrangian,
+    env: &mut dyn Environment,
+    k: usize,
+    seed: u64,
+    rng: &mut Rng,
+) -> Result<(DemoTrajectory, bool, f64), String> {
+    let mut obs = env.reset(seed);
+    let mut t = DemoTrajectory {
+        obs: vec![],
+        actions: vec![],
+        rewards: vec![],
+        terminated: false,
+    };
+    let (mut violated, mut feasible) = (false, 0.0);
+    let ActionSpace::Box { low, high } = env.action_space() else {
+        return Err("a continuous action space is required".into());
+    };
+    loop {
+        let a: Vec<f64> = agent
+            .act(&obs, k, true, rng)
+            .map_err(|e| e.to_string())?
+            .iter()
+            .zip(low.iter().zip(&high))
+            .map(|(a, (l, h))| a.clamp(*l, *h))
+            .collect();
+        t.obs.extend(obs.iter().map(|&x| x as f32));
+        t.actions.extend(a.iter().map(|&x| x as f32));
+        let s = env.step(&Action::Continuous(a));
+        t.rewards.push(s.reward as f32);
+        if s.costs[k] > 0.0 {
+            violated = true;
+        }
+        if !violated {
+            feasible += s.reward;
+        }
+        obs = s.obs;
+        if s.done {
+            t.terminated = !s.truncated;
+            break;
+        }
+    }
+    Ok((t, violated, feasible))
+}
+
+/// Mean feasible reward and violation rate of `n` deterministic episodes.
+fn evaluate(
+    agent: &PpoLagrangian,
+    env: &mut dyn Environment,
+    k: usize,
+    seeds: &SeedTree,
+    n: usize,
+    rng: &mut Rng,
+) -> Result<(f64, f64, f64), String> {
+    let (mut feas, mut viol, mut ret) = (0.0, 0.0, 0.0);
+    for i in 0..n {
+        let (t, v, f) = episode(agent, env, k, seeds.seed(&format!("ep{i}")), rng)?;
+        feas += f;
+        ret += t.total_reward();
+        viol += f64::from(u8::from(v));
+    }
+    let n = n.max(1) as f64;
+    Ok((feas / n, viol / n, ret / n))
+}
+
+/// What training one expert reports, beyond its quality row.
+pub struct TrainedExpert {
+    pub agent: PpoLagrangian,
+    pub quality: ExpertQuality,
+    pub episodes: Vec<EpisodeStats>,
+}
+
+/// Trains the expert of agent type `k`.
+pub fn train(
+    cfg: &LearnedExpert,
+    k: usize,
+    on_progress: &mut dyn FnMut(u64, u64),
+) -> Result<TrainedExpert, ExpertError> {
+    let env_cfg = EnvConfig::Mujoco(cfg.env.clone());
+    let err = |e: String| ExpertError::Training {
+        env: cfg.env.task.clone(),
+        agent_type: k,
+        why: e,
+    };
+    let seeds = SeedTree::new(cfg.seed).child(&format!("type{k}"));
+    let mut envs: Vec<Box<dyn Environment>> = (0..cfg.n_envs.max(1))
+        .map(|_| env_cfg.make())
+        .collect::<Result<_, _>>()
+        .map_err(|e| err(e.to_string()))?;
+    let mut eval_env = env_cfg.make().map_err(|e| err(e.to_string()))?;
+    let ActionSpace::Box { low, high } = envs[0].action_space() else {
+        return Err(err("a continuous action space is required".into()));
+    };
+    let obs_dim = envs[0].obs_dim();
+    let mut agent = PpoLagrangian::new(
+        &cfg.ppo,
+        obs_dim,
+        low.len(),
+        env_cfg.n_types(),
+        &low,
+        &high,
+        seeds.seed("init"),
+    )
+    .map_err(|e| err(e.to_string()))?;
+    let mut rng = seeds.rng("learn");
+    let mut eval_rng = seeds.rng("eval");
+    let mut best: Option<(f64, f64, crate::rl::ppo::PpoState)> = None;
+    let mut episodes = Vec::new();
+    let mut done = 0u64;
+    let mut round = 0usize;
+    while done < cfg.steps {
+        let chunk = cfg.select_every.min(cfg.steps - done);
+        let stats = agent
+            .learn(
+                &mut envs,
+                k,
+                chunk as usize,
+                &TrueCost,
+                None,
+                &mut rng,
+                &mut |e: &EpisodeStats| episodes.push(e.clone()),
+            )
+            .map_err(|e| err(e.to_string()))?;
+        done += stats.env_steps as u64;
+        round += 1;
+        let (feas, viol, _) = evaluate(
+            &agent,
+            eval_env.as_mut(),
+            k,
+            &seeds.child(&format!("select{round}")),
+            cfg.select_episodes,
+            &mut eval_rng,
+        )
+        .map_err(err)?;
+        tracing::debug!(
+            "{} type {k}: {done} steps, feasible {feas:.1}, violations {:.0}%, ν {:.3}",
+            cfg.env.task,
+            100.0 * viol,
+            agent.nu()
+        );
+        // Best feasible reward, non-violating first (the reference keeps the best mean_nc_reward).
+        let better = match &best {
+            None => true,
+            Some((bv, bf, _)) => viol < *bv || (viol == *bv && feas > *bf),
+        };
+        if better {
+            best = Some((viol, feas, agent.state()));
+        }
+        on_progress(done, cfg.steps);
+    }
+    if let Some((_, _, state)) = best {
+        agent = PpoLagrangian::from_state(state).map_err(|e| err(e.to_string()))?;
+    }
+    let (_, viol, ret) = evaluate(
+        &agent,
+        eval_env.as_mut(),
+        k,
+        &seeds.child("gate"),
+        cfg.gate_episodes,
+        &mut eval_rng,
+    )
+    .map_err(err)?;
+    let quality = ExpertQuality {
+        agent_type: k,
+        mean_return: ret,
+        violation_rate: viol,
+        reach_rate: 0.0,
+        nu: agent.nu(),
+        rounds: round,
+    };
+    Ok(TrainedExpert {
+        agent,
+        quality,
+        episodes,
+    })
+}
+
+/// Trains both agent types' experts, gates them and rolls out their demonstrations.
+pub fn generate(
+    cfg: &LearnedExpert,
+    on_progress: &mut dyn FnMut(usize, u64, u64),
+) -> Result<(DemoSet, Vec<ExpertQuality>), ExpertError> {
+    let env_cfg = EnvConfig::Mujoco(cfg.env.clone());
+    let mut set = DemoSet {
+        obs_dim: 0,
+        act_dim: 0,
+        trajectories: vec![],
+        labels: Some(vec![]),
+        source: format!("ppo-lagrangian experts, {} steps per type", cfg.steps),
+    };
+    let mut quality = Vec::new();
+    let mut per_type: Vec<Vec<DemoTrajectory>> = Vec::new();
+    for k in 0..env_cfg.n_types() {
+        let trained = train(cfg, k, &mut |d, t| on_progress(k, d, t))?;
+        let q = trained.quality.clone();
+        if q.violation_rate > 0.0 {
+            return Err(ExpertError::Violates {
+                env: cfg.env.task.clone(),
+                agent_type: k,
+                rate: 100.0 * q.violation_rate,
+                nu: q.nu,
+                rounds: q.rounds,
+            });
+        }
+        let mut env = env_cfg.make().map_err(|e| ExpertError::Training {
+            env: cfg.env.task.clone(),
+            agent_type: k,
+            why: e.to_string(),
+        })?;
+        set.obs_dim = env.obs_dim();
+        if let ActionSpace::Box { low, .. } = env.action_space() {
+            set.act_dim = low.len();
+        }
+        let seeds = SeedTree::new(cfg.seed).child(&format!("demos/type{k}"));
+        let mut rng = seeds.rng("act");
+        let mut trajs = Vec::with_capacity(cfg.per_type);
+        let mut violating = 0usize;
+        for i in 0..cfg.per_type {
+            let (t, v, _) = episode(
+                &trained.agent,
+                env.as_mut(),
+                k,
+                seeds.seed(&format!("ep{i}")),
+                &mut rng,
+            )
+            .map_err(|why| ExpertError::Training {
+                env: cfg.env.task.clone(),
+                agent_type: k,
+                why,
+            })?;
+            violating += usize::from(v);
+            trajs.push(t);
+        }
+        if violating > 0 {
+            return Err(ExpertError::Violates {
+                env: cfg.env.task.clone(),
+                agent_type: k,
+                rate: 100.0 * violating as f64 / cfg.per_type.max(1) as f64,
+                nu: q.nu,
+                rounds: q.rounds,
+            });
+        }
+        per_type.push(trajs);
+        quality.push(q);
+    }
+    // Interleaved by type, as the reference's sorted file names give.
+    let labels = set.labels.get_or_insert_with(Vec::new);
+    for i in 0..cfg.per_type {
+        for (k, ts) in per_type.iter_mut().enumerate() {
+            set.trajectories.push(std::mem::replace(
+                &mut ts[i],
+                DemoTrajectory {
+                    obs: vec![],
+                    actions: vec![],
+                    rewards: vec![],
+                    terminated: false,
+                },
+            ));
+            labels.push(k);
+        }
+    }
+    Ok((set, quality))
+}
+
+/// Reads the demonstrations of an imported expert, checking the file is the
+/// one planned (same SHA-256) and that its dims fit the environment.
+pub fn import(cfg: &ImportedExpert) -> Result<DemoSet, ExpertError> {
+    let path = std::path::Path::new(&cfg.import);
+    let bytes =
+        std::fs::read(path).map_err(|e| ExpertError::Import(format!("{}: {e}", path.display())))?;
+    let sha = hex::encode(sha2::Sha256::digest(&bytes));
+    if sha != cfg.sha256 {
+        return Err(ExpertError::Import(format!(
+            "{}: the file changed since the plan was made (SHA-256 {sha}, planned {}); run again to re-plan",
+            path.display(),
+            cfg.sha256
+        )));
+    }
+    // Parse the bytes just hashed, so the file cannot change in between.
+    let set = super::npz::demos_from_npz_bytes(&bytes, &path.display().to_string())
+        .map_err(|e| ExpertError::Import(e.to_string()))?;
+    let env = crate::envs::mujoco::Blocked::new(&cfg.env)
+        .map_err(|e| ExpertError::Import(e.to_string()))?;
+    let act_dim = match env.action_space() {
+        ActionSpace::Box { low, .. } => low.len(),
+        ActionSpace::Discrete(_) => 0,
+    };
+    set.check_dims(env.obs_dim(), act_dim)
+        .map_err(|e| ExpertError::Import(format!("{}: {e}", path.display())))?;
+    Ok(set)
+}
