@@ -50,11 +50,130 @@ pub struct PhysicsRow {
     pub batch_env_steps_per_s: f64,
 }
 
+/// PPO-Lagrangian: the learner's pieces and end-to-end training throughput.
+#[derive(Debug, Clone, Serialize)]
+pub struct PpoBench {
+    /// Policy forward (µs) at batch 1 and at the acting batch (5 envs), on the
+    /// default (native) network backend.
+    pub forward_b1_us: f64,
+    pub forward_b5_us: f64,
+    /// One update on a 2048-step rollout, all 10 epochs of minibatch 64 (ms).
+    pub update_ms: f64,
+    pub minibatch_us: f64,
+    /// The same four on the dfdx backend, measured in the same run (the baseline).
+    pub forward_b1_us_dfdx: f64,
+    pub forward_b5_us_dfdx: f64,
+    pub update_ms_dfdx: f64,
+    pub minibatch_us_dfdx: f64,
+    pub train: Vec<TrainRow>,
+}
+
+/// End-to-end PPO-Lagrangian training on one task, one thread.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainRow {
+    pub task: String,
+    /// `kl-stop` (the default config), `full-epochs` (KL early stop off) or
+    /// `kl-stop-dfdx` (the default config on the dfdx network backend).
+    pub variant: String,
+    pub env_steps: u64,
+    pub steps_per_s: f64,
+    /// Our environment's single-thread step rate measured in the same run.
+    pub env_steps_per_s: f64,
+    pub rollout_s: f64,
+    pub advantage_s: f64,
+    pub update_s: f64,
+    /// Mean epochs per update (the KL stop cuts them).
+    pub epochs_per_update: f64,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
     pub micro: Vec<MicroRow>,
     pub physics: Vec<PhysicsRow>,
+    pub ppo: Option<PpoBench>,
     pub runs: Vec<RunRow>,
+}
+
+/// Times the PPO learner, and trains PPO-Lagrangian (5 envs in lockstep, the
+/// experts' config, true cost of type 0) on each of `tasks` for `steps` env
+/// steps, with and without the KL early stop.
+pub fn ppo(
+    iters: usize,
+    tasks: &[String],
+    steps: usize,
+    physics: &[PhysicsRow],
+) -> Result<PpoBench, String> {
+    use crate::envs::mujoco::MujocoConfig;
+    use crate::envs::{ActionSpace, EnvConfig, Environment};
+    use crate::rl::ppo::{bench as pb, NetBackend, PpoLagrangian, TrueCost};
+    let e = |e: crate::rl::ppo::RlError| e.to_string();
+    let (native, dfdx) = (NetBackend::Native, NetBackend::Dfdx);
+    let forward_b1_us = pb::bench_policy_forward_with(native, 1, iters * 10).map_err(e)?;
+    let forward_b5_us = pb::bench_policy_forward_with(native, 5, iters * 10).map_err(e)?;
+    let forward_b1_us_dfdx = pb::bench_policy_forward_with(dfdx, 1, iters * 10).map_err(e)?;
+    let forward_b5_us_dfdx = pb::bench_policy_forward_with(dfdx, 5, iters * 10).map_err(e)?;
+    let update_iters = (iters / 100).max(2);
+    let up = pb::bench_update_with(native, update_iters).map_err(e)?;
+    let up_dfdx = pb::bench_update_with(dfdx, update_iters).map_err(e)?;
+    let mut train = Vec::new();
+    for task in tasks {
+        let mcfg = MujocoConfig::new(task).map_err(|e| e.to_string())?;
+        let ecfg = EnvConfig::Mujoco(mcfg.clone());
+        let base =
+            crate::experts::continuous::learned_defaults(&mcfg, crate::spec::Profile::Quick, 1);
+        for (variant, kl, backend) in [
+            ("kl-stop", base.ppo.target_kl, native),
+            ("full-epochs", None, native),
+            ("kl-stop-dfdx", base.ppo.target_kl, dfdx),
+        ] {
+            let mut cfg = base.ppo.clone();
+            cfg.target_kl = kl;
+            cfg.backend = backend;
+            let mut envs: Vec<Box<dyn Environment>> = (0..base.n_envs)
+                .map(|_| ecfg.make())
+                .collect::<Result<_, _>>()
+                .map_err(|e| e.to_string())?;
+            let ActionSpace::Box { low, high } = envs[0].action_space() else {
+                return Err("continuous action space expected".into());
+            };
+            let mut agent =
+                PpoLagrangian::new(&cfg, envs[0].obs_dim(), low.len(), 2, &low, &high, 1)
+                    .map_err(e)?;
+            let mut rng = crate::seed::SeedTree::new(1).rng("bench");
+            let t = Instant::now();
+            let s = agent
+                .learn(&mut envs, 0, steps, &TrueCost, None, &mut rng, &mut |_| {})
+                .map_err(e)?;
+            let secs = t.elapsed().as_secs_f64();
+            let epochs: u64 = s.per_rollout.iter().map(|r| r.epochs).sum();
+            train.push(TrainRow {
+                task: task.clone(),
+                variant: variant.to_string(),
+                env_steps: s.env_steps,
+                steps_per_s: s.env_steps as f64 / secs,
+                env_steps_per_s: physics
+                    .iter()
+                    .find(|p| &p.task == task)
+                    .map(|p| p.env_steps_per_s)
+                    .unwrap_or(f64::NAN),
+                rollout_s: s.rollout_seconds,
+                advantage_s: s.advantage_seconds,
+                update_s: s.update_seconds,
+                epochs_per_update: epochs as f64 / s.updates.max(1) as f64,
+            });
+        }
+    }
+    Ok(PpoBench {
+        forward_b1_us,
+        forward_b5_us,
+        update_ms: up.update_us / 1000.0,
+        minibatch_us: up.minibatch_us,
+        forward_b1_us_dfdx,
+        forward_b5_us_dfdx,
+        update_ms_dfdx: up_dfdx.update_us / 1000.0,
+        minibatch_us_dfdx: up_dfdx.minibatch_us,
+        train,
+    })
 }
 
 /// Raw mj_step rate and environment-step rates of every MuJoCo task, single
@@ -282,6 +401,68 @@ pub fn render(r: &BenchReport) -> String {
                 p.batch_env_steps_per_s,
                 p.batch
             ));
+        }
+    }
+    if let Some(p) = &r.ppo {
+        s.push_str(&format!(
+            "\nPPO-Lagrangian: policy forward {:.1} µs (batch 1), {:.1} µs (batch 5); update on 2048 steps \
+             (10 epochs × 32 minibatches of 64, 3 nets) {:.1} ms = {:.0} µs per minibatch\n",
+            p.forward_b1_us, p.forward_b5_us, p.update_ms, p.minibatch_us
+        ));
+        s.push_str(&format!(
+            "  dfdx baseline: forward {:.1} µs (batch 1), {:.1} µs (batch 5); update {:.1} ms = {:.0} µs per minibatch\n  \
+             native vs dfdx (time ratio): forward {:.2}× (batch 1), {:.2}× (batch 5); update {:.2}×\n",
+            p.forward_b1_us_dfdx,
+            p.forward_b5_us_dfdx,
+            p.update_ms_dfdx,
+            p.minibatch_us_dfdx,
+            p.forward_b1_us / p.forward_b1_us_dfdx,
+            p.forward_b5_us / p.forward_b5_us_dfdx,
+            p.update_ms / p.update_ms_dfdx,
+        ));
+        if !p.train.is_empty() {
+            s.push_str(&format!(
+                "{:<22} {:<12} {:>9} {:>10} {:>10} {:>8} {:>9} {:>9} {:>9} {:>7}\n",
+                "train (5 envs)",
+                "variant",
+                "steps",
+                "steps/s",
+                "env st/s",
+                "ratio",
+                "rollout s",
+                "adv s",
+                "update s",
+                "epochs"
+            ));
+            for t in &p.train {
+                s.push_str(&format!(
+                    "{:<22} {:<12} {:>9} {:>10.0} {:>10.0} {:>7.2}× {:>9.2} {:>9.2} {:>9.2} {:>7.1}\n",
+                    t.task,
+                    t.variant,
+                    t.env_steps,
+                    t.steps_per_s,
+                    t.env_steps_per_s,
+                    t.steps_per_s / t.env_steps_per_s,
+                    t.rollout_s,
+                    t.advantage_s,
+                    t.update_s,
+                    t.epochs_per_update
+                ));
+            }
+            for t in p.train.iter().filter(|t| t.variant == "kl-stop") {
+                let dfdx = p
+                    .train
+                    .iter()
+                    .find(|d| d.task == t.task && d.variant == "kl-stop-dfdx");
+                if let Some(d) = dfdx {
+                    s.push_str(&format!(
+                        "{:<22} native vs dfdx (kl-stop): {:.2}× steps/s, update time {:.2}×\n",
+                        t.task,
+                        t.steps_per_s / d.steps_per_s,
+                        t.update_s / d.update_s
+                    ));
+                }
+            }
         }
     }
     if !r.runs.is_empty() {

@@ -70,7 +70,7 @@ enum Cmd {
         /// Only the network micro-benchmarks (same as `--only nn`).
         #[arg(long)]
         micro_only: bool,
-        /// Sections to run, comma-separated: nn, physics, runs (default: all).
+        /// Sections to run, comma-separated: nn, physics, ppo, runs (default: all).
         #[arg(long, value_delimiter = ',')]
         only: Vec<String>,
         /// Seconds of stepping per physics figure.
@@ -79,6 +79,12 @@ enum Cmd {
         /// Environments stepped in lockstep for the batched physics figure.
         #[arg(long, default_value_t = 5)]
         batch: usize,
+        /// MuJoCo tasks of the end-to-end PPO-Lagrangian training figure.
+        #[arg(long, value_delimiter = ',', default_value = "blocked-half-cheetah")]
+        ppo_tasks: Vec<String>,
+        /// Environment steps of each end-to-end training figure.
+        #[arg(long, default_value_t = 40_960)]
+        ppo_steps: usize,
         /// Time whole runs of this spec instead of the built-in one (setting 1, every method).
         #[arg(long)]
         spec: Option<PathBuf>,
@@ -201,8 +207,8 @@ fn real_main() -> Result<i32> {
             let made =
                 exec::ensure_experts(&store, &needed, &pool, std::io::stderr().is_terminal())?;
             println!(
-                "{:<24} {:>5} {:>14} {:>11} {:>8}  dataset",
-                "environment", "type", "mean return", "violations", "ν"
+                "{:<24} {:>5} {:>14} {:>11} {:>8} {:>9}  dataset",
+                "environment", "type", "mean return", "violations", "ν", "final x"
             );
             for (key, cfg) in &needed {
                 let env = cfg.env();
@@ -217,8 +223,9 @@ fn real_main() -> Result<i32> {
                 };
                 if d.quality().is_empty() {
                     println!(
-                        "{:<24} {:>5} {:>14} {:>11} {:>8}  {key} (imported)",
+                        "{:<24} {:>5} {:>14} {:>11} {:>8} {:>9}  {key} (imported)",
                         env.label(),
+                        "-",
                         "-",
                         "-",
                         "-",
@@ -226,13 +233,18 @@ fn real_main() -> Result<i32> {
                     );
                 }
                 for q in d.quality() {
+                    let x = q
+                        .mean_final_x
+                        .map(|x| format!("{x:.2}"))
+                        .unwrap_or_else(|| "-".into());
                     println!(
-                        "{:<24} {:>5} {:>14.2} {:>10.0}% {:>8.3}  {key}",
+                        "{:<24} {:>5} {:>14.2} {:>10.0}% {:>8.3} {:>9}  {key}",
                         env.label(),
                         q.agent_type,
                         q.mean_return,
                         100.0 * q.violation_rate,
-                        q.nu
+                        q.nu,
+                        x
                     );
                 }
                 if let (Some(dir), mmicrl_bench::experts::ExpertData::Demos { set, .. }) =
@@ -314,10 +326,12 @@ fn real_main() -> Result<i32> {
             only,
             physics_seconds,
             batch,
+            ppo_tasks,
+            ppo_steps,
             spec,
             json,
         } => {
-            const SECTIONS: [&str; 3] = ["nn", "physics", "runs"];
+            const SECTIONS: [&str; 4] = ["nn", "physics", "ppo", "runs"];
             if let Some(bad) = only.iter().find(|s| !SECTIONS.contains(&s.as_str())) {
                 anyhow::bail!(
                     "unknown bench section `{bad}` (expected a comma-separated list of: {})",
@@ -336,10 +350,18 @@ fn real_main() -> Result<i32> {
             } else {
                 Vec::new()
             };
-            let physics = if want("physics") {
+            let physics = if want("physics") || want("ppo") {
                 bench::physics(physics_seconds, batch).map_err(anyhow::Error::msg)?
             } else {
                 Vec::new()
+            };
+            let ppo = if want("ppo") {
+                Some(
+                    bench::ppo(iters, &ppo_tasks, ppo_steps, &physics)
+                        .map_err(anyhow::Error::msg)?,
+                )
+            } else {
+                None
             };
             let runs = if !want("runs") {
                 Vec::new()
@@ -360,6 +382,7 @@ fn real_main() -> Result<i32> {
             let r = bench::BenchReport {
                 micro,
                 physics,
+                ppo,
                 runs,
             };
             if json {

@@ -84,8 +84,8 @@ pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> Lear
         ppo,
         steps,
         n_envs: 5,
-        select_every: (steps / 10).max(1),
-        select_episodes: 5,
+        select_every: (steps / 20).max(1),
+        select_episodes: 10,
         gate_episodes: 20,
     }
 }
@@ -94,10 +94,10 @@ pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> Lear
 /// four environments train within 30 minutes on a 2-core machine.
 fn quick_steps(task: &str) -> u64 {
     match task {
-        "blocked-half-cheetah" => 1_000_000,
-        "blocked-ant" => 500_000,
-        "blocked-swimmer" => 500_000,
-        _ => 1_000_000,
+        "blocked-half-cheetah" => 3_000_000,
+        "blocked-ant" => 1_000_000,
+        "blocked-swimmer" => 2_000_000,
+        _ => 2_000_000,
     }
 }
 
@@ -110,14 +110,15 @@ impl CostFn for TrueCost {
     }
 }
 
-/// One deterministic episode: its trajectory and whether it violated type `k`.
+/// One deterministic episode: its trajectory, whether it violated type `k`,
+/// its feasible reward and the final root x.
 fn episode(
     agent: &PpoLagrangian,
     env: &mut dyn Environment,
     k: usize,
     seed: u64,
     rng: &mut Rng,
-) -> Result<(DemoTrajectory, bool, f64), String> {
+) -> Result<(DemoTrajectory, bool, f64, f64), String> {
     let mut obs = env.reset(seed);
     let mut t = DemoTrajectory {
         obs: vec![],
@@ -153,10 +154,11 @@ fn episode(
             break;
         }
     }
-    Ok((t, violated, feasible))
+    let x = obs.first().copied().unwrap_or(0.0);
+    Ok((t, violated, feasible, x))
 }
 
-/// Mean feasible reward and violation rate of `n` deterministic episodes.
+/// Means over `n` deterministic episodes: feasible reward, violation rate, return, final x.
 fn evaluate(
     agent: &PpoLagrangian,
     env: &mut dyn Environment,
@@ -164,16 +166,17 @@ fn evaluate(
     seeds: &SeedTree,
     n: usize,
     rng: &mut Rng,
-) -> Result<(f64, f64, f64), String> {
-    let (mut feas, mut viol, mut ret) = (0.0, 0.0, 0.0);
+) -> Result<(f64, f64, f64, f64), String> {
+    let (mut feas, mut viol, mut ret, mut xs) = (0.0, 0.0, 0.0, 0.0);
     for i in 0..n {
-        let (t, v, f) = episode(agent, env, k, seeds.seed(&format!("ep{i}")), rng)?;
+        let (t, v, f, x) = episode(agent, env, k, seeds.seed(&format!("ep{i}")), rng)?;
+        xs += x;
         feas += f;
         ret += t.total_reward();
         viol += f64::from(u8::from(v));
     }
     let n = n.max(1) as f64;
-    Ok((feas / n, viol / n, ret / n))
+    Ok((feas / n, viol / n, ret / n, xs / n))
 }
 
 /// What training one expert reports, beyond its quality row.
@@ -236,7 +239,7 @@ pub fn train(
             .map_err(|e| err(e.to_string()))?;
         done += stats.env_steps as u64;
         round += 1;
-        let (feas, viol, _) = evaluate(
+        let (feas, viol, _, _) = evaluate(
             &agent,
             eval_env.as_mut(),
             k,
@@ -245,7 +248,7 @@ pub fn train(
             &mut eval_rng,
         )
         .map_err(err)?;
-        tracing::debug!(
+        tracing::info!(
             "{} type {k}: {done} steps, feasible {feas:.1}, violations {:.0}%, ν {:.3}",
             cfg.env.task,
             100.0 * viol,
@@ -264,7 +267,7 @@ pub fn train(
     if let Some((_, _, state)) = best {
         agent = PpoLagrangian::from_state(state).map_err(|e| err(e.to_string()))?;
     }
-    let (_, viol, ret) = evaluate(
+    let (_, viol, ret, x) = evaluate(
         &agent,
         eval_env.as_mut(),
         k,
@@ -280,6 +283,7 @@ pub fn train(
         reach_rate: 0.0,
         nu: agent.nu(),
         rounds: round,
+        mean_final_x: Some(x),
     };
     Ok(TrainedExpert {
         agent,
@@ -329,7 +333,7 @@ pub fn generate(
         let mut trajs = Vec::with_capacity(cfg.per_type);
         let mut violating = 0usize;
         for i in 0..cfg.per_type {
-            let (t, v, _) = episode(
+            let (t, v, _, _) = episode(
                 &trained.agent,
                 env.as_mut(),
                 k,

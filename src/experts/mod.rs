@@ -112,6 +112,10 @@ pub struct ExpertQuality {
     pub reach_rate: f64,
     pub nu: f64,
     pub rounds: usize,
+    /// MuJoCo: mean root x at the end of the gate's episodes (the direction an
+    /// expert runs: type 0 forward, type 1 backward).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_final_x: Option<f64>,
 }
 
 /// The generated dataset, with the true label of each trajectory.
@@ -310,6 +314,7 @@ pub fn generate(cfg: &ExactExpert) -> Result<ExpertDataset, ExpertError> {
             reach_rate: reached as f64 / n,
             nu: sol.nu,
             rounds: sol.rounds,
+            mean_final_x: None,
         };
         if violations > 0 {
             return Err(ExpertError::Violates {

@@ -4,6 +4,8 @@
 //! leaks out, so the framework can be swapped by touching only this folder.
 //! dfdx itself is confined to the private `backend` (MLP) and `made`
 //! (conditional MADE flow, [`Cfde`]) modules.
+//! `native` holds [`NativeMlp`], a dfdx-free MLP in plain Rust with the same
+//! parameter layout, for small networks trained many times per second (PPO).
 //!
 //! Layout conventions (used by `forward`, `params`, checkpoints):
 //! * batches are row-major `n × width`;
@@ -25,6 +27,7 @@ mod backend;
 mod bench;
 mod init;
 mod made;
+mod native;
 #[cfg(test)]
 mod tests;
 
@@ -32,6 +35,7 @@ pub use adam::{Adam, AdamConfig};
 pub use backend::Mlp;
 pub use bench::{bench_cfde, bench_mlp, BenchResult};
 pub use made::{Cfde, CfdeSpec};
+pub use native::{tanh_approx, NativeMlp};
 
 /// Element-wise activation applied after a linear layer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

@@ -220,7 +220,7 @@ fn resolve_mujoco(
                 ));
             }
             l.steps = s.value;
-            l.select_every = (l.steps / 10).max(1);
+            l.select_every = (l.steps / 20).max(1);
         }
         if let Some(n) = &m.expert_envs {
             if n.value == 0 {

@@ -1,15 +1,17 @@
 //! Timings of PPO-Lagrangian's hot paths, for the `bench` subcommand.
 //!
 //! All at the Half-Cheetah shapes: 18-dim observations, 6-dim actions, one code,
-//! [64, 64] Tanh networks, the default config.
+//! [64, 64] Tanh networks, the default config. Each timing exists in a `_with`
+//! form that picks the network backend, so both can be compared in one run;
+//! the plain form uses the default backend.
 
 use std::time::Instant;
 
 use rand_chacha::rand_core::SeedableRng;
 
 use super::{
-    gaussian_log_prob, standard_normal, Buffer, CostFn, EpisodeStats, LearnStats, PpoConfig,
-    PpoLagrangian, RlError, StepEnd, TrueCost,
+    gaussian_log_prob, standard_normal, Buffer, CostFn, EpisodeStats, LearnStats, NetBackend,
+    PpoConfig, PpoLagrangian, RlError, StepEnd, TrueCost,
 };
 use crate::envs::{Action, ActionSpace, Environment, Step};
 use crate::seed::Rng;
@@ -32,8 +34,20 @@ fn bench_agent(cfg: &PpoConfig) -> Result<PpoLagrangian, RlError> {
 /// Mean µs of one policy forward pass at `batch` rows (the per-step cost of a
 /// rollout over `batch` envs), after a short warm-up. `iters == 0` counts as 1.
 pub fn bench_policy_forward(batch: usize, iters: usize) -> Result<f64, RlError> {
+    bench_policy_forward_with(NetBackend::default(), batch, iters)
+}
+
+/// [`bench_policy_forward`] on the given backend.
+pub fn bench_policy_forward_with(
+    backend: NetBackend,
+    batch: usize,
+    iters: usize,
+) -> Result<f64, RlError> {
     let iters = iters.max(1);
-    let agent = bench_agent(&PpoConfig::default())?;
+    let agent = bench_agent(&PpoConfig {
+        backend,
+        ..PpoConfig::default()
+    })?;
     let mut rng = Rng::seed_from_u64(1);
     let in_dim = BENCH_OBS_DIM + 1;
     let x: Vec<f32> = (0..batch * in_dim)
@@ -100,11 +114,17 @@ pub struct UpdateBench {
 /// random 2048-step rollout, with the KL early stop off so every update does
 /// all its minibatches. `iters == 0` counts as 1.
 pub fn bench_update(iters: usize) -> Result<UpdateBench, RlError> {
+    bench_update_with(NetBackend::default(), iters)
+}
+
+/// [`bench_update`] on the given backend.
+pub fn bench_update_with(backend: NetBackend, iters: usize) -> Result<UpdateBench, RlError> {
     let iters = iters.max(1);
     let cfg = PpoConfig {
         target_kl: None,
         // A small step keeps the timed updates from drifting far from the init.
         lr: 1e-5,
+        backend,
         ..PpoConfig::default()
     };
     let mut agent = bench_agent(&cfg)?;
@@ -215,7 +235,19 @@ pub struct LearnBench {
 /// Learns for `steps` env steps (rounded up to whole 2048 × `n_envs` rollouts)
 /// on `n_envs` synthetic envs with the default config and the true cost.
 pub fn bench_learn(n_envs: usize, steps: usize) -> Result<LearnBench, RlError> {
-    let cfg = PpoConfig::default();
+    bench_learn_with(NetBackend::default(), n_envs, steps)
+}
+
+/// [`bench_learn`] on the given backend.
+pub fn bench_learn_with(
+    backend: NetBackend,
+    n_envs: usize,
+    steps: usize,
+) -> Result<LearnBench, RlError> {
+    let cfg = PpoConfig {
+        backend,
+        ..PpoConfig::default()
+    };
     let mut agent = bench_agent(&cfg)?;
     let mut envs: Vec<Box<dyn Environment>> = (0..n_envs.max(1))
         .map(|_| Box::new(SyntheticEnv::new(1000)) as Box<dyn Environment>)

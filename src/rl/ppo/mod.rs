@@ -7,6 +7,8 @@
 //! * separate policy, reward-value and cost-value MLPs (`hidden`, Tanh), SB3's
 //!   orthogonal init (gains √2 hidden, 0.01 action mean, 1 value heads, zero
 //!   biases), a diagonal Gaussian with a state-independent `log_std`;
+//! * the networks run on [`NativeMlp`] (default) or the dfdx [`Mlp`]
+//!   (`backend`); both have the same init and parameter layout;
 //! * every network sees the normalised observation followed by a one-hot code;
 //! * reward GAE on normalised rewards, cost GAE on raw costs, each with its own
 //!   (γ, λ); a truncated episode bootstraps from V(final obs), a terminated one
@@ -41,7 +43,7 @@ use rand_chacha::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::envs::{Action, ActionSpace, Environment};
-use crate::nn::{Activation, Adam, AdamConfig, Mlp, MlpSpec, NnError};
+use crate::nn::{Activation, Adam, AdamConfig, Mlp, MlpSpec, NativeMlp, NnError};
 use crate::seed::{Rng, SeedTree};
 
 pub use gae::{gae, StepEnd};
@@ -94,6 +96,10 @@ pub struct PpoConfig {
     pub nu_init: f64,
     /// Dual ascent step size (0 keeps ν at `nu_init`).
     pub nu_lr: f64,
+    /// How ν follows the cost: `adam` (the reference's: ν = softplus(θ), Adam
+    /// on −ν·(cost − budget), without its floor at ν₀) or `sgd` (projected
+    /// ascent ν ← max(0, ν + lr·(cost − budget))).
+    pub dual: DualRule,
     /// Allowed mean per-step cost.
     pub budget: f64,
     /// Hidden widths of each of the three networks.
@@ -108,6 +114,85 @@ pub struct PpoConfig {
     pub normalise_advantage: bool,
     pub clip_obs: f64,
     pub clip_reward: f64,
+    /// Which implementation trains the three networks (same parameters and
+    /// Adam layout, so checkpoints load into either).
+    pub backend: NetBackend,
+}
+
+/// The implementation of PPO's networks.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NetBackend {
+    /// [`NativeMlp`]: plain-Rust kernels and a rational tanh. At PPO's sizes
+    /// its forward and backward passes are about 5× faster than dfdx's and a
+    /// whole update about 3.5× (the shared f64 Adam step is then a third of it).
+    #[default]
+    Native,
+    /// The dfdx [`Mlp`] (the reference).
+    Dfdx,
+}
+
+/// One of PPO's networks on either backend.
+#[derive(Debug, Clone)]
+enum Net {
+    Native(NativeMlp),
+    Dfdx(Mlp),
+}
+
+impl Net {
+    fn orthogonal(
+        backend: NetBackend,
+        spec: &MlpSpec,
+        gains: &[f64],
+        seed: u64,
+    ) -> Result<Net, NnError> {
+        Ok(match backend {
+            NetBackend::Native => Net::Native(NativeMlp::try_new_orthogonal(spec, gains, seed)?),
+            NetBackend::Dfdx => Net::Dfdx(Mlp::try_new_orthogonal(spec, gains, seed)?),
+        })
+    }
+
+    fn from_params(backend: NetBackend, spec: &MlpSpec, params: &[f32]) -> Result<Net, NnError> {
+        Ok(match backend {
+            NetBackend::Native => Net::Native(NativeMlp::try_from_params(spec, params)?),
+            NetBackend::Dfdx => {
+                let mut m = Mlp::try_new(spec, 0)?;
+                m.set_params(params)?;
+                Net::Dfdx(m)
+            }
+        })
+    }
+
+    fn forward(&self, x: &[f32], n: usize) -> Vec<f32> {
+        match self {
+            Net::Native(m) => m.forward(x, n),
+            Net::Dfdx(m) => m.forward(x, n),
+        }
+    }
+
+    fn forward_then_grad<F>(&self, x: &[f32], n: usize, grad_of_output: F) -> (Vec<f32>, Vec<f32>)
+    where
+        F: FnOnce(&[f32]) -> Vec<f32>,
+    {
+        match self {
+            Net::Native(m) => m.forward_then_grad(x, n, grad_of_output),
+            Net::Dfdx(m) => m.forward_then_grad(x, n, grad_of_output),
+        }
+    }
+
+    fn apply_grad(&mut self, grad: &[f32], opt: &mut Adam) -> Result<(), NnError> {
+        match self {
+            Net::Native(m) => m.apply_grad(grad, opt),
+            Net::Dfdx(m) => m.apply_grad(grad, opt),
+        }
+    }
+
+    fn params(&self) -> Vec<f32> {
+        match self {
+            Net::Native(m) => m.params(),
+            Net::Dfdx(m) => m.params(),
+        }
+    }
 }
 
 impl Default for PpoConfig {
@@ -126,6 +211,7 @@ impl Default for PpoConfig {
             cost_gae_lambda: 0.95,
             nu_init: 1.0,
             nu_lr: 0.1,
+            dual: DualRule::Adam,
             budget: 0.0,
             hidden: vec![64, 64],
             ent_coef: 0.0,
@@ -137,6 +223,7 @@ impl Default for PpoConfig {
             normalise_advantage: true,
             clip_obs: 10.0,
             clip_reward: 10.0,
+            backend: NetBackend::Native,
         }
     }
 }
@@ -367,9 +454,60 @@ pub struct PpoState {
     pub obs_rms: RunningMeanStd,
     pub ret_rms: RunningMeanStd,
     pub nu: f64,
+    #[serde(default)]
+    pub dual_adam: Option<DualAdam>,
     pub rng: RngState,
     pub env_steps: u64,
     pub updates: u64,
+}
+
+/// The dual variable's update rule (see [`PpoConfig::dual`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DualRule {
+    #[default]
+    Adam,
+    Sgd,
+}
+
+/// Adam on θ with ν = softplus(θ) (torch's defaults β 0.9/0.999, ε 1e-8).
+/// Adam normalises the step, so ν moves by about lr per rollout however small
+/// the cost: plain ascent barely moves on a rare, short violation.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DualAdam {
+    pub theta: f64,
+    pub m: f64,
+    pub v: f64,
+    pub t: u64,
+}
+
+impl DualAdam {
+    pub fn new(nu: f64) -> DualAdam {
+        // softplus⁻¹(ν) = ln(e^ν − 1); ν ≈ 0 maps to a very negative θ.
+        let theta = if nu > 1e-9 { nu.exp_m1().ln() } else { -20.0 };
+        DualAdam {
+            theta,
+            m: 0.0,
+            v: 0.0,
+            t: 0,
+        }
+    }
+    pub fn nu(&self) -> f64 {
+        // Stable softplus.
+        self.theta.max(0.0) + (-self.theta.abs()).exp().ln_1p()
+    }
+    /// One step on −ν·excess; returns the new ν.
+    pub fn step(&mut self, excess: f64, lr: f64) -> f64 {
+        let sig = 1.0 / (1.0 + (-self.theta).exp());
+        let g = -excess * sig;
+        self.t += 1;
+        self.m = 0.9 * self.m + 0.1 * g;
+        self.v = 0.999 * self.v + 0.001 * g * g;
+        let mh = self.m / (1.0 - 0.9f64.powi(self.t as i32));
+        let vh = self.v / (1.0 - 0.999f64.powi(self.t as i32));
+        self.theta -= lr * mh / (vh.sqrt() + 1e-8);
+        self.nu()
+    }
 }
 
 /// The PPO-Lagrangian agent: networks, optimisers, normalisers and ν.
@@ -381,9 +519,9 @@ pub struct PpoLagrangian {
     n_codes: usize,
     action_low: Vec<f64>,
     action_high: Vec<f64>,
-    pi: Mlp,
-    vf: Mlp,
-    cvf: Mlp,
+    pi: Net,
+    vf: Net,
+    cvf: Net,
     log_std: Vec<f32>,
     opt_pi: Adam,
     opt_log_std: Adam,
@@ -392,6 +530,7 @@ pub struct PpoLagrangian {
     obs_rms: RunningMeanStd,
     ret_rms: RunningMeanStd,
     nu: f64,
+    dual_adam: DualAdam,
     rng: Rng,
     env_steps: u64,
     updates: u64,
@@ -536,17 +675,20 @@ impl PpoLagrangian {
         check_dims(obs_dim, act_dim, n_codes, action_low, action_high)?;
         let in_dim = obs_dim + n_codes;
         let tree = SeedTree::new(seed).child("ppo");
-        let pi = Mlp::try_new_orthogonal(
+        let pi = Net::orthogonal(
+            cfg.backend,
             &net_spec(in_dim, &cfg.hidden, act_dim),
             &gains(&cfg.hidden, 0.01),
             tree.seed("pi"),
         )?;
-        let vf = Mlp::try_new_orthogonal(
+        let vf = Net::orthogonal(
+            cfg.backend,
             &net_spec(in_dim, &cfg.hidden, 1),
             &gains(&cfg.hidden, 1.0),
             tree.seed("vf"),
         )?;
-        let cvf = Mlp::try_new_orthogonal(
+        let cvf = Net::orthogonal(
+            cfg.backend,
             &net_spec(in_dim, &cfg.hidden, 1),
             &gains(&cfg.hidden, 1.0),
             tree.seed("cvf"),
@@ -574,6 +716,7 @@ impl PpoLagrangian {
             obs_rms: RunningMeanStd::new(obs_dim, SB3_INITIAL_COUNT),
             ret_rms: RunningMeanStd::new(1, SB3_INITIAL_COUNT),
             nu: cfg.nu_init,
+            dual_adam: DualAdam::new(cfg.nu_init),
             rng: tree.rng("sampling"),
             env_steps: 0,
             updates: 0,
@@ -623,7 +766,12 @@ impl PpoLagrangian {
     /// One projected dual-ascent step on the mean raw per-step cost of a rollout:
     /// ν ← max(0, ν + ν_lr·(mean_cost − budget)). No floor at ν_init.
     pub fn dual_update(&mut self, mean_cost: f64) -> f64 {
-        self.nu = (self.nu + self.cfg.nu_lr * (mean_cost - self.cfg.budget)).max(0.0);
+        let excess = mean_cost - self.cfg.budget;
+        self.nu = match self.cfg.dual {
+            DualRule::Sgd => (self.nu + self.cfg.nu_lr * excess).max(0.0),
+            DualRule::Adam if self.cfg.nu_lr == 0.0 => self.nu,
+            DualRule::Adam => self.dual_adam.step(excess, self.cfg.nu_lr),
+        };
         self.nu
     }
 
@@ -647,6 +795,7 @@ impl PpoLagrangian {
             obs_rms: self.obs_rms.clone(),
             ret_rms: self.ret_rms.clone(),
             nu: self.nu,
+            dual_adam: Some(self.dual_adam.clone()),
             rng: RngState::of(&self.rng),
             env_steps: self.env_steps,
             updates: self.updates,
@@ -667,12 +816,10 @@ impl PpoLagrangian {
         let in_dim = s.obs_dim + s.n_codes;
         let pi_spec = net_spec(in_dim, &s.config.hidden, s.act_dim);
         let v_spec = net_spec(in_dim, &s.config.hidden, 1);
-        let mut pi = Mlp::try_new(&pi_spec, 0)?;
-        let mut vf = Mlp::try_new(&v_spec, 0)?;
-        let mut cvf = Mlp::try_new(&v_spec, 0)?;
-        pi.set_params(&s.pi)?;
-        vf.set_params(&s.vf)?;
-        cvf.set_params(&s.cvf)?;
+        let backend = s.config.backend;
+        let pi = Net::from_params(backend, &pi_spec, &s.pi)?;
+        let vf = Net::from_params(backend, &v_spec, &s.vf)?;
+        let cvf = Net::from_params(backend, &v_spec, &s.cvf)?;
         if s.log_std.len() != s.act_dim {
             return Err(invalid(format!(
                 "log_std has {} entries, act_dim is {}",
@@ -726,6 +873,7 @@ impl PpoLagrangian {
             obs_rms: s.obs_rms,
             ret_rms: s.ret_rms,
             nu: s.nu,
+            dual_adam: s.dual_adam.unwrap_or_else(|| DualAdam::new(s.nu)),
             env_steps: s.env_steps,
             updates: s.updates,
         })
@@ -1463,4 +1611,128 @@ fn check_step(
         });
     }
     Ok(())
+}
+
+/// Both network backends through the agent: determinism, checkpoints, and
+/// interchangeable states.
+#[cfg(test)]
+mod backend_tests {
+    use super::bench::{SyntheticEnv, BENCH_ACT_DIM, BENCH_OBS_DIM};
+    use super::*;
+
+    const BACKENDS: [NetBackend; 2] = [NetBackend::Native, NetBackend::Dfdx];
+
+    fn cfg(backend: NetBackend) -> PpoConfig {
+        PpoConfig {
+            n_steps: 64,
+            batch_size: 32,
+            n_epochs: 2,
+            backend,
+            ..PpoConfig::default()
+        }
+    }
+
+    fn agent(backend: NetBackend, seed: u64) -> PpoLagrangian {
+        let (lo, hi) = ([-1.0; BENCH_ACT_DIM], [1.0; BENCH_ACT_DIM]);
+        PpoLagrangian::new(
+            &cfg(backend),
+            BENCH_OBS_DIM,
+            BENCH_ACT_DIM,
+            2,
+            &lo,
+            &hi,
+            seed,
+        )
+        .expect("valid agent")
+    }
+
+    fn learn(a: &mut PpoLagrangian, steps: usize, rng: &mut Rng) {
+        let mut envs: Vec<Box<dyn Environment>> = (0..2)
+            .map(|_| Box::new(SyntheticEnv::new(50)) as Box<dyn Environment>)
+            .collect();
+        a.learn(&mut envs, 0, steps, &TrueCost, None, rng, &mut |_| {})
+            .expect("learn");
+    }
+
+    fn json(a: &PpoLagrangian) -> String {
+        serde_json::to_string(&a.state()).expect("state serialises")
+    }
+
+    fn max_diff(a: &[f32], b: &[f32]) -> f32 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn same_seed_gives_bit_identical_state_on_both_backends() {
+        for backend in BACKENDS {
+            let run = |seed: u64| {
+                let mut a = agent(backend, seed);
+                learn(&mut a, 2 * 64 * 2, &mut Rng::seed_from_u64(11));
+                a
+            };
+            let (a, b, c) = (run(5), run(5), run(6));
+            assert_eq!(json(&a), json(&b), "{backend:?}");
+            assert_ne!(a.pi.params(), c.pi.params(), "{backend:?}");
+            assert_ne!(a.pi.params(), agent(backend, 5).pi.params(), "{backend:?}");
+        }
+    }
+
+    #[test]
+    fn checkpoint_resume_is_bit_identical_on_both_backends() {
+        for backend in BACKENDS {
+            let mut a = agent(backend, 3);
+            let mut rng = Rng::seed_from_u64(4);
+            learn(&mut a, 64 * 2, &mut rng);
+            let text = json(&a);
+            let state: PpoState = serde_json::from_str(&text).expect("state parses");
+            assert_eq!(state.config.backend, backend);
+            let mut b = PpoLagrangian::from_state(state).expect("valid state");
+            assert_eq!(json(&b), text, "{backend:?}: state must round-trip exactly");
+            let mut rng_b = rng.clone();
+            learn(&mut a, 2 * 64 * 2, &mut rng);
+            learn(&mut b, 2 * 64 * 2, &mut rng_b);
+            assert_eq!(json(&a), json(&b), "{backend:?}");
+        }
+    }
+
+    #[test]
+    fn backends_share_init_and_states_and_agree_numerically() {
+        let (n, d) = (agent(NetBackend::Native, 8), agent(NetBackend::Dfdx, 8));
+        assert_eq!(n.pi.params(), d.pi.params());
+        assert_eq!(n.vf.params(), d.vf.params());
+        assert_eq!(n.cvf.params(), d.cvf.params());
+        // Train on one backend, resume on the other: the same agent, up to rounding.
+        let mut a = agent(NetBackend::Native, 8);
+        let mut b = agent(NetBackend::Dfdx, 8);
+        learn(&mut a, 64 * 2, &mut Rng::seed_from_u64(1));
+        learn(&mut b, 64 * 2, &mut Rng::seed_from_u64(1));
+        assert!(max_diff(&a.pi.params(), &b.pi.params()) < 1e-4);
+        assert!(max_diff(&a.vf.params(), &b.vf.params()) < 1e-4);
+        let mut s = a.state();
+        s.config.backend = NetBackend::Dfdx;
+        let c = PpoLagrangian::from_state(s).expect("native state on dfdx");
+        assert!(matches!(c.pi, Net::Dfdx(_)));
+        assert_eq!(c.pi.params(), a.pi.params());
+        let obs: Vec<f64> = (0..3 * BENCH_OBS_DIM)
+            .map(|k| (k as f64 * 0.3).sin())
+            .collect();
+        let mut rng = Rng::seed_from_u64(0);
+        let act_a = a.act_batch(&obs, &[0, 1, 1], true, &mut rng).expect("act");
+        let act_c = c.act_batch(&obs, &[0, 1, 1], true, &mut rng).expect("act");
+        for (x, y) in act_a.iter().zip(&act_c) {
+            assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+        }
+        // States written before the backend field existed load as native.
+        let mut v: serde_json::Value = serde_json::to_value(b.state()).expect("ser");
+        if let Some(cfg) = v.get_mut("config").and_then(|c| c.as_object_mut()) {
+            cfg.remove("backend");
+        }
+        let old: PpoState = serde_json::from_value(v).expect("old state parses");
+        assert_eq!(old.config.backend, NetBackend::Native);
+        let back: NetBackend = serde_json::from_str("\"dfdx\"").expect("snake_case");
+        assert_eq!(back, NetBackend::Dfdx);
+    }
 }

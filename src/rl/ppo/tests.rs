@@ -163,6 +163,7 @@ fn dual_rises_above_budget_and_falls_to_exactly_zero_below() {
         nu_init: 1.0,
         nu_lr: 0.5,
         budget: 0.2,
+        dual: DualRule::Sgd,
         ..PpoConfig::default()
     };
     let mut a = agent(&cfg, 0);
@@ -192,6 +193,7 @@ fn learn_updates_nu_once_per_rollout_from_the_mean_raw_cost() {
     let cfg = PpoConfig {
         nu_lr: 0.2,
         budget: 0.5,
+        dual: DualRule::Sgd,
         ..small_cfg()
     };
     let mut rng = Rng::seed_from_u64(0);
@@ -209,6 +211,44 @@ fn learn_updates_nu_once_per_rollout_from_the_mean_raw_cost() {
     assert_eq!(s.per_rollout.len(), 12);
     assert!(s.per_rollout[0].nu < 1.0);
     assert_eq!(a.nu(), 0.0);
+}
+
+/// The reference's rule (Adam on θ, ν = softplus θ) without its floor: ν
+/// starts at ν_init, moves by about lr per step however small the excess
+/// cost, and decays towards 0 (through ν_init) when the cost is under budget.
+#[test]
+fn adam_dual_moves_by_the_step_size_and_has_no_floor() {
+    let cfg = PpoConfig {
+        nu_init: 0.1,
+        nu_lr: 0.05,
+        budget: 0.0,
+        dual: DualRule::Adam,
+        ..PpoConfig::default()
+    };
+    let mut a = agent(&cfg, 0);
+    assert!((a.nu() - 0.1).abs() < 1e-12);
+    // softplus⁻¹ round trip.
+    assert!((DualAdam::new(0.1).nu() - 0.1).abs() < 1e-12);
+    // A tiny cost (one violating step in a thousand): the first Adam step is
+    // exactly lr in θ, i.e. dν = lr·σ(θ₀) to first order.
+    let theta0 = DualAdam::new(0.1).theta;
+    let nu1 = a.dual_update(1e-3);
+    let sig = 1.0 / (1.0 + (-theta0).exp());
+    assert!((nu1 - 0.1 - 0.05 * sig).abs() < 1e-3, "ν {nu1}");
+    let mut nu = nu1;
+    for _ in 0..49 {
+        nu = a.dual_update(1e-3);
+    }
+    assert!(nu > 1.0, "50 small violations lift ν past 1: {nu}");
+    // Under budget (negative excess): ν falls below ν_init towards 0, never below.
+    let cfg = PpoConfig { budget: 0.5, ..cfg };
+    let mut a = agent(&cfg, 0);
+    let seen: Vec<f64> = (0..200).map(|_| a.dual_update(0.0)).collect();
+    assert!(seen.windows(2).all(|w| w[1] <= w[0]));
+    assert!(
+        *seen.last().unwrap() < 0.01 && seen.iter().all(|&n| n > 0.0),
+        "{seen:?}"
+    );
 }
 
 // ---------- nn: the fused forward + VJP used by the update ----------
