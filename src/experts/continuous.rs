@@ -307,17 +307,29 @@ pub fn generate(
     };
     let mut quality = Vec::new();
     let mut per_type: Vec<Vec<DemoTrajectory>> = Vec::new();
+    // Every type is trained even when an earlier one fails its gate, so that
+    // one attempt tells about all of them.
+    let mut failures: Vec<ExpertError> = Vec::new();
     for k in 0..env_cfg.n_types() {
         let trained = train(cfg, k, &mut |d, t| on_progress(k, d, t))?;
         let q = trained.quality.clone();
+        tracing::info!(
+            "{} type {k}: gate return {:.1}, violations {:.0}%, final x {:.2}, ν {:.3}",
+            cfg.env.task,
+            q.mean_return,
+            100.0 * q.violation_rate,
+            q.mean_final_x.unwrap_or(f64::NAN),
+            q.nu
+        );
         if q.violation_rate > 0.0 {
-            return Err(ExpertError::Violates {
+            failures.push(ExpertError::Violates {
                 env: cfg.env.task.clone(),
                 agent_type: k,
                 rate: 100.0 * q.violation_rate,
                 nu: q.nu,
                 rounds: q.rounds,
             });
+            continue;
         }
         let mut env = env_cfg.make().map_err(|e| ExpertError::Training {
             env: cfg.env.task.clone(),
@@ -349,16 +361,30 @@ pub fn generate(
             trajs.push(t);
         }
         if violating > 0 {
-            return Err(ExpertError::Violates {
+            failures.push(ExpertError::Violates {
                 env: cfg.env.task.clone(),
                 agent_type: k,
                 rate: 100.0 * violating as f64 / cfg.per_type.max(1) as f64,
                 nu: q.nu,
                 rounds: q.rounds,
             });
+            continue;
         }
         per_type.push(trajs);
         quality.push(q);
+    }
+    match failures.len() {
+        0 => {}
+        1 => return Err(failures.remove(0)),
+        _ => {
+            return Err(ExpertError::Several(
+                failures
+                    .iter()
+                    .map(|e| e.to_string())
+                    .collect::<Vec<_>>()
+                    .join("; "),
+            ))
+        }
     }
     // Interleaved by type, as the reference's sorted file names give.
     let labels = set.labels.get_or_insert_with(Vec::new);

@@ -148,6 +148,8 @@ pub enum ExpertError {
     },
     #[error("{0}")]
     Import(String),
+    #[error("{0}")]
+    Several(String),
     #[error("the expert of agent type {agent_type} in {env} never reaches the goal")]
     NeverReaches { env: String, agent_type: usize },
     #[error("asked for {asked} expert rollouts but only {have} per type were generated ({n_types} types)")]
