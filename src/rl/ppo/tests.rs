@@ -593,28 +593,3 @@ fn lagrangian_keeps_out_of_the_forbidden_region_where_ppo_does_not() {
         "constrained should still move right: return {ret_lag}"
     );
 }
-
-/// Timings in the shape of Half-Cheetah (run in release:
-/// `cargo test --release --lib rl::ppo::tests::bench_report -- --ignored --nocapture`).
-#[test]
-#[ignore]
-fn bench_report() {
-    for batch in [1, 5] {
-        let us = bench::bench_policy_forward(batch, 20_000).expect("bench");
-        eprintln!("policy forward, batch {batch}: {us:.2} µs");
-    }
-    let u = bench::bench_update(3).expect("bench");
-    eprintln!("{u:?}");
-    for n_envs in [1, 5] {
-        let l = bench::bench_learn(n_envs, 4 * 2048 * n_envs).expect("bench");
-        eprintln!(
-            "learn, {n_envs} env(s): {} steps in {:.2} s = {:.0} steps/s (rollout {:.2} s, values+GAE {:.2} s, update {:.2} s)",
-            l.env_steps,
-            l.seconds,
-            l.steps_per_second,
-            l.stats.rollout_seconds,
-            l.stats.advantage_seconds,
-            l.stats.update_seconds
-        );
-    }
-}
