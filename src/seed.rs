@@ -3,7 +3,7 @@
 //! Children are derived by hashing (root, path), not by drawing from a shared
 //! stream, so adding randomness in one component never shifts another's.
 
-use rand::SeedableRng;
+use rand::{RngCore as _, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
 
@@ -43,6 +43,16 @@ impl SeedTree {
     pub fn rng(&self, path: &str) -> Rng {
         Rng::seed_from_u64(self.seed(path))
     }
+}
+
+/// A standard normal by Box–Muller (the cosine branch) from 2 × 53 random bits:
+/// pinned by this code and ChaCha8 alone (no dependence on `rand`'s float
+/// conversions). Used for MuJoCo's reset noise and PPO's action noise.
+pub fn standard_normal(rng: &mut Rng) -> f64 {
+    let unit = |rng: &mut Rng| ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64);
+    let u1 = unit(rng);
+    let u2 = unit(rng);
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
 #[cfg(test)]

@@ -198,11 +198,15 @@ pub fn ensure_experts(
                 let bar = mp.add(ProgressBar::new(1));
                 bar.set_style(style.clone());
                 bar.set_prefix("experts");
-                let label = c.env().label().to_string();
-                let d = experts::generate_any(&c, &mut |k, done, total| {
-                    bar.set_message(format!("{label} type {k}"));
-                    bar.set_length(total);
-                    bar.set_position(done);
+                bar.set_message(c.env().label().to_string());
+                // Types train in parallel: the bar shows their sum.
+                let per_type = std::sync::Mutex::new(BTreeMap::<usize, (u64, u64)>::new());
+                let d = experts::generate_any(&c, &|k, done, total| {
+                    if let Ok(mut m) = per_type.lock() {
+                        m.insert(k, (done, total));
+                        bar.set_length(m.values().map(|v| v.1).sum());
+                        bar.set_position(m.values().map(|v| v.0).sum());
+                    }
                 });
                 bar.finish_and_clear();
                 (k, c, d)

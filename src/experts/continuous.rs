@@ -85,7 +85,7 @@ pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> Lear
         steps,
         n_envs: 5,
         select_every: (steps / 20).max(1),
-        select_episodes: 10,
+        select_episodes: 20,
         gate_episodes: 20,
     }
 }
@@ -224,6 +224,7 @@ pub fn train(
     let mut episodes = Vec::new();
     let mut done = 0u64;
     let mut round = 0usize;
+    let mut seen = 0usize;
     while done < cfg.steps {
         let chunk = cfg.select_every.min(cfg.steps - done);
         let stats = agent
@@ -239,6 +240,11 @@ pub fn train(
             .map_err(|e| err(e.to_string()))?;
         done += stats.env_steps as u64;
         round += 1;
+        // The stochastic training episodes of this round, for the log.
+        let recent = &episodes[seen..];
+        let train_viol =
+            recent.iter().filter(|e| e.violated).count() as f64 / recent.len().max(1) as f64;
+        seen = episodes.len();
         let (feas, viol, _, _) = evaluate(
             &agent,
             eval_env.as_mut(),
@@ -249,9 +255,10 @@ pub fn train(
         )
         .map_err(err)?;
         tracing::info!(
-            "{} type {k}: {done} steps, feasible {feas:.1}, violations {:.0}%, ν {:.3}",
+            "{} type {k}: {done} steps, feasible {feas:.1}, violations {:.0}% (training episodes {:.0}%), ν {:.3}",
             cfg.env.task,
             100.0 * viol,
+            100.0 * train_viol,
             agent.nu()
         );
         // Best feasible reward, non-violating first (the reference keeps the best mean_nc_reward).
@@ -292,11 +299,14 @@ pub fn train(
     })
 }
 
-/// Trains both agent types' experts, gates them and rolls out their demonstrations.
+/// Trains both agent types' experts, gates them and rolls out their
+/// demonstrations. The types train in parallel (rayon): each has its own seed
+/// tree, so the result is the same as training them one after the other.
 pub fn generate(
     cfg: &LearnedExpert,
-    on_progress: &mut dyn FnMut(usize, u64, u64),
+    on_progress: &(dyn Fn(usize, u64, u64) + Sync),
 ) -> Result<(DemoSet, Vec<ExpertQuality>), ExpertError> {
+    use rayon::prelude::*;
     let env_cfg = EnvConfig::Mujoco(cfg.env.clone());
     let mut set = DemoSet {
         obs_dim: 0,
@@ -310,8 +320,12 @@ pub fn generate(
     // Every type is trained even when an earlier one fails its gate, so that
     // one attempt tells about all of them.
     let mut failures: Vec<ExpertError> = Vec::new();
-    for k in 0..env_cfg.n_types() {
-        let trained = train(cfg, k, &mut |d, t| on_progress(k, d, t))?;
+    let trained: Vec<Result<TrainedExpert, ExpertError>> = (0..env_cfg.n_types())
+        .into_par_iter()
+        .map(|k| train(cfg, k, &mut |d, t| on_progress(k, d, t)))
+        .collect();
+    for (k, trained) in trained.into_iter().enumerate() {
+        let trained = trained?;
         let q = trained.quality.clone();
         tracing::info!(
             "{} type {k}: gate return {:.1}, violations {:.0}%, final x {:.2}, ν {:.3}",

@@ -248,7 +248,7 @@ impl ExpertData {
 /// reports training progress of learned experts.
 pub fn generate_any(
     cfg: &ExpertConfig,
-    on_progress: &mut dyn FnMut(usize, u64, u64),
+    on_progress: &(dyn Fn(usize, u64, u64) + Sync),
 ) -> Result<ExpertData, ExpertError> {
     match cfg {
         ExpertConfig::Exact(e) => generate(e).map(ExpertData::Grid),

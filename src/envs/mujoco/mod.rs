@@ -295,12 +295,7 @@ impl Blocked {
     }
 }
 
-/// A standard normal draw (Box-Muller), on the run's own generator.
-pub fn standard_normal(rng: &mut Rng) -> f64 {
-    let u1: f64 = rng.gen::<f64>().max(f64::MIN_POSITIVE);
-    let u2: f64 = rng.gen();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
+pub use crate::seed::standard_normal;
 
 impl Environment for Blocked {
     fn name(&self) -> &str {

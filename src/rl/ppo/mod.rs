@@ -110,6 +110,10 @@ pub struct PpoConfig {
     pub log_std_init: f64,
     pub normalise_obs: bool,
     pub normalise_reward: bool,
+    /// Scale the costs that the cost critic and the cost advantages see by the
+    /// std of their discounted return (VecNormalize's `norm_cost`, as the
+    /// reference's experts and forward agents do). The dual always sees raw costs.
+    pub normalise_cost: bool,
     /// Standardise the reward advantages per minibatch (SB3's default).
     pub normalise_advantage: bool,
     pub clip_obs: f64,
@@ -220,6 +224,8 @@ impl Default for PpoConfig {
             log_std_init: 0.0,
             normalise_obs: true,
             normalise_reward: true,
+            // Off by default: see deviation 30 for what was measured.
+            normalise_cost: false,
             normalise_advantage: true,
             clip_obs: 10.0,
             clip_reward: 10.0,
@@ -453,6 +459,7 @@ pub struct PpoState {
     pub opt_cvf: Adam,
     pub obs_rms: RunningMeanStd,
     pub ret_rms: RunningMeanStd,
+    pub cost_rms: RunningMeanStd,
     pub nu: f64,
     #[serde(default)]
     pub dual_adam: Option<DualAdam>,
@@ -529,6 +536,7 @@ pub struct PpoLagrangian {
     opt_cvf: Adam,
     obs_rms: RunningMeanStd,
     ret_rms: RunningMeanStd,
+    cost_rms: RunningMeanStd,
     nu: f64,
     dual_adam: DualAdam,
     rng: Rng,
@@ -536,14 +544,7 @@ pub struct PpoLagrangian {
     updates: u64,
 }
 
-/// A standard normal by Box–Muller (the cosine branch) from 2 × 53 random bits:
-/// pinned by this code and ChaCha8 alone.
-pub(crate) fn standard_normal(rng: &mut Rng) -> f64 {
-    let unit = |rng: &mut Rng| ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64);
-    let u1 = unit(rng);
-    let u2 = unit(rng);
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
+pub(crate) use crate::seed::standard_normal;
 
 fn net_spec(input: usize, hidden: &[usize], output: usize) -> MlpSpec {
     MlpSpec {
@@ -581,8 +582,10 @@ pub(crate) struct Buffer {
     pub(crate) logp: Vec<f64>,
     /// Rewards after shaping and normalisation.
     pub(crate) rewards: Vec<f64>,
-    /// Raw costs.
+    /// Raw costs (the dual's measure).
     pub(crate) costs: Vec<f64>,
+    /// The costs the cost critic learns: raw, or scaled (`normalise_cost`).
+    pub(crate) critic_costs: Vec<f64>,
     pub(crate) ends: Vec<StepEnd>,
     /// Rows that were truncated, with the inputs of their final observations.
     pub(crate) terminal_rows: Vec<usize>,
@@ -606,6 +609,7 @@ impl Buffer {
             logp: vec![0.0; n_rows],
             rewards: vec![0.0; n_rows],
             costs: vec![0.0; n_rows],
+            critic_costs: vec![0.0; n_rows],
             ends: vec![StepEnd::Continue; n_rows],
             terminal_rows: Vec::new(),
             terminal_inputs: Vec::new(),
@@ -639,6 +643,8 @@ struct Live {
     inputs: Vec<f32>,
     /// SB3 VecNormalize's discounted returns, for reward scaling.
     returns: Vec<f64>,
+    /// The same for the costs.
+    cost_returns: Vec<f64>,
     episodes: Vec<EpisodeAcc>,
     actions: Vec<Action>,
 }
@@ -715,6 +721,7 @@ impl PpoLagrangian {
             opt_cvf: adam,
             obs_rms: RunningMeanStd::new(obs_dim, SB3_INITIAL_COUNT),
             ret_rms: RunningMeanStd::new(1, SB3_INITIAL_COUNT),
+            cost_rms: RunningMeanStd::new(1, SB3_INITIAL_COUNT),
             nu: cfg.nu_init,
             dual_adam: DualAdam::new(cfg.nu_init),
             rng: tree.rng("sampling"),
@@ -794,6 +801,7 @@ impl PpoLagrangian {
             opt_cvf: self.opt_cvf.clone(),
             obs_rms: self.obs_rms.clone(),
             ret_rms: self.ret_rms.clone(),
+            cost_rms: self.cost_rms.clone(),
             nu: self.nu,
             dual_adam: Some(self.dual_adam.clone()),
             rng: RngState::of(&self.rng),
@@ -844,6 +852,7 @@ impl PpoLagrangian {
         for (name, rms, dim) in [
             ("obs_rms", &s.obs_rms, s.obs_dim),
             ("ret_rms", &s.ret_rms, 1),
+            ("cost_rms", &s.cost_rms, 1),
         ] {
             if rms.mean.len() != dim || rms.var.len() != dim {
                 return Err(invalid(format!(
@@ -872,6 +881,7 @@ impl PpoLagrangian {
             opt_cvf: s.opt_cvf,
             obs_rms: s.obs_rms,
             ret_rms: s.ret_rms,
+            cost_rms: s.cost_rms,
             nu: s.nu,
             dual_adam: s.dual_adam.unwrap_or_else(|| DualAdam::new(s.nu)),
             env_steps: s.env_steps,
@@ -1177,6 +1187,7 @@ impl PpoLagrangian {
             raw,
             inputs,
             returns: vec![0.0; n_envs],
+            cost_returns: vec![0.0; n_envs],
             episodes: vec![EpisodeAcc::default(); n_envs],
             actions: (0..n_envs)
                 .map(|_| Action::Continuous(vec![0.0; self.act_dim]))
@@ -1314,6 +1325,24 @@ impl PpoLagrangian {
             } else {
                 buf.rewards[row0..row0 + n_envs].copy_from_slice(&shaped);
             }
+            // The same scaling for the costs: a rare violation then weighs as
+            // much in the cost advantages as a frequent one.
+            let costs = &buf.costs[row0..row0 + n_envs];
+            if self.cfg.normalise_cost {
+                for (ret, &c) in live.cost_returns.iter_mut().zip(costs) {
+                    *ret = *ret * self.cfg.cost_gamma + c;
+                }
+                self.cost_rms.update(&live.cost_returns);
+                for e in 0..n_envs {
+                    buf.critic_costs[row0 + e] =
+                        self.cost_rms.scale(costs[e], self.cfg.clip_reward);
+                    if done[e] {
+                        live.cost_returns[e] = 0.0;
+                    }
+                }
+            } else {
+                buf.critic_costs[row0..row0 + n_envs].copy_from_slice(costs);
+            }
         }
         buf.last_inputs.copy_from_slice(&live.inputs);
         Ok(finished)
@@ -1352,7 +1381,14 @@ impl PpoLagrangian {
         );
         let (g, l) = (self.cfg.cost_gamma, self.cfg.cost_gae_lambda);
         buf.cost_adv = gae(
-            &buf.costs, &cvalues, &buf.ends, &term_cv, &last_cv, n_envs, g, l,
+            &buf.critic_costs,
+            &cvalues,
+            &buf.ends,
+            &term_cv,
+            &last_cv,
+            n_envs,
+            g,
+            l,
         );
         buf.returns = buf.adv.iter().zip(&values).map(|(a, v)| a + v).collect();
         buf.cost_returns = buf

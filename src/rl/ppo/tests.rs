@@ -593,3 +593,60 @@ fn lagrangian_keeps_out_of_the_forbidden_region_where_ppo_does_not() {
         "constrained should still move right: return {ret_lag}"
     );
 }
+
+/// `normalise_cost`: the costs the cost critic learns are divided by the
+/// running std of their discounted return (clip 10), reset at episode ends;
+/// the dual's measure stays the raw mean cost.
+#[test]
+fn cost_scaling_divides_by_the_std_of_the_discounted_cost_return() {
+    for scaled in [false, true] {
+        let cfg = PpoConfig {
+            normalise_cost: scaled,
+            n_steps: 120, // more than the horizon: one episode end per env
+            ..small_cfg()
+        };
+        let mut a = agent(&cfg, 3);
+        let mut e = envs(2, || PointMass::boxed(0.5));
+        let mut rng = Rng::seed_from_u64(1);
+        let mut live = a.start(&mut e, 0, &mut rng).expect("start");
+        let mut buf = Buffer::new(cfg.n_steps * 2, 2, a.in_dim(), 1);
+        a.collect(
+            &mut e,
+            &mut live,
+            &mut buf,
+            0,
+            &TrueCost,
+            None,
+            &mut rng,
+            &mut |_| {},
+        )
+        .expect("collect");
+        assert!(buf.costs.iter().all(|&c| c == 0.5), "raw costs are kept");
+        if !scaled {
+            assert_eq!(buf.critic_costs, buf.costs);
+            continue;
+        }
+        // The same statistics by hand, in the same order (env-major per step).
+        let mut rms = RunningMeanStd::new(1, SB3_INITIAL_COUNT);
+        let mut ret = [0.0f64; 2];
+        for t in 0..cfg.n_steps {
+            for (e, r) in ret.iter_mut().enumerate() {
+                *r = *r * cfg.cost_gamma + buf.costs[t * 2 + e];
+            }
+            rms.update(&ret);
+            for (e, r) in ret.iter_mut().enumerate() {
+                let i = t * 2 + e;
+                let want = rms.scale(0.5, cfg.clip_reward);
+                assert!((buf.critic_costs[i] - want).abs() < 1e-12, "row {i}");
+                if buf.ends[i] != StepEnd::Continue {
+                    *r = 0.0;
+                }
+            }
+        }
+        // The discounted return grows to about 0.5·(1 − 0.99⁵⁰)/0.01 ≈ 20,
+        // so the scaled cost ends well below the raw 0.5.
+        let last = buf.critic_costs[buf.critic_costs.len() - 1];
+        assert!(last < 0.2 && last > 0.0, "scaled cost {last}");
+        assert!(a.cost_rms.count > SB3_INITIAL_COUNT);
+    }
+}
