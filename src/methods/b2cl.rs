@@ -69,7 +69,12 @@ pub const COMMON_KEYS: &[&str] = &[
 ];
 
 /// Keys every multi-modal method takes on top of [`COMMON_KEYS`].
-pub const MULTI_KEYS: &[&str] = &["constraint_loss", "expert_budget", "nominal_replay"];
+pub const MULTI_KEYS: &[&str] = &[
+    "constraint_loss",
+    "expert_budget",
+    "nominal_replay",
+    "identifier_data",
+];
 
 /// Mean BCE(φ_E, 1) + mean BCE(φ_N, 0) + reg·(mean(1−φ_E) + mean(1−φ_N)), with dL/dφ.
 pub struct Bce;

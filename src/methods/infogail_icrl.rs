@@ -43,9 +43,11 @@ impl Method for InfogailIcrl {
             MultiParams {
                 weight: 1.0,
                 n_probings: None,
+                contrastive_form: Default::default(),
                 mislabel: 0.0,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
+                identifier_data: Default::default(),
                 // Unused: q assigns each step to its argmax code.
                 assignment: Assignment::Argmax,
                 density: None,

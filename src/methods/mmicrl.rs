@@ -6,7 +6,9 @@
 //! uses the true labels with a fraction f of trajectories mislabelled.
 
 use super::b2cl::{gridworld_defaults, COMMON_KEYS, MULTI_KEYS};
-use super::multi::{run_multi, Assignment, Augment, ConstraintLossKind, Design, Identifier};
+use super::multi::{
+    run_multi, Assignment, Augment, ConstraintLossKind, ContrastiveForm, Design, Identifier,
+};
 use super::params::{DensityParams, MethodParams, MultiParams};
 use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
@@ -57,7 +59,7 @@ impl Method for Mmicrl {
                 COMMON_KEYS,
                 MULTI_KEYS,
                 DENSITY_KEYS,
-                &["contrastive_weight", "n_probings"],
+                &["contrastive_weight", "n_probings", "contrastive_form"],
             ]
             .concat()
         })
@@ -69,9 +71,11 @@ impl Method for Mmicrl {
                 // contrastive_weight 1.0 and n_probings 10 (train_MMICRL_WGW-v*).
                 weight: 1.0,
                 n_probings: Some(10),
+                contrastive_form: ContrastiveForm::Sum,
                 mislabel: 0.0,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
+                identifier_data: Default::default(),
                 assignment: Assignment::Balanced,
                 density: Some(density_defaults(env)),
                 classifier: None,

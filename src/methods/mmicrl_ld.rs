@@ -30,9 +30,11 @@ impl Method for MmicrlLd {
                 // The reference has no LD config; its one weight knob (1.0) is kept.
                 weight: 1.0,
                 n_probings: None,
+                contrastive_form: Default::default(),
                 mislabel: 0.0,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
+                identifier_data: Default::default(),
                 assignment: Assignment::Balanced,
                 density: Some(density_defaults(env)),
                 classifier: None,

@@ -32,6 +32,7 @@ use crate::experts::{grid_tables, rollout, Trajectory};
 use crate::nn::{Activation, Adam, AdamConfig, Cfde, CfdeSpec, Mlp, MlpSpec};
 use crate::rl::tabular::{self, DualSettings, LagrangianSolution, SolverSettings};
 use crate::seed::Rng;
+use rand::seq::SliceRandom as _;
 use rand::Rng as _;
 use serde::Serialize;
 
@@ -137,13 +138,45 @@ fn log_sum_exp(v: &[f64]) -> f64 {
     m + v.iter().map(|x| (x - m).exp()).sum::<f64>().ln()
 }
 
+/// How eq. (11) aggregates a step's similarities to one probing set.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContrastiveForm {
+    /// Σ_{v∈V_z} f(x,v), as eq. (11) is written: the logits scale with |V_z|
+    /// (±|V| nats per step for cosine similarity).
+    #[default]
+    Sum,
+    /// (1/|V_z|)·Σ_{v∈V_z} f(x,v): logits in [−1, 1] whatever |V_z|, so the
+    /// term's size no longer depends on `n_probings`.
+    Mean,
+}
+
+impl ContrastiveForm {
+    pub fn is_sum(&self) -> bool {
+        *self == ContrastiveForm::Sum
+    }
+}
+
 /// Per-step contrastive score of eq. (11) for code `z`:
-/// log [ exp Σ_{v∈V_z} f(x,v) / Σ_z̃ exp Σ_{v∈V_z̃} f(x,v) ], f = cosine similarity.
-/// An empty probing set contributes a score of 0 (exp 0 = 1 in the denominator).
-pub fn contrastive_score(x: &[f32], probing: &[Vec<[f32; FEATURES]>], z: usize) -> f64 {
+/// log [ exp Σ_{v∈V_z} f(x,v) / Σ_z̃ exp Σ_{v∈V_z̃} f(x,v) ], f = cosine similarity
+/// (with `Mean`, each Σ is a mean). An empty probing set contributes a logit of
+/// 0 (exp 0 = 1 in the denominator).
+pub fn contrastive_score(
+    x: &[f32],
+    probing: &[Vec<[f32; FEATURES]>],
+    z: usize,
+    form: ContrastiveForm,
+) -> f64 {
     let logits: Vec<f64> = probing
         .iter()
-        .map(|v| v.iter().map(|p| cosine(x, p)).sum())
+        .map(|v| {
+            let s: f64 = v.iter().map(|p| cosine(x, p)).sum();
+            match form {
+                ContrastiveForm::Sum => s,
+                ContrastiveForm::Mean if v.is_empty() => 0.0,
+                ContrastiveForm::Mean => s / v.len() as f64,
+            }
+        })
         .collect();
     logits[z] - log_sum_exp(&logits)
 }
@@ -281,6 +314,34 @@ const NO_STEPS: StepBatch = StepBatch {
     traj: Vec::new(),
     n_traj: 0,
 };
+
+/// What the identifier (CFDE or classifier) is trained on.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IdentifierData {
+    /// The generated (nominal) pairs with the codes that generated them
+    /// (Algorithm 2, and the reference).
+    #[default]
+    Nominal,
+    /// Those plus the expert pairs under the codes of the previous
+    /// identification (round 1: a random balanced assignment, as the
+    /// reference's initial one): a hard-EM step on the expert data itself.
+    /// Reference-facts §8 lists "fit only to generated data" as a flaw.
+    WithExperts,
+}
+
+impl IdentifierData {
+    pub fn is_nominal(&self) -> bool {
+        *self == IdentifierData::Nominal
+    }
+}
+
+/// A random balanced assignment of `n` trajectories to `n_codes` codes.
+fn random_balanced(n: usize, n_codes: usize, rng: &mut Rng) -> Vec<usize> {
+    let mut codes: Vec<usize> = (0..n).map(|i| i % n_codes.max(1)).collect();
+    codes.shuffle(rng);
+    codes
+}
 
 /// How trajectory-level log-likelihoods become an assignment of codes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -525,6 +586,18 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         }
     }
     let step_labels: Vec<usize> = expert_traj.iter().map(|&i| labels[i]).collect();
+    // (cell, action) of every expert step, for the identifier's distinct rows.
+    let expert_key: Vec<(usize, usize)> = experts
+        .iter()
+        .flat_map(|t| {
+            t.actions
+                .iter()
+                .enumerate()
+                .map(|(s, &a)| (map.index(t.cells[s]), a))
+        })
+        .collect();
+    // The previous identification, per trajectory (`identifier_data: with_experts`).
+    let mut prev_codes = random_balanced(experts.len(), n_codes, &mut ctx.seeds.rng("initial"));
     let table_x = table_features(map);
     let n_table = map.n_cells() * N_ACTIONS;
 
@@ -659,7 +732,20 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
             }
         }
         let n_nom = nom_code.len();
-        let distinct = distinct_rows(&nom_key, &nom_x, &nom_code);
+        let distinct = match mp.identifier_data {
+            IdentifierData::Nominal => distinct_rows(&nom_key, &nom_x, &nom_code),
+            IdentifierData::WithExperts => {
+                let keys: Vec<(usize, usize)> =
+                    nom_key.iter().chain(&expert_key).copied().collect();
+                let x: Vec<f32> = nom_x.iter().chain(&expert_x).copied().collect();
+                let codes: Vec<usize> = nom_code
+                    .iter()
+                    .copied()
+                    .chain(expert_traj.iter().map(|&i| prev_codes[i]))
+                    .collect();
+                distinct_rows(&keys, &x, &codes)
+            }
+        };
         let n_distinct = distinct.codes.len();
         metrics.push(("train/nominal_steps".into(), n_nom as f64));
 
@@ -743,6 +829,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         metrics.push(("recovery/ident_accuracy".into(), acc));
         metrics.push(("recovery/ident_step_accuracy".into(), step_acc));
         ident_history.push(tcodes.clone());
+        prev_codes.clone_from(&tcodes);
 
         // 4. φ_z per code: expert steps identified as z against nominal steps of z.
         let lr = p.constraint.lr * p.constraint.lr_decay.powi(it as i32);
@@ -839,7 +926,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                     .map(|z| {
                         table_x
                             .chunks(FEATURES)
-                            .map(|x| contrastive_score(x, &probing, z))
+                            .map(|x| contrastive_score(x, &probing, z, mp.contrastive_form))
                             .collect()
                     })
                     .collect()
@@ -1013,20 +1100,57 @@ mod tests {
     }
 
     #[test]
+    fn random_balanced_gives_every_code_its_share() {
+        use rand::SeedableRng as _;
+        let mut rng = Rng::seed_from_u64(4);
+        for (n, l) in [(20, 2), (21, 3), (7, 2), (1, 3)] {
+            let c = random_balanced(n, l, &mut rng);
+            assert_eq!(c.len(), n);
+            for z in 0..l {
+                let k = c.iter().filter(|&&x| x == z).count();
+                assert!(
+                    k == n / l || k == n.div_ceil(l),
+                    "n {n}, L {l}: code {z} has {k}"
+                );
+            }
+        }
+        // Shuffled, not in order.
+        let c = random_balanced(20, 2, &mut Rng::seed_from_u64(9));
+        assert_ne!(c, (0..20).map(|i| i % 2).collect::<Vec<_>>());
+    }
+
+    #[test]
     fn contrastive_score_by_hand() {
+        use ContrastiveForm::{Mean, Sum};
         // Two codes, one probing point each, orthogonal directions.
         let v = vec![vec![[1.0, 0.0, 0.0, 0.0]], vec![[0.0, 1.0, 0.0, 0.0]]];
         let x = [1.0, 0.0, 0.0, 0.0];
         // cos = 1 with code 0's point, 0 with code 1's: log(e/(e+1)).
         let want0 = (1f64.exp() / (1f64.exp() + 1.0)).ln();
-        assert!((contrastive_score(&x, &v, 0) - want0).abs() < 1e-12);
-        assert!((contrastive_score(&x, &v, 1) - (1.0 / (1f64.exp() + 1.0)).ln()).abs() < 1e-12);
+        assert!((contrastive_score(&x, &v, 0, Sum) - want0).abs() < 1e-12);
+        assert!(
+            (contrastive_score(&x, &v, 1, Sum) - (1.0 / (1f64.exp() + 1.0)).ln()).abs() < 1e-12
+        );
         // Probabilities over codes sum to one.
-        let s: f64 = (0..2).map(|z| contrastive_score(&x, &v, z).exp()).sum();
+        let s: f64 = (0..2)
+            .map(|z| contrastive_score(&x, &v, z, Sum).exp())
+            .sum();
         assert!((s - 1.0).abs() < 1e-12);
         // An empty probing set scores 0 in the softmax.
         let v = vec![vec![[1.0, 0.0, 0.0, 0.0]], vec![]];
-        assert!((contrastive_score(&x, &v, 1) - (1.0 / (1f64.exp() + 1.0)).ln()).abs() < 1e-12);
+        assert!(
+            (contrastive_score(&x, &v, 1, Sum) - (1.0 / (1f64.exp() + 1.0)).ln()).abs() < 1e-12
+        );
+        // Three copies of code 0's point: the sum triples the logit (3 vs 0),
+        // the mean keeps it at 1.
+        let v = vec![vec![[1.0, 0.0, 0.0, 0.0]; 3], vec![[0.0, 1.0, 0.0, 0.0]]];
+        let sum0 = (3f64.exp() / (3f64.exp() + 1.0)).ln();
+        assert!((contrastive_score(&x, &v, 0, Sum) - sum0).abs() < 1e-12);
+        assert!((contrastive_score(&x, &v, 0, Mean) - want0).abs() < 1e-12);
+        let v = vec![vec![[1.0, 0.0, 0.0, 0.0]], vec![]];
+        assert!(
+            (contrastive_score(&x, &v, 1, Mean) - (1.0 / (1f64.exp() + 1.0)).ln()).abs() < 1e-12
+        );
     }
 
     #[test]

@@ -92,6 +92,15 @@ pub struct MultiParams {
     /// MMICRL only: the probing-set size cap per type.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub n_probings: Option<usize>,
+    /// MMICRL only: how eq. (11) aggregates the similarities to a probing set.
+    #[serde(default, skip_serializing_if = "super::multi::ContrastiveForm::is_sum")]
+    pub contrastive_form: super::multi::ContrastiveForm,
+    /// What the identifier is trained on: `nominal` pairs, or `with_experts`.
+    #[serde(
+        default,
+        skip_serializing_if = "super::multi::IdentifierData::is_nominal"
+    )]
+    pub identifier_data: super::multi::IdentifierData,
     /// Fraction of expert trajectories given a wrong label in round 1 (0 = off).
     pub mislabel: f64,
     /// How the density's trajectory log-likelihoods assign codes.
@@ -161,6 +170,8 @@ impl MethodParams {
             if let Some(v) = p.n_probings {
                 m.n_probings = Some(v);
             }
+            set!(m.contrastive_form, p.contrastive_form);
+            set!(m.identifier_data, p.identifier_data);
             set!(m.mislabel, p.mislabel);
             set!(m.assignment, p.assignment);
             set!(m.constraint_loss, p.constraint_loss);

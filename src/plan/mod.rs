@@ -359,6 +359,20 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
                     "see the README's parameter table",
                 )
             })?;
+            // The multi-modal loop samples nominal trajectories alternating
+            // codes, so every agent type needs at least one.
+            if params.multi.is_some() && params.sample_rollouts < env.n_types() {
+                return Err(spec.error_at(
+                    &me.referenced,
+                    format!(
+                        "method `{label}`: `sample_rollouts` ({}) is below the number of agent types of `{}` ({})",
+                        params.sample_rollouts,
+                        env.label(),
+                        env.n_types()
+                    ),
+                    "`sample_rollouts` at least the number of agent types",
+                ));
+            }
             for &seed in &f.seeds.value {
                 let config = RunConfig {
                     env: env.clone(),
@@ -539,5 +553,22 @@ mod tests {
         .unwrap();
         assert_eq!(p.runs[2].method, "b2cl-fast");
         assert_eq!(p.runs[2].config.method.params.constraint.lr, 0.1);
+    }
+
+    #[test]
+    fn too_few_sample_rollouts_for_the_types_is_a_plan_error() {
+        // Setting 4 has three agent types.
+        let e = plan(&BASE.replace("[b2cl, meicrl]", "[{method: mmicrl, sample_rollouts: 2}]"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`sample_rollouts` (2) is below the number of agent types")
+                && e.contains("(3)"),
+            "{e}"
+        );
+        // Single-constraint methods do not alternate codes: no such bound.
+        assert!(
+            plan(&BASE.replace("[b2cl, meicrl]", "[{method: b2cl, sample_rollouts: 2}]")).is_ok()
+        );
     }
 }

@@ -197,6 +197,12 @@ pub struct ParamsPatch {
     /// MMICRL: at most this many probing points per agent type (Algorithm 1).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub n_probings: Option<usize>,
+    /// MMICRL: eq. (11)'s inner sums over the probing sets (`sum`) or their means (`mean`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contrastive_form: Option<crate::methods::multi::ContrastiveForm>,
+    /// Multi-modal methods: the identifier's training data, `nominal` or `with_experts`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identifier_data: Option<crate::methods::multi::IdentifierData>,
     /// Robustness test: fraction of expert trajectories mislabelled in the first round.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mislabel: Option<f64>,
@@ -264,6 +270,8 @@ impl ParamsPatch {
             contrastive_weight,
             alpha1,
             n_probings,
+            contrastive_form,
+            identifier_data,
             mislabel,
             assignment,
             constraint_loss,
