@@ -187,10 +187,15 @@ fn resolve_mujoco(
         env.horizon = h.value;
     }
     let experts = if let Some(d) = &m.demos {
-        if m.expert_steps.is_some() || m.expert_envs.is_some() || m.expert_rollout.is_some() {
+        if m.expert_steps.is_some()
+            || m.expert_envs.is_some()
+            || m.expert_rollout.is_some()
+            || m.expert_nu_init.is_some()
+            || m.expert_cost_scaling.is_some()
+        {
             return Err(spec.error_at(
                 &d.referenced,
-                "`demos` imports demonstrations, so `expert_steps`, `expert_rollout` and `expert_envs` do not apply",
+                "`demos` imports demonstrations, so the `expert_*` training keys do not apply",
                 "either `demos: file.npz` or the expert training keys",
             ));
         }
@@ -242,6 +247,19 @@ fn resolve_mujoco(
             }
             l.ppo.n_steps = r.value;
             l.ppo.batch_size = l.ppo.batch_size.min(r.value * l.n_envs);
+        }
+        if let Some(nu) = &m.expert_nu_init {
+            if !(nu.value >= 0.0 && nu.value.is_finite()) {
+                return Err(spec.error_at(
+                    &nu.referenced,
+                    "`expert_nu_init` must be a finite number ≥ 0",
+                    "the experts' initial Lagrange multiplier, e.g. 1.0",
+                ));
+            }
+            l.ppo.nu_init = nu.value;
+        }
+        if let Some(c) = &m.expert_cost_scaling {
+            l.ppo.normalise_cost = c.value;
         }
         ExpertConfig::Learned(l)
     };
@@ -569,6 +587,54 @@ mod tests {
         // Single-constraint methods do not alternate codes: no such bound.
         assert!(
             plan(&BASE.replace("[b2cl, meicrl]", "[{method: b2cl, sample_rollouts: 2}]")).is_ok()
+        );
+    }
+}
+
+#[cfg(test)]
+mod mujoco_tests {
+    use super::*;
+    use std::path::Path;
+
+    fn plan(t: &str) -> Result<Plan, SpecError> {
+        expand(&Spec::parse(Path::new("m.yaml"), t.to_string())?)
+    }
+
+    fn learned(p: &Plan) -> &continuous::LearnedExpert {
+        match &p.runs[0].config.experts {
+            ExpertConfig::Learned(l) => l,
+            other => panic!("learned experts expected, got {other:?}"),
+        }
+    }
+
+    const M: &str = "name: m\nseeds: [1]\nenvironments:\n  - mujoco: {task: blocked-half-cheetah}\nmethods: [meicrl]\n";
+
+    #[test]
+    fn expert_training_keys_reach_the_expert_config() {
+        let base = plan(M).unwrap();
+        assert_eq!(learned(&base).ppo.nu_init, 1.0);
+        assert!(!learned(&base).ppo.normalise_cost);
+        let p = plan(&M.replace(
+            "{task: blocked-half-cheetah}",
+            "{task: blocked-half-cheetah, expert_nu_init: 10, expert_cost_scaling: true}",
+        ))
+        .unwrap();
+        assert_eq!(learned(&p).ppo.nu_init, 10.0);
+        assert!(learned(&p).ppo.normalise_cost);
+        // A different expert config is a different dataset key.
+        assert_ne!(
+            base.runs[0].config.experts.key(),
+            p.runs[0].config.experts.key()
+        );
+        let e = plan(&M.replace(
+            "{task: blocked-half-cheetah}",
+            "{task: blocked-half-cheetah, expert_nu_init: -1}",
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("m.yaml:4:") && e.contains("`expert_nu_init` must be"),
+            "{e}"
         );
     }
 }

@@ -64,6 +64,10 @@ pub struct MujocoEntry {
     pub expert_rollout: Option<Spanned<usize>>,
     /// Environments the experts' PPO steps in lockstep (default 5).
     pub expert_envs: Option<Spanned<usize>>,
+    /// Initial Lagrange multiplier ν₀ of the experts' PPO (default: the reference's).
+    pub expert_nu_init: Option<Spanned<f64>>,
+    /// Scale the experts' costs for their cost critic (`normalise_cost`, default false).
+    pub expert_cost_scaling: Option<Spanned<bool>>,
 }
 
 /// A Gridworld: either one of the paper's settings or a custom map.
