@@ -50,7 +50,7 @@ pub struct ImportedExpert {
 pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> LearnedExpert {
     // Expert PPO-Lag configs: HC lr 3e-4, 2048/64/10, clip 0.2, kl 0.01, λ 0.95,
     // ν0 1 / lr 0.1; Ant, Swimmer and Walker lr 3e-5 (Ant) or 3e-4, batch 128,
-    // 20 epochs, clip 0.4, kl 0.02, λ 0.9, ν0 0.1 / lr 0.05.
+    // 20 epochs, clip 0.4, kl 0.02, λ 0.9, ν0 0.1 (here 1) / lr 0.05.
     let hc = env.task == "blocked-half-cheetah";
     let mut ppo = PpoConfig::default();
     if !hc {
@@ -65,7 +65,10 @@ pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> Lear
         ppo.target_kl = Some(0.02);
         ppo.gae_lambda = 0.9;
         ppo.cost_gae_lambda = 0.9;
-        ppo.nu_init = 0.1;
+        // ν₀ 1 rather than the reference's 0.1 (deviation 32): measured on
+        // the quick budgets, ν₀ 0.1 left Walker's experts at 10% violations
+        // where ν₀ 1 gave 0%, and Swimmer's type 1 at 55% against 5%.
+        ppo.nu_init = 1.0;
         ppo.nu_lr = 0.05;
     }
     let paper_steps: u64 = match env.task.as_str() {
@@ -85,7 +88,7 @@ pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> Lear
         steps,
         n_envs: 5,
         select_every: (steps / 20).max(1),
-        select_episodes: 20,
+        select_episodes: 50,
         gate_episodes: 20,
     }
 }
