@@ -98,7 +98,8 @@ pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> Lear
 fn quick_steps(task: &str) -> u64 {
     match task {
         "blocked-half-cheetah" => 3_000_000,
-        "blocked-ant" => 1_000_000,
+        // 1M left the Ant's type 0 at 1 violating demonstration in 70 (ν₀ 1); 2M gave 0.
+        "blocked-ant" => 2_000_000,
         "blocked-swimmer" => 2_000_000,
         _ => 2_000_000,
     }
