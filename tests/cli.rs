@@ -171,9 +171,10 @@ fn multi_modal_methods_are_bit_for_bit_repeatable() {
     let d = tempfile::tempdir().unwrap();
     let spec = write_spec(
         d.path(),
-        "name: mm\nseeds: [5]\nexpert_rollouts: 10\neval_episodes: 2\nenvironments:\n  - gridworld: {name: corridor, size: [4, 5], start: [0, 0], goal: [3, 4], unsafe: [[[1, 1], [2, 1]], [[1, 3], [2, 3]]]}\nmethods:\n  - {method: mmicrl, iterations: 2, density_epochs: 15, sample_rollouts: 6}\n  - {method: mmicrl-ld, iterations: 2, density_epochs: 15, sample_rollouts: 6}\n  - {method: infogail-icrl, iterations: 2, classifier_epochs: 15, sample_rollouts: 6}\n",
+        "name: mm\nseeds: [5]\nexpert_rollouts: 10\neval_episodes: 2\nenvironments:\n  - gridworld: {name: corridor, size: [4, 5], start: [0, 0], goal: [3, 4], unsafe: [[[1, 1], [2, 1]], [[1, 3], [2, 3]]]}\nmethods:\n  - {method: mmicrl, iterations: 2, density_epochs: 15, sample_rollouts: 6}\n  - {method: mmicrl-ld, iterations: 2, density_epochs: 15, sample_rollouts: 6}\n  - {method: infogail-icrl, iterations: 2, classifier_epochs: 15, sample_rollouts: 6}\n  - {method: mmicrl, label: mm-em, iterations: 2, density_epochs: 15, sample_rollouts: 6, identifier_data: with_experts}\n  - {method: mmicrl, label: mm-mean, iterations: 2, density_epochs: 15, sample_rollouts: 6, contrastive_form: mean}\n",
     );
     let mut all = Vec::new();
+    let mut by_method = std::collections::BTreeMap::new();
     for jobs in ["1", "2"] {
         let db = d.path().join(format!("j{jobs}.db"));
         let o = run(&[
@@ -189,9 +190,11 @@ fn multi_modal_methods_are_bit_for_bit_repeatable() {
         let mut m = Vec::new();
         for r in s.experiment_runs("mm").unwrap() {
             assert_eq!(r.status, "done");
-            for (it, name, v) in s.run_metrics(&r.run_id).unwrap() {
-                m.push((r.run_id.clone(), it, name, v.to_bits()));
+            let rm = s.run_metrics(&r.run_id).unwrap();
+            for (it, name, v) in &rm {
+                m.push((r.run_id.clone(), *it, name.clone(), v.to_bits()));
             }
+            by_method.insert(r.method.clone(), rm);
         }
         assert!(
             m.iter().any(|x| x.2 == "density/nll") && m.iter().any(|x| x.2 == "classifier/xent")
@@ -199,6 +202,26 @@ fn multi_modal_methods_are_bit_for_bit_repeatable() {
         all.push(m);
     }
     assert_eq!(all[0], all[1], "two runs of the same config differ");
+    // The options take effect where they should, and only there. Same seed,
+    // so round 1's nominal data are the same for the three MMICRL variants.
+    let metric = |method: &str, it: i64, name: &str| {
+        by_method[method]
+            .iter()
+            .find(|x| x.0 == it && x.1 == name)
+            .map(|x| x.2)
+            .unwrap_or_else(|| panic!("{method}: no {name} at iteration {it}"))
+    };
+    // The expert pairs join the flow's data: a different round-1 likelihood.
+    assert_ne!(
+        metric("mmicrl", 1, "density/nll"),
+        metric("mm-em", 1, "density/nll")
+    );
+    // The contrastive form changes the policies, not the round-1 flow.
+    assert_eq!(
+        metric("mmicrl", 1, "density/nll"),
+        metric("mm-mean", 1, "density/nll")
+    );
+    assert_ne!(by_method["mmicrl"], by_method["mm-mean"]);
 }
 
 #[test]

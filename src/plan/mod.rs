@@ -589,16 +589,6 @@ mod tests {
             plan(&BASE.replace("[b2cl, meicrl]", "[{method: b2cl, sample_rollouts: 2}]")).is_ok()
         );
     }
-}
-
-#[cfg(test)]
-mod mujoco_tests {
-    use super::*;
-    use std::path::Path;
-
-    fn plan(t: &str) -> Result<Plan, SpecError> {
-        expand(&Spec::parse(Path::new("m.yaml"), t.to_string())?)
-    }
 
     fn learned(p: &Plan) -> &continuous::LearnedExpert {
         match &p.runs[0].config.experts {
@@ -633,7 +623,7 @@ mod mujoco_tests {
         .unwrap_err()
         .to_string();
         assert!(
-            e.contains("m.yaml:4:") && e.contains("`expert_nu_init` must be"),
+            e.contains("s.yaml:4:") && e.contains("`expert_nu_init` must be"),
             "{e}"
         );
     }
