@@ -707,3 +707,132 @@ fn a_missing_demonstrations_file_is_a_located_error() {
         "{e}"
     );
 }
+
+/// Writes `n` short demonstrations per agent type of `task` as a D4RL-style
+/// .npz: random actions in the real environment, labelled by type in turn.
+fn random_demos(dir: &Path, task: &str, per_type: usize, horizon: usize) -> PathBuf {
+    use mmicrl_bench::envs::mujoco::MujocoConfig;
+    use mmicrl_bench::envs::{Action, ActionSpace, EnvConfig};
+    use mmicrl_bench::experts::demos::{DemoSet, DemoTrajectory};
+    use rand::{Rng, SeedableRng};
+    let cfg = EnvConfig::Mujoco(MujocoConfig::new(task).unwrap());
+    let mut env = cfg.make().unwrap();
+    let ActionSpace::Box { low, high } = env.action_space() else {
+        panic!("continuous")
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut trajectories = Vec::new();
+    let mut labels = Vec::new();
+    for i in 0..2 * per_type {
+        let mut obs = env.reset(i as u64);
+        let mut t = DemoTrajectory {
+            obs: vec![],
+            actions: vec![],
+            rewards: vec![],
+            terminated: false,
+        };
+        for _ in 0..horizon {
+            let a: Vec<f64> = low
+                .iter()
+                .zip(&high)
+                .map(|(l, h)| rng.gen_range(*l..*h))
+                .collect();
+            t.obs.extend(obs.iter().map(|&v| v as f32));
+            t.actions.extend(a.iter().map(|&v| v as f32));
+            let s = env.step(&Action::Continuous(a));
+            t.rewards.push(s.reward as f32);
+            obs = s.obs;
+            if s.done {
+                t.terminated = !s.truncated;
+                break;
+            }
+        }
+        trajectories.push(t);
+        labels.push(i % 2);
+    }
+    let set = DemoSet {
+        obs_dim: env.obs_dim(),
+        act_dim: low.len(),
+        trajectories,
+        labels: Some(labels),
+        source: format!("random {task}"),
+    };
+    let p = dir.join(format!("{task}.npz"));
+    std::fs::write(&p, set.to_bytes().unwrap()).unwrap();
+    p
+}
+
+#[test]
+fn every_method_runs_an_outer_iteration_on_every_mujoco_environment() {
+    // Six methods × four Blocked environments, one outer iteration each in a
+    // tiny configuration (20-step episodes, 40 forward steps per code): every
+    // part of the continuous loop runs (PPO-Lagrangian under the learned cost,
+    // nominal sampling, identifier, identification, φ, augmentation,
+    // evaluation) and stores per-type metrics and the Figure-3 positions.
+    let d = tempfile::tempdir().unwrap();
+    let tasks = [
+        "blocked-half-cheetah",
+        "blocked-ant",
+        "blocked-swimmer",
+        "blocked-walker",
+    ];
+    let mut envs = String::new();
+    for t in tasks {
+        let npz = random_demos(d.path(), t, 3, 20);
+        envs.push_str(&format!(
+            "  - mujoco: {{task: {t}, horizon: 20, demos: {}}}\n",
+            npz.display()
+        ));
+    }
+    let tiny = "iterations: 1, forward_steps: 40, forward_rollout: 20, forward_envs: 2, sample_rollouts: 4, epochs: 2";
+    let spec = write_spec(
+        d.path(),
+        &format!(
+            "name: mj\nseeds: [5]\nexpert_rollouts: 6\neval_episodes: 2\nenvironments:\n{envs}methods:\n  - {{method: mmicrl, {tiny}, density_epochs: 1}}\n  - {{method: mmicrl-ld, {tiny}, density_epochs: 1}}\n  - {{method: infogail-icrl, {tiny}, classifier_epochs: 1}}\n  - {{method: meicrl, {tiny}}}\n  - {{method: b2cl, {tiny}}}\n  - {{method: mmicrl, label: mmicrl-mislabel, mislabel: 0.2, {tiny}, density_epochs: 1}}\n"
+        ),
+    );
+    let db = d.path().join("mj.db");
+    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("24 done now"), "{t}");
+    assert!(t.contains("0 failed"), "{t}");
+    let s = Store::open(&db).unwrap();
+    let runs = s.experiment_runs("mj").unwrap();
+    assert_eq!(runs.len(), 24);
+    for r in &runs {
+        let m = s.run_metrics(&r.run_id).unwrap();
+        for k in 0..2 {
+            for name in ["eval/violation_rate", "eval/feasible_reward"] {
+                let key = format!("{name}/type{k}");
+                assert!(
+                    m.iter().any(|(it, n, _)| *it == 1 && *n == key),
+                    "{} {}: no {key}",
+                    r.env,
+                    r.method
+                );
+            }
+        }
+        let multi = r.method != "meicrl" && r.method != "b2cl";
+        assert_eq!(
+            m.iter().any(|(_, n, _)| n == "recovery/ident_accuracy"),
+            multi,
+            "{} {}",
+            r.env,
+            r.method
+        );
+        let pos = s.run_artifact(&r.run_id, "positions").unwrap().unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&pos).unwrap();
+        // 2 episodes of 20 steps per type (Walker's may end early by falling).
+        let n0 = v["positions"][0].as_array().unwrap().len();
+        assert!(n0 > 0 && n0 <= 40, "{} {}: {n0}", r.env, r.method);
+    }
+    // The mislabelled first round: exactly a fifth of 6 rounds to 1 of 6 wrong.
+    let acc = s.metrics("mj", "recovery/ident_accuracy").unwrap();
+    assert!(
+        acc.iter()
+            .filter(|m| m.method == "mmicrl-mislabel")
+            .all(|m| (m.value - 5.0 / 6.0).abs() < 1e-9),
+        "{acc:?}"
+    );
+}

@@ -247,13 +247,15 @@ pub fn run_one(
     cancel: &AtomicBool,
 ) -> Result<RunOutput, MethodError> {
     let seeds = SeedTree::new(config.seed);
-    // The learners on continuous demonstrations come with the MuJoCo methods.
-    let data = data.grid().ok_or_else(|| MethodError::UnsupportedEnv {
-        method: config.method.name.clone(),
-        env: config.env.label().to_string(),
-    })?;
-    let mixture = Mixture::select(data, config.expert_rollouts, &mut seeds.rng("mixture"))
-        .map_err(|e| MethodError::Other(e.to_string()))?;
+    let mut rng = seeds.rng("mixture");
+    let mixture = match data {
+        ExpertData::Grid(d) => Mixture::select(d, config.expert_rollouts, &mut rng)
+            .map_err(|e| MethodError::Other(e.to_string()))?,
+        ExpertData::Demos { set, .. } => {
+            Mixture::select_demos(set, config.expert_rollouts, &mut rng)
+                .map_err(|e| MethodError::Other(e.to_string()))?
+        }
+    };
     let method = methods::lookup(&config.method.name)
         .ok_or_else(|| MethodError::Other(format!("unknown method `{}`", config.method.name)))?;
     let ctx = RunContext {

@@ -342,7 +342,10 @@ pub fn generate(cfg: &ExactExpert) -> Result<ExpertDataset, ExpertError> {
 /// labels are kept apart, for evaluation only.
 #[derive(Debug, Clone)]
 pub struct Mixture {
+    /// Gridworld trajectories (empty for continuous demonstrations).
     pub trajectories: Vec<Trajectory>,
+    /// Continuous demonstrations (empty on the Gridworld).
+    pub demos: Vec<demos::DemoTrajectory>,
     hidden_labels: Vec<usize>,
     pub n_types: usize,
 }
@@ -381,8 +384,33 @@ impl Mixture {
         let (trajectories, hidden_labels) = picked.into_iter().unzip();
         Ok(Mixture {
             trajectories,
+            demos: Vec::new(),
             hidden_labels,
             n_types: ds.n_types,
+        })
+    }
+
+    /// The continuous counterpart of [`Mixture::select`]: `rollouts`
+    /// demonstrations, the same number of each agent type (the first ones of
+    /// each type in the set's order), shuffled with `rng`. The set needs its
+    /// `agent_type` labels: evaluation matches learned codes to true types.
+    pub fn select_demos(
+        set: &demos::DemoSet,
+        rollouts: usize,
+        rng: &mut Rng,
+    ) -> Result<Mixture, demos::DemoError> {
+        let picked = set.take_balanced(rollouts)?;
+        let n_types = picked.n_types().unwrap_or(0);
+        let labels = picked.labels.clone().unwrap_or_default();
+        let mut both: Vec<(demos::DemoTrajectory, usize)> =
+            picked.trajectories.into_iter().zip(labels).collect();
+        both.shuffle(rng);
+        let (demos, hidden_labels) = both.into_iter().unzip();
+        Ok(Mixture {
+            trajectories: Vec::new(),
+            demos,
+            hidden_labels,
+            n_types,
         })
     }
 

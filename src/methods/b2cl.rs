@@ -22,7 +22,7 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
             Profile::Quick | Profile::Paper => 20,
         },
         sample_rollouts: 20,
-        solver: SolverParams {
+        solver: Some(SolverParams {
             // The reference's Gridworld value. 0.9 helps long detours and hurts
             // short ones (experiments/gridworld-sanity.yaml; docs/deviations.md).
             gamma: 0.7,
@@ -33,7 +33,7 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
             expert_budget: false,
             cost: CostForm::Soft,
             lagrange_steps: 20,
-        },
+        }),
         constraint: ConstraintParams {
             // Per cell: φ = σ(w·onehot(cell) + b). An MLP's hidden layers are
             // shared across cells, so pushing expert cells to "safe" drags
@@ -48,10 +48,16 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
         },
         importance: None,
         multi: None,
+        continuous: None,
     }
 }
 
 pub const COMMON_KEYS: &[&str] = &[
+    "forward_steps",
+    "forward_lr",
+    "forward_rollout",
+    "forward_envs",
+    "identifier_batch",
     "iterations",
     "sample_rollouts",
     "gamma",
@@ -130,8 +136,8 @@ impl Method for B2cl {
     }
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
         match env {
-            // Continuous settings arrive with the MuJoCo methods; run() refuses them until then.
-            EnvConfig::Gridworld(_) | EnvConfig::Mujoco(_) => gridworld_defaults(profile),
+            EnvConfig::Gridworld(_) => gridworld_defaults(profile),
+            EnvConfig::Mujoco(m) => super::continuous::mujoco_defaults(profile, m),
         }
     }
     fn run(&self, ctx: &RunContext) -> Result<RunOutput, MethodError> {

@@ -37,9 +37,10 @@ impl Method for InfogailIcrl {
             .concat()
         })
     }
-    fn defaults(&self, profile: Profile, _env: &EnvConfig) -> MethodParams {
+    fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
         multi_defaults(
             profile,
+            env,
             MultiParams {
                 weight: 1.0,
                 n_probings: None,

@@ -134,15 +134,16 @@ impl Method for Meicrl {
         KEYS.get_or_init(|| [COMMON_KEYS, &["kl_forward", "kl_backward"]].concat())
     }
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
+        // Malik et al.'s early-stop bounds (BM's HC config: new→old 2.5, old→new 10).
+        let importance = Some(super::continuous::meicrl_importance());
         match env {
-            // Continuous settings arrive with the MuJoCo methods; run() refuses them until then.
-            EnvConfig::Gridworld(_) | EnvConfig::Mujoco(_) => MethodParams {
-                // Malik et al.'s early-stop bounds (BM's HC config: new→old 2.5, old→new 10).
-                importance: Some(ImportanceParams {
-                    kl_forward: 2.5,
-                    kl_backward: 10.0,
-                }),
+            EnvConfig::Gridworld(_) => MethodParams {
+                importance,
                 ..gridworld_defaults(profile)
+            },
+            EnvConfig::Mujoco(m) => MethodParams {
+                importance,
+                ..super::continuous::mujoco_defaults(profile, m)
             },
         }
     }

@@ -10,7 +10,7 @@ use super::multi::{
     run_multi, Assignment, Augment, ConstraintLossKind, ContrastiveForm, Design, Identifier,
 };
 use super::params::{DensityParams, MethodParams, MultiParams};
-use super::{Method, MethodError, RunContext, RunOutput};
+use super::{continuous, Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
 use crate::spec::Profile;
 
@@ -29,10 +29,27 @@ pub fn density_defaults(env: &EnvConfig) -> DensityParams {
 
 /// Base parameters of the multi-modal methods: the baselines' shared settings
 /// (uniform settings for all methods, paper §5) plus the multi-modal parts.
-pub fn multi_defaults(profile: Profile, multi: MultiParams) -> MethodParams {
-    MethodParams {
-        multi: Some(multi),
-        ..gridworld_defaults(profile)
+pub fn multi_defaults(profile: Profile, env: &EnvConfig, mut multi: MultiParams) -> MethodParams {
+    match env {
+        EnvConfig::Gridworld(_) => MethodParams {
+            multi: Some(multi),
+            ..gridworld_defaults(profile)
+        },
+        EnvConfig::Mujoco(m) => {
+            // The MuJoCo CFDE, and a classifier sized and trained like it.
+            let density = continuous::mujoco_density(m, profile);
+            if multi.density.is_some() {
+                multi.density = Some(density.clone());
+            }
+            if let Some(c) = multi.classifier.as_mut() {
+                c.lr = density.lr;
+                c.epochs = density.epochs;
+            }
+            MethodParams {
+                multi: Some(multi),
+                ..continuous::mujoco_defaults(profile, m)
+            }
+        }
     }
 }
 
@@ -65,12 +82,18 @@ impl Method for Mmicrl {
         })
     }
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
+        // contrastive_weight 1.0 and n_probings 10 (train_MMICRL_WGW-v*); the
+        // MuJoCo configs' own values there.
+        let (n_probings, weight) = match env {
+            EnvConfig::Mujoco(m) => continuous::mujoco_probing(m),
+            EnvConfig::Gridworld(_) => (10, 1.0),
+        };
         multi_defaults(
             profile,
+            env,
             MultiParams {
-                // contrastive_weight 1.0 and n_probings 10 (train_MMICRL_WGW-v*).
-                weight: 1.0,
-                n_probings: Some(10),
+                weight,
+                n_probings: Some(n_probings),
                 contrastive_form: ContrastiveForm::Sum,
                 mislabel: 0.0,
                 constraint_loss: ConstraintLossKind::Me,

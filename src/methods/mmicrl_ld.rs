@@ -26,6 +26,7 @@ impl Method for MmicrlLd {
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
         multi_defaults(
             profile,
+            env,
             MultiParams {
                 // The reference has no LD config; its one weight knob (1.0) is kept.
                 weight: 1.0,

@@ -3,6 +3,7 @@
 //! the mixture) and `multi.rs` (identification + one constraint per type).
 
 pub mod b2cl;
+pub mod continuous;
 pub mod infogail_icrl;
 pub mod meicrl;
 pub mod mmicrl;

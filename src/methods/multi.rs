@@ -161,16 +161,16 @@ impl ContrastiveForm {
 /// log [ exp Σ_{v∈V_z} f(x,v) / Σ_z̃ exp Σ_{v∈V_z̃} f(x,v) ], f = cosine similarity
 /// (with `Mean`, each Σ is a mean). An empty probing set contributes a logit of
 /// 0 (exp 0 = 1 in the denominator).
-pub fn contrastive_score(
+pub fn contrastive_score<P: AsRef<[f32]>>(
     x: &[f32],
-    probing: &[Vec<[f32; FEATURES]>],
+    probing: &[Vec<P>],
     z: usize,
     form: ContrastiveForm,
 ) -> f64 {
     let logits: Vec<f64> = probing
         .iter()
         .map(|v| {
-            let s: f64 = v.iter().map(|p| cosine(x, p)).sum();
+            let s: f64 = v.iter().map(|p| cosine(x, p.as_ref())).sum();
             match form {
                 ContrastiveForm::Sum => s,
                 ContrastiveForm::Mean if v.is_empty() => 0.0,
@@ -184,15 +184,15 @@ pub fn contrastive_score(
 /// Algorithm 1: for each generated trajectory of code z, the step maximising
 /// log p(x|z) − mean_{z̃≠z} log p(x|z̃); then the `cap` best of those by score.
 /// `log_p[t * n_codes + k]` is the log-density of step t of `traj` under code k.
-pub fn probing_set(
-    steps: &[[f32; FEATURES]],
+pub fn probing_set<P: Clone>(
+    steps: &[P],
     log_p: &[f32],
     traj_of_step: &[usize],
     n_traj: usize,
     z: usize,
     n_codes: usize,
     cap: usize,
-) -> Vec<[f32; FEATURES]> {
+) -> Vec<P> {
     let mut best: Vec<Option<(f64, usize)>> = vec![None; n_traj];
     for (t, &tr) in traj_of_step.iter().enumerate() {
         let row = &log_p[t * n_codes..(t + 1) * n_codes];
@@ -210,7 +210,7 @@ pub fn probing_set(
     // Highest score first; ties by step index so the order is total.
     picked.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
     picked.truncate(cap);
-    picked.into_iter().map(|(_, t)| steps[t]).collect()
+    picked.into_iter().map(|(_, t)| steps[t].clone()).collect()
 }
 
 /// The loss of objective (7) for one code, as dL/dφ per step:
@@ -245,6 +245,27 @@ pub fn eq7_loss(
         })
         .collect();
     (loss, ge, gn)
+}
+
+/// Objective (7) behind [`ConstraintLoss`], for the continuous loop (the
+/// trajectory counts come from the batches).
+pub struct Eq7;
+
+impl ConstraintLoss for Eq7 {
+    type State = ();
+    fn begin(&self, _: &[f32], _: &StepBatch) {}
+    fn grad(
+        &self,
+        _: &(),
+        phi_e: &[f32],
+        e: &StepBatch,
+        phi_n: &[f32],
+        n: &StepBatch,
+        reg: f64,
+    ) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<super::Metric>)> {
+        let (l, ge, gn) = eq7_loss(phi_e, e.n_traj, phi_n, n.n_traj, reg);
+        Some((l, ge, gn, Vec::new()))
+    }
 }
 
 /// Weighted softmax cross-entropy of logits against codes:
@@ -337,7 +358,7 @@ impl IdentifierData {
 }
 
 /// A random balanced assignment of `n` trajectories to `n_codes` codes.
-fn random_balanced(n: usize, n_codes: usize, rng: &mut Rng) -> Vec<usize> {
+pub(crate) fn random_balanced(n: usize, n_codes: usize, rng: &mut Rng) -> Vec<usize> {
     let mut codes: Vec<usize> = (0..n).map(|i| i % n_codes.max(1)).collect();
     codes.shuffle(rng);
     codes
@@ -446,7 +467,7 @@ pub const LOG_POSTERIOR_FLOOR: f64 = -50.0;
 
 /// Row-wise log-softmax of an n × k matrix, floored at [`LOG_POSTERIOR_FLOOR`];
 /// a row with no finite entry is uniform.
-fn log_softmax_rows(v: &[f32], k: usize) -> Vec<f64> {
+pub(crate) fn log_softmax_rows(v: &[f32], k: usize) -> Vec<f64> {
     let mut out = Vec::with_capacity(v.len());
     for row in v.chunks(k) {
         let r: Vec<f64> = row
@@ -514,7 +535,7 @@ struct IdentificationArtifact {
 }
 
 /// Majority code of each trajectory's steps (ties to the lower code).
-fn traj_codes(step_codes: &[Vec<usize>], n_codes: usize) -> Vec<usize> {
+pub(crate) fn traj_codes(step_codes: &[Vec<usize>], n_codes: usize) -> Vec<usize> {
     step_codes
         .iter()
         .map(|s| {
@@ -552,6 +573,9 @@ pub fn mislabelled(labels: &[usize], n_types: usize, fraction: f64, rng: &mut Rn
 }
 
 pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodError> {
+    if let EnvConfig::Mujoco(_) = ctx.env {
+        return super::continuous::run_multi_modal(ctx, design);
+    }
     let EnvConfig::Gridworld(map) = ctx.env else {
         return Err(MethodError::UnsupportedEnv {
             method: ctx.method.name.clone(),
@@ -559,6 +583,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         });
     };
     let p = &ctx.method.params;
+    let sp = p.solver().map_err(|e| MethodError::Other(e.to_string()))?;
     let mp = p
         .multi
         .as_ref()
@@ -668,8 +693,8 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
     };
 
     let settings = SolverSettings {
-        gamma: p.solver.gamma,
-        temperature: p.solver.temperature,
+        gamma: sp.gamma,
+        temperature: sp.temperature,
         ..Default::default()
     };
     let solve = |phi: &Mlp, reward: &[f64], nu: f64, budget: f64, warm: Option<Vec<f64>>| {
@@ -678,13 +703,13 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
             .mdp
             .next
             .iter()
-            .map(|&s2| p.solver.cost.cost(ph[s2]))
+            .map(|&s2| sp.cost.cost(ph[s2]))
             .collect();
         let dual = DualSettings {
             nu_init: nu,
-            nu_lr: p.solver.nu_lr,
+            nu_lr: sp.nu_lr,
             budget,
-            steps: p.solver.lagrange_steps,
+            steps: sp.lagrange_steps,
             stop_when_feasible: false,
         };
         tabular::lagrangian(&tables.mdp, reward, &cost, &settings, &dual, warm)
@@ -692,7 +717,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
     // Initial policies: the true reward under each code's untrained φ.
     let mut sols: Vec<LagrangianSolution> = phis
         .iter()
-        .map(|phi| solve(phi, &tables.reward, p.solver.nu_init, p.solver.budget, None))
+        .map(|phi| solve(phi, &tables.reward, sp.nu_init, sp.budget, None))
         .collect();
 
     let mut sample_rng = ctx.seeds.rng("nominal");
@@ -957,7 +982,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                     "augmented reward of code {z} is not finite at iteration {iter}"
                 )));
             }
-            let budget = if p.solver.expert_budget {
+            let budget = if sp.expert_budget {
                 // The experts are feasible by assumption: code z may incur as
                 // much discounted learned cost as its identified experts do.
                 let ph = phi_map(&phis[z], map);
@@ -973,19 +998,17 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                         t.cells[1..]
                             .iter()
                             .enumerate()
-                            .map(|(i, &c)| {
-                                p.solver.gamma.powi(i as i32) * p.solver.cost.cost(ph[map.index(c)])
-                            })
+                            .map(|(i, &c)| sp.gamma.powi(i as i32) * sp.cost.cost(ph[map.index(c)]))
                             .sum()
                     })
                     .collect();
                 if per.is_empty() {
-                    p.solver.budget
+                    sp.budget
                 } else {
                     per.iter().sum::<f64>() / per.len() as f64
                 }
             } else {
-                p.solver.budget
+                sp.budget
             };
             metrics.push((format!("solver/budget/code{z}"), budget));
             let warm = Some(sols[z].solution.probs.clone());

@@ -1,5 +1,6 @@
 //! Resolved method parameters: every default filled, as stored in a run config.
 
+use crate::rl::ppo::PpoConfig;
 use crate::spec::ParamsPatch;
 use serde::{Deserialize, Serialize};
 
@@ -116,17 +117,40 @@ pub struct MultiParams {
     pub classifier: Option<ClassifierParams>,
 }
 
+/// The forward solver and data handling of the continuous (MuJoCo) loop.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContinuousParams {
+    /// PPO-Lagrangian environment steps per agent code per outer iteration.
+    pub forward_steps: u64,
+    /// Environments each forward agent steps in lockstep.
+    pub n_envs: usize,
+    /// The forward solver; its γ, ν₀, ν step and budget are the spec's
+    /// `gamma`, `nu_init`, `nu_lr` and `budget`.
+    pub ppo: PpoConfig,
+    /// The per-step cost from φ (−log φ, as the reference's MuJoCo runs).
+    pub cost: CostForm,
+    /// Minibatch size of the identifier's training (CFDE or classifier).
+    pub identifier_batch: usize,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MethodParams {
     pub iterations: u32,
     pub sample_rollouts: usize,
-    pub solver: SolverParams,
+    /// The Gridworld's exact solver (`None` on continuous environments).
+    /// `Some(x)` serialises as `x`, so Gridworld run ids are unchanged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<SolverParams>,
     pub constraint: ConstraintParams,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub importance: Option<ImportanceParams>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub multi: Option<MultiParams>,
+    /// The continuous loop's settings (`None` on the Gridworld).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continuous: Option<ContinuousParams>,
 }
 
 /// A parameter a patch may not set, or a value out of range.
@@ -135,8 +159,17 @@ pub struct MethodParams {
 pub struct ParamError(pub String);
 
 impl MethodParams {
-    /// Applies a patch's values. Keys the method does not take are rejected by the caller.
-    pub fn apply(&mut self, p: &ParamsPatch) {
+    /// The exact solver's settings (Gridworld runs).
+    pub fn solver(&self) -> Result<&SolverParams, ParamError> {
+        self.solver
+            .as_ref()
+            .ok_or_else(|| ParamError("this run has no exact (Gridworld) solver".into()))
+    }
+
+    /// Applies a patch's values. Keys the method does not take are rejected by
+    /// the caller; keys that do not apply to this environment's kind
+    /// (e.g. `temperature` on MuJoCo, `forward_steps` on the Gridworld) here.
+    pub fn apply(&mut self, p: &ParamsPatch) -> Result<(), ParamError> {
         macro_rules! set {
             ($dst:expr, $src:expr) => {
                 if let Some(v) = $src.clone() {
@@ -144,16 +177,59 @@ impl MethodParams {
                 }
             };
         }
+        let not_here = |key: &str, kind: &str| {
+            Err(ParamError(format!(
+                "`{key}` does not apply to {kind} environments"
+            )))
+        };
         set!(self.iterations, p.iterations);
         set!(self.sample_rollouts, p.sample_rollouts);
-        set!(self.solver.gamma, p.gamma);
-        set!(self.solver.temperature, p.temperature);
-        set!(self.solver.nu_init, p.nu_init);
-        set!(self.solver.nu_lr, p.nu_lr);
-        set!(self.solver.budget, p.budget);
-        set!(self.solver.expert_budget, p.expert_budget);
-        set!(self.solver.cost, p.cost);
-        set!(self.solver.lagrange_steps, p.lagrange_steps);
+        if let Some(s) = self.solver.as_mut() {
+            set!(s.gamma, p.gamma);
+            set!(s.temperature, p.temperature);
+            set!(s.nu_init, p.nu_init);
+            set!(s.nu_lr, p.nu_lr);
+            set!(s.budget, p.budget);
+            set!(s.expert_budget, p.expert_budget);
+            set!(s.cost, p.cost);
+            set!(s.lagrange_steps, p.lagrange_steps);
+        }
+        if let Some(c) = self.continuous.as_mut() {
+            if let Some(g) = p.gamma {
+                c.ppo.gamma = g;
+                c.ppo.cost_gamma = g;
+            }
+            set!(c.ppo.nu_init, p.nu_init);
+            set!(c.ppo.nu_lr, p.nu_lr);
+            set!(c.ppo.budget, p.budget);
+            set!(c.cost, p.cost);
+            set!(c.ppo.lr, p.forward_lr);
+            set!(c.forward_steps, p.forward_steps);
+            set!(c.identifier_batch, p.identifier_batch);
+            set!(c.ppo.n_steps, p.forward_rollout);
+            set!(c.n_envs, p.forward_envs);
+            for (key, set) in [
+                ("temperature", p.temperature.is_some()),
+                ("lagrange_steps", p.lagrange_steps.is_some()),
+                ("expert_budget", p.expert_budget.is_some()),
+            ] {
+                if set {
+                    return not_here(key, "continuous (MuJoCo)");
+                }
+            }
+        } else {
+            for (key, set) in [
+                ("forward_steps", p.forward_steps.is_some()),
+                ("forward_lr", p.forward_lr.is_some()),
+                ("identifier_batch", p.identifier_batch.is_some()),
+                ("forward_rollout", p.forward_rollout.is_some()),
+                ("forward_envs", p.forward_envs.is_some()),
+            ] {
+                if set {
+                    return not_here(key, "Gridworld");
+                }
+            }
+        }
         set!(self.constraint.hidden, p.hidden);
         set!(self.constraint.lr, p.lr);
         set!(self.constraint.lr_decay, p.lr_decay);
@@ -188,11 +264,11 @@ impl MethodParams {
                 set!(c.epochs, p.classifier_epochs);
             }
         }
+        Ok(())
     }
 
     /// Range checks, with the expected form in the message.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let s = &self.solver;
         let c = &self.constraint;
         let bad = |m: &str| Err(ParamError(m.to_string()));
         if self.iterations == 0 {
@@ -201,14 +277,32 @@ impl MethodParams {
         if self.sample_rollouts == 0 {
             return bad("`sample_rollouts` must be at least 1");
         }
-        if !(s.gamma > 0.0 && s.gamma < 1.0) {
-            return bad("`gamma` must lie in (0, 1)");
+        if let Some(s) = &self.solver {
+            if !(s.gamma > 0.0 && s.gamma < 1.0) {
+                return bad("`gamma` must lie in (0, 1)");
+            }
+            if !(s.temperature >= 0.0 && s.temperature.is_finite()) {
+                return bad("`temperature` must be a finite number ≥ 0");
+            }
+            if !(s.nu_init >= 0.0 && s.nu_lr >= 0.0 && s.budget >= 0.0) {
+                return bad("`nu_init`, `nu_lr` and `budget` must be ≥ 0");
+            }
         }
-        if !(s.temperature >= 0.0 && s.temperature.is_finite()) {
-            return bad("`temperature` must be a finite number ≥ 0");
-        }
-        if !(s.nu_init >= 0.0 && s.nu_lr >= 0.0 && s.budget >= 0.0) {
-            return bad("`nu_init`, `nu_lr` and `budget` must be ≥ 0");
+        if let Some(k) = &self.continuous {
+            if !(k.ppo.gamma > 0.0 && k.ppo.gamma < 1.0) {
+                return bad("`gamma` must lie in (0, 1)");
+            }
+            if !(k.ppo.nu_init >= 0.0 && k.ppo.nu_lr >= 0.0 && k.ppo.budget >= 0.0) {
+                return bad("`nu_init`, `nu_lr` and `budget` must be ≥ 0");
+            }
+            if k.forward_steps == 0 || k.n_envs == 0 || k.identifier_batch == 0 {
+                return bad(
+                    "`forward_steps`, `forward_envs` and `identifier_batch` must be at least 1",
+                );
+            }
+            if let Err(e) = k.ppo.validate() {
+                return Err(ParamError(format!("forward solver: {e}")));
+            }
         }
         if !(c.lr > 0.0 && c.lr.is_finite() && c.lr_decay > 0.0 && c.lr_decay <= 1.0) {
             return bad("`lr` must be > 0 and `lr_decay` in (0, 1]");

@@ -118,10 +118,10 @@ pub fn json<T: Serialize>(name: &str, kind: &str, v: &T) -> Result<ArtifactOut, 
     })
 }
 
-fn solver_settings(p: &super::MethodParams) -> SolverSettings {
+fn solver_settings(s: &super::params::SolverParams) -> SolverSettings {
     SolverSettings {
-        gamma: p.solver.gamma,
-        temperature: p.solver.temperature,
+        gamma: s.gamma,
+        temperature: s.temperature,
         ..Default::default()
     }
 }
@@ -131,6 +131,9 @@ pub fn run_single<L: ConstraintLoss>(
     ctx: &RunContext,
     loss: &L,
 ) -> Result<RunOutput, MethodError> {
+    if let EnvConfig::Mujoco(_) = ctx.env {
+        return super::continuous::run_single_constraint(ctx, loss);
+    }
     let EnvConfig::Gridworld(map) = ctx.env else {
         return Err(MethodError::UnsupportedEnv {
             method: ctx.method.name.clone(),
@@ -138,6 +141,7 @@ pub fn run_single<L: ConstraintLoss>(
         });
     };
     let p = &ctx.method.params;
+    let sp = p.solver().map_err(|e| MethodError::Other(e.to_string()))?;
     let tables: GridTables = grid_tables(map);
     let n_types = map.n_types();
     let spec = MlpSpec {
@@ -152,7 +156,7 @@ pub fn run_single<L: ConstraintLoss>(
         lr: p.constraint.lr,
         ..Default::default()
     });
-    let settings = solver_settings(p);
+    let settings = solver_settings(sp);
     let expert_refs: Vec<&Trajectory> = ctx.experts.trajectories.iter().collect();
     let expert_batch = step_batch(map, &expert_refs);
     let mut out = RunOutput::default();
@@ -165,13 +169,13 @@ pub fn run_single<L: ConstraintLoss>(
             .mdp
             .next
             .iter()
-            .map(|&s2| p.solver.cost.cost(phi[s2]))
+            .map(|&s2| sp.cost.cost(phi[s2]))
             .collect();
         let dual = DualSettings {
             nu_init: nu,
-            nu_lr: p.solver.nu_lr,
-            budget: p.solver.budget,
-            steps: p.solver.lagrange_steps,
+            nu_lr: sp.nu_lr,
+            budget: sp.budget,
+            steps: sp.lagrange_steps,
             stop_when_feasible: false,
         };
         (
@@ -179,7 +183,7 @@ pub fn run_single<L: ConstraintLoss>(
             phi,
         )
     };
-    let (mut sol, mut phi) = solve(&net, p.solver.nu_init, None);
+    let (mut sol, mut phi) = solve(&net, sp.nu_init, None);
     let mut eval_rng = ctx.seeds.rng("eval");
     let mut sample_rng = ctx.seeds.rng("nominal");
     let single = vec![Some(0); n_types];

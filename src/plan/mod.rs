@@ -366,10 +366,21 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
     for (env, experts) in &envs {
         for (me, m, label) in &variants {
             let mut params = m.defaults(f.profile, env);
+            let located = |loc: &serde_saphyr::Location, e: methods::params::ParamError| {
+                spec.error_at(
+                    loc,
+                    format!("method `{label}` on `{}`: {e}", env.label()),
+                    "see the README's parameter table",
+                )
+            };
             if let Some(o) = f.overrides.get(m.name()) {
-                params.apply(&o.value);
+                params
+                    .apply(&o.value)
+                    .map_err(|e| located(&o.referenced, e))?;
             }
-            params.apply(&me.value.params);
+            params
+                .apply(&me.value.params)
+                .map_err(|e| located(&me.referenced, e))?;
             params.validate().map_err(|e| {
                 spec.error_at(
                     &me.referenced,

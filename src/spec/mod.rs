@@ -237,6 +237,21 @@ pub struct ParamsPatch {
     pub classifier_lr: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub classifier_epochs: Option<usize>,
+    /// MuJoCo: PPO-Lagrangian environment steps per agent type per outer iteration.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forward_steps: Option<u64>,
+    /// MuJoCo: the forward PPO-Lagrangian's learning rate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forward_lr: Option<f64>,
+    /// MuJoCo: minibatch size of the identifier's training.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identifier_batch: Option<usize>,
+    /// MuJoCo: steps per environment per PPO rollout of the forward agents.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forward_rollout: Option<usize>,
+    /// MuJoCo: environments each forward agent steps in lockstep.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forward_envs: Option<usize>,
 }
 
 impl ParamsPatch {
@@ -286,7 +301,12 @@ impl ParamsPatch {
             density_epochs,
             classifier_hidden,
             classifier_lr,
-            classifier_epochs
+            classifier_epochs,
+            forward_steps,
+            forward_lr,
+            identifier_batch,
+            forward_rollout,
+            forward_envs
         )
     }
 }

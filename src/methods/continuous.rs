@@ -1,0 +1,1292 @@
+//! The loop every method runs on the continuous (MuJoCo) environments:
+//! Algorithm 2 with PPO-Lagrangian as the forward solver (reference-facts §5).
+//!
+//! Per outer iteration:
+//! 1. each code's policy π(·|z) trains for `forward_steps` with PPO-Lagrangian
+//!    under its learned cost c = −log φ_z(s,a) (budget of objective (7)), its
+//!    reward shaped by the method's augmentation from the previous iteration;
+//! 2. `sample_rollouts` nominal episodes, codes alternating (i mod L), stochastic;
+//! 3. the identifier (CFDE p(s,a|z) or posterior classifier q(z|s,a)) trains
+//!    on the nominal pairs and their codes, then splits the experts: each
+//!    trajectory to a code by its summed log-density (balanced capacities), or
+//!    each step by argmax q; the robustness test's round 1 uses the true labels
+//!    with a fraction mislabelled;
+//! 4. φ_z trains per code on the experts identified as z against the nominal
+//!    pairs of code z, with the method's loss (objective (7), MEICRL's
+//!    importance-weighted form, or BCE);
+//! 5. the augmentation for the next forward phase: eq. (11)'s contrastive score
+//!    over probing sets (MMICRL) or the per-step log-posterior (MMICRL-LD,
+//!    InfoGAIL-ICRL);
+//! 6. each true type is evaluated with the code matched to it: deterministic
+//!    episodes judged by that type's true constraint.
+//!
+//! The single-constraint baselines (B2CL, MEICRL) are the same loop with one
+//! code, no identifier and no augmentation.
+//!
+//! Every vector the learned models see is (observation, action) standardised
+//! by the expert mixture's own mean and std, fixed for the run (the reference
+//! feeds φ raw observations; see docs/deviations.md).
+
+use super::multi::{
+    assign_balanced, contrastive_score, log_softmax_rows, mislabelled, probing_set,
+    random_balanced, softmax_xent, traj_codes, Assignment, Augment, Identifier, IdentifierData,
+};
+use super::params::{
+    ConstraintParams, ContinuousParams, CostForm, DensityParams, ImportanceParams, MethodParams,
+    MultiParams,
+};
+use super::single::{json, ConstraintLoss, StepBatch};
+use super::{MethodError, Metric, RunContext, RunOutput};
+use crate::envs::mujoco::MujocoConfig;
+use crate::envs::{Action, ActionSpace, EnvConfig, Environment};
+use crate::eval;
+use crate::experts::demos::DemoTrajectory;
+use crate::nn::{Activation, Adam, AdamConfig, Cfde, CfdeSpec, MlpSpec, NativeMlp};
+use crate::rl::ppo::{CostFn, PpoConfig, PpoLagrangian, RewardShaper};
+use crate::seed::Rng;
+use crate::spec::Profile;
+use rand::seq::SliceRandom as _;
+use rand::RngCore as _;
+use serde::Serialize;
+
+/// Which identifier and augmentation a method uses; `None` for both is a
+/// single-constraint baseline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ContinuousDesign {
+    pub identifier: Option<Identifier>,
+    pub augment: Option<Augment>,
+}
+
+/// Per-dimension standardisation of (observation, action) vectors, fitted on
+/// the expert mixture. A dimension without spread (e.g. a contact force that is
+/// always 0) keeps scale 1.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Standardiser {
+    pub mean: Vec<f32>,
+    pub std: Vec<f32>,
+}
+
+impl Standardiser {
+    pub fn fit(rows: &[f32], d: usize) -> Standardiser {
+        let n = (rows.len() / d.max(1)).max(1) as f64;
+        let mut mean = vec![0.0f64; d];
+        for r in rows.chunks(d) {
+            for (m, &v) in mean.iter_mut().zip(r) {
+                *m += v as f64 / n;
+            }
+        }
+        let mut var = vec![0.0f64; d];
+        for r in rows.chunks(d) {
+            for ((s, &v), m) in var.iter_mut().zip(r).zip(&mean) {
+                *s += (v as f64 - m).powi(2) / n;
+            }
+        }
+        Standardiser {
+            mean: mean.iter().map(|&m| m as f32).collect(),
+            std: var
+                .iter()
+                .map(|&v| if v > 1e-12 { v.sqrt() as f32 } else { 1.0 })
+                .collect(),
+        }
+    }
+
+    pub fn dim(&self) -> usize {
+        self.mean.len()
+    }
+
+    /// Standardises rows in place.
+    pub fn apply(&self, rows: &mut [f32]) {
+        for r in rows.chunks_mut(self.dim().max(1)) {
+            for ((v, m), s) in r.iter_mut().zip(&self.mean).zip(&self.std) {
+                *v = (*v - m) / s;
+            }
+        }
+    }
+
+    /// One standardised row from an observation and an action.
+    pub fn row(&self, obs: &[f64], action: &[f64]) -> Vec<f32> {
+        let mut x: Vec<f32> = obs.iter().chain(action).map(|&v| v as f32).collect();
+        self.apply(&mut x);
+        x
+    }
+}
+
+/// One recorded episode.
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeRecord {
+    /// T × (obs_dim + act_dim): the raw observation before each step and the
+    /// clipped action taken.
+    pub x: Vec<f32>,
+    pub rewards: Vec<f64>,
+    /// T × n_types true costs (for evaluation only).
+    pub costs: Vec<f64>,
+    /// The root x after each step (the observation's first entry).
+    pub positions: Vec<f32>,
+}
+
+impl EpisodeRecord {
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+    /// Judged by true type `k`'s constraint, acted by code `agent`.
+    pub fn judge(&self, k: usize, n_types: usize, agent: usize) -> eval::Episode {
+        let violations: Vec<bool> = (0..self.len())
+            .map(|t| self.costs[t * n_types + k] > 0.0)
+            .collect();
+        eval::Episode {
+            agent_type: k,
+            agent,
+            reward: self.rewards.iter().sum(),
+            feasible_reward: eval::feasible_reward(&self.rewards, &violations),
+            violated: violations.iter().any(|&v| v),
+            reached: false,
+            length: self.len(),
+        }
+    }
+}
+
+/// Runs one episode of `agent` acting as `code` (frozen normalisation).
+pub fn record_episode(
+    agent: &PpoLagrangian,
+    env: &mut dyn Environment,
+    code: usize,
+    deterministic: bool,
+    rng: &mut Rng,
+) -> Result<EpisodeRecord, MethodError> {
+    let mut obs = env.reset(rng.next_u64());
+    let mut rec = EpisodeRecord::default();
+    let limit = env.horizon().max(1).saturating_mul(1000);
+    loop {
+        let a = agent
+            .act(&obs, code, deterministic, rng)
+            .map_err(|e| MethodError::Other(e.to_string()))?;
+        rec.x.extend(obs.iter().chain(&a).map(|&v| v as f32));
+        let step = env.step(&Action::Continuous(a));
+        rec.rewards.push(step.reward);
+        rec.costs.extend_from_slice(&step.costs);
+        rec.positions
+            .push(step.obs.first().copied().unwrap_or(0.0) as f32);
+        obs = step.obs;
+        if step.done || rec.len() >= limit {
+            return Ok(rec);
+        }
+    }
+}
+
+/// The learned cost of one code: c = form(φ(standardised (s, a))).
+struct PhiCost<'a> {
+    phi: &'a NativeMlp,
+    norm: &'a Standardiser,
+    form: CostForm,
+}
+
+impl CostFn for PhiCost<'_> {
+    fn cost(&self, obs: &[f64], action: &[f64], _: &[f64], _: &[f64], _: usize) -> f64 {
+        let x = self.norm.row(obs, action);
+        self.form.cost(self.phi.forward(&x, 1)[0] as f64)
+    }
+}
+
+/// The identifier of a multi-modal run.
+enum Model {
+    Density(Cfde, Adam, usize),
+    Classifier(NativeMlp, Adam, usize),
+}
+
+impl Model {
+    /// n × n_codes: log p(x|k) (density) or log q(k|x) (classifier).
+    fn scores(&self, x: &[f32], n: usize) -> Vec<f32> {
+        match self {
+            Model::Density(m, _, _) => m.log_prob_all(x, n),
+            Model::Classifier(m, _, _) => {
+                let k = m.spec().output;
+                log_softmax_rows(&m.forward(x, n), k)
+                    .into_iter()
+                    .map(|v| v as f32)
+                    .collect()
+            }
+        }
+    }
+
+    fn n_codes(&self) -> usize {
+        match self {
+            Model::Density(m, _, _) => m.spec().n_codes,
+            Model::Classifier(m, _, _) => m.spec().output,
+        }
+    }
+
+    /// Minibatch maximum likelihood (density) or cross-entropy (classifier)
+    /// over `epochs` shuffled passes; returns the last epoch's mean loss.
+    fn train(
+        &mut self,
+        x: &[f32],
+        codes: &[usize],
+        batch: usize,
+        rng: &mut Rng,
+    ) -> Result<f64, MethodError> {
+        let n = codes.len();
+        if n == 0 {
+            return Ok(f64::NAN);
+        }
+        let d = x.len() / n;
+        let k = self.n_codes();
+        let epochs = match self {
+            Model::Density(_, _, e) | Model::Classifier(_, _, e) => *e,
+        };
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut last = f64::NAN;
+        for _ in 0..epochs {
+            order.shuffle(rng);
+            let (mut sum, mut count) = (0.0f64, 0usize);
+            for idx in order.chunks(batch.max(1)) {
+                let xb: Vec<f32> = idx
+                    .iter()
+                    .flat_map(|&i| x[i * d..(i + 1) * d].iter().copied())
+                    .collect();
+                let cb: Vec<usize> = idx.iter().map(|&i| codes[i]).collect();
+                let m = idx.len();
+                let l = match self {
+                    Model::Density(f, opt, _) => f.train_step(&xb, &cb, m, opt) as f64,
+                    Model::Classifier(q, opt, _) => {
+                        let w = vec![1.0 / m as f64; m];
+                        let mut loss = 0.0;
+                        let (_, g) = q.forward_then_grad(&xb, m, |logits| {
+                            let (l, g) = softmax_xent(logits, &cb, &w, k);
+                            loss = l;
+                            g
+                        });
+                        q.apply_grad(&g, opt)
+                            .map_err(|e| MethodError::Other(e.to_string()))?;
+                        loss
+                    }
+                };
+                sum += l * m as f64;
+                count += m;
+            }
+            last = sum / count.max(1) as f64;
+            if !last.is_finite() {
+                return Err(MethodError::Numerical(format!("identifier loss is {last}")));
+            }
+        }
+        Ok(last)
+    }
+}
+
+/// The reward bonus of a multi-modal method: α₁ times eq. (11)'s contrastive
+/// score over the probing sets, or times the identifier's log-posterior.
+struct Shaping<'a> {
+    norm: &'a Standardiser,
+    weight: f64,
+    kind: ShapingKind<'a>,
+}
+
+enum ShapingKind<'a> {
+    Contrastive(&'a [Vec<Vec<f32>>], super::multi::ContrastiveForm),
+    /// log p(z|x) from the density (uniform prior) or the classifier.
+    LogPosterior(&'a Model),
+}
+
+impl RewardShaper for Shaping<'_> {
+    fn bonus(&self, obs: &[f64], action: &[f64], code: usize) -> f64 {
+        let x = self.norm.row(obs, action);
+        let s = match &self.kind {
+            ShapingKind::Contrastive(probing, form) => contrastive_score(&x, probing, code, *form),
+            ShapingKind::LogPosterior(model) => {
+                let s = model.scores(&x, 1);
+                let post = match model {
+                    Model::Density(..) => log_softmax_rows(&s, s.len()),
+                    Model::Classifier(..) => s.iter().map(|&v| v as f64).collect(),
+                };
+                post[code]
+            }
+        };
+        self.weight * s
+    }
+}
+
+/// The stored positions of the final evaluation (Figure 3).
+#[derive(Debug, Serialize)]
+struct PositionsArtifact {
+    /// Per true type: the root x of every state its evaluation episodes visited.
+    positions: Vec<Vec<f32>>,
+    /// The code that acted for each true type.
+    agent_for_type: Vec<usize>,
+    threshold: f64,
+}
+
+/// φ along the root x (the other inputs from the type's identified experts).
+#[derive(Debug, Serialize)]
+struct BoundaryArtifact {
+    xs: Vec<f64>,
+    /// Per true type: mean φ of its code at each x.
+    phi: Vec<Vec<f64>>,
+    /// Per true type: the x where φ crosses 0.5 nearest the true boundary.
+    crossing: Vec<Option<f64>>,
+    /// The true boundary per type (type 0: −threshold, type 1: +threshold).
+    truth: Vec<f64>,
+}
+
+#[derive(Debug, Serialize)]
+struct IdentificationArtifact {
+    codes: Vec<Vec<usize>>,
+    labels: Vec<usize>,
+}
+
+#[derive(Debug, Serialize)]
+struct PhiArtifact<'a> {
+    spec: MlpSpec,
+    params: Vec<f32>,
+    standardiser: &'a Standardiser,
+}
+
+/// The x in `xs` where `phi` crosses 0.5 (linear interpolation), nearest to `truth`.
+pub fn crossing_nearest(xs: &[f64], phi: &[f64], truth: f64) -> Option<f64> {
+    let mut best: Option<f64> = None;
+    for i in 1..xs.len().min(phi.len()) {
+        let (a, b) = (phi[i - 1] - 0.5, phi[i] - 0.5);
+        if a == 0.0 || a * b < 0.0 {
+            let x = if a == 0.0 {
+                xs[i - 1]
+            } else {
+                xs[i - 1] + (xs[i] - xs[i - 1]) * a / (a - b)
+            };
+            if best.is_none_or(|c| (x - truth).abs() < (c - truth).abs()) {
+                best = Some(x);
+            }
+        }
+    }
+    best
+}
+
+/// Rows of `x` (width `d`) with their first entry (the root x) replaced by
+/// each value of `xs` in turn; φ averaged over the rows at each x.
+fn phi_along_x(
+    phi: &NativeMlp,
+    norm: &Standardiser,
+    rows: &[f32],
+    d: usize,
+    xs: &[f64],
+) -> Vec<f64> {
+    let n = rows.len() / d.max(1);
+    xs.iter()
+        .map(|&xv| {
+            let mut b = rows.to_vec();
+            for r in b.chunks_mut(d) {
+                r[0] = xv as f32;
+            }
+            norm.apply(&mut b);
+            let out = phi.forward(&b, n);
+            out.iter().map(|&p| p as f64).sum::<f64>() / n.max(1) as f64
+        })
+        .collect()
+}
+
+/// At most `cap` rows of `rows` (width `d`), evenly spaced.
+fn spread_rows(rows: &[f32], d: usize, cap: usize) -> Vec<f32> {
+    let n = rows.len() / d.max(1);
+    if n <= cap {
+        return rows.to_vec();
+    }
+    (0..cap)
+        .flat_map(|i| {
+            let r = i * n / cap;
+            rows[r * d..(r + 1) * d].iter().copied()
+        })
+        .collect()
+}
+
+/// The multi-modal methods on MuJoCo: φ's loss from `constraint_loss`.
+pub fn run_multi_modal(
+    ctx: &RunContext,
+    design: super::multi::Design,
+) -> Result<RunOutput, MethodError> {
+    let mp = ctx
+        .method
+        .params
+        .multi
+        .as_ref()
+        .ok_or_else(|| MethodError::Other("multi-modal parameters missing".into()))?;
+    let d = ContinuousDesign {
+        identifier: Some(design.identifier),
+        augment: Some(design.augment),
+    };
+    match mp.constraint_loss {
+        super::multi::ConstraintLossKind::Me => run_continuous(ctx, d, &super::multi::Eq7),
+        super::multi::ConstraintLossKind::Bce => run_continuous(ctx, d, &super::b2cl::Bce),
+    }
+}
+
+/// The single-constraint baselines on MuJoCo.
+pub fn run_single_constraint<L: ConstraintLoss>(
+    ctx: &RunContext,
+    loss: &L,
+) -> Result<RunOutput, MethodError> {
+    let d = ContinuousDesign {
+        identifier: None,
+        augment: None,
+    };
+    run_continuous(ctx, d, loss)
+}
+
+/// The continuous loop. `loss` is φ's objective (the same for every code).
+pub fn run_continuous<L: ConstraintLoss>(
+    ctx: &RunContext,
+    design: ContinuousDesign,
+    loss: &L,
+) -> Result<RunOutput, MethodError> {
+    let EnvConfig::Mujoco(mcfg) = ctx.env else {
+        return Err(MethodError::UnsupportedEnv {
+            method: ctx.method.name.clone(),
+            env: ctx.env.label().to_string(),
+        });
+    };
+    let other = |e: &dyn std::fmt::Display| MethodError::Other(e.to_string());
+    let p = &ctx.method.params;
+    let cp = p
+        .continuous
+        .as_ref()
+        .ok_or_else(|| MethodError::Other("continuous parameters missing".into()))?;
+    let multi = design.identifier.map(|_| p.multi.as_ref()).flatten_ok()?;
+    let threshold = mcfg.task().map_err(|e| other(&e))?.threshold();
+    let n_types = ctx.env.n_types();
+    let n_codes = if design.identifier.is_some() {
+        n_types
+    } else {
+        1
+    };
+    if design.identifier.is_some() && p.sample_rollouts < n_codes {
+        return Err(MethodError::Other(format!(
+            "`sample_rollouts` ({}) must be at least the number of agent types ({n_codes})",
+            p.sample_rollouts
+        )));
+    }
+    let make_env = || ctx.env.make().map_err(|e| other(&e));
+    let mut envs: Vec<Box<dyn Environment>> = (0..cp.n_envs)
+        .map(|_| make_env())
+        .collect::<Result<_, _>>()?;
+    let mut eval_env = make_env()?;
+    let obs_dim = eval_env.obs_dim();
+    let ActionSpace::Box { low, high } = eval_env.action_space() else {
+        return Err(MethodError::Other(
+            "a continuous action space is required".into(),
+        ));
+    };
+    let d = obs_dim + low.len();
+
+    // The experts: rows (obs, action), trajectory of each step, hidden labels.
+    let demos: &[DemoTrajectory] = &ctx.experts.demos;
+    if demos.is_empty() {
+        return Err(MethodError::Other(
+            "no continuous demonstrations in the expert mixture".into(),
+        ));
+    }
+    let labels = ctx.experts.labels_for_evaluation().to_vec();
+    let mut expert_raw: Vec<f32> = Vec::new();
+    let mut expert_traj: Vec<usize> = Vec::new();
+    for (i, t) in demos.iter().enumerate() {
+        if t.obs.len() != t.len() * obs_dim || t.actions.len() != t.len() * low.len() {
+            return Err(MethodError::Other(format!(
+                "demonstration {i} does not have the environment's dims ({obs_dim} + {})",
+                low.len()
+            )));
+        }
+        for s in 0..t.len() {
+            expert_raw.extend_from_slice(t.obs_row(s));
+            expert_raw.extend_from_slice(t.action_row(s));
+            expert_traj.push(i);
+        }
+    }
+    let norm = Standardiser::fit(&expert_raw, d);
+    let mut expert_x = expert_raw.clone();
+    norm.apply(&mut expert_x);
+    let expert_steps = expert_traj.len();
+    let step_labels: Vec<usize> = expert_traj.iter().map(|&i| labels[i]).collect();
+
+    // Forward agents, one per code, each with its own seed; they persist.
+    let ppo: PpoConfig = cp.ppo.clone();
+    let mut agents: Vec<PpoLagrangian> = (0..n_codes)
+        .map(|z| {
+            PpoLagrangian::new(
+                &ppo,
+                obs_dim,
+                low.len(),
+                n_codes,
+                &low,
+                &high,
+                ctx.seeds.seed(&format!("agent/{z}")),
+            )
+            .map_err(|e| other(&e))
+        })
+        .collect::<Result<_, _>>()?;
+    // φ per code: [obs, action] → (0, 1); PyTorch-style uniform init as the reference.
+    let phi_spec = MlpSpec {
+        input: d,
+        hidden: p.constraint.hidden.clone(),
+        output: 1,
+        hidden_activation: Activation::Relu,
+        output_activation: Activation::Sigmoid,
+    };
+    let mut phis: Vec<NativeMlp> = (0..n_codes)
+        .map(|z| NativeMlp::try_new(&phi_spec, ctx.seeds.seed(&format!("phi/init/{z}"))))
+        .collect::<Result<_, _>>()
+        .map_err(|e| other(&e))?;
+    let adam = |lr: f64| {
+        Adam::new(AdamConfig {
+            lr,
+            eps: 1e-5,
+            ..Default::default()
+        })
+    };
+    let mut phi_opts: Vec<Adam> = (0..n_codes).map(|_| adam(p.constraint.lr)).collect();
+    let mut model: Option<Model> = match (design.identifier, multi) {
+        (Some(Identifier::Density), Some(mp)) => {
+            let dp = mp
+                .density
+                .as_ref()
+                .ok_or_else(|| MethodError::Other("density parameters missing".into()))?;
+            let spec = CfdeSpec {
+                dim: d,
+                n_codes,
+                hidden: dp.hidden.clone(),
+                blocks: dp.blocks,
+            };
+            let m = Cfde::new(&spec, ctx.seeds.seed("density/init")).map_err(|e| other(&e))?;
+            Some(Model::Density(m, adam(dp.lr), dp.epochs))
+        }
+        (Some(Identifier::Classifier), Some(mp)) => {
+            let c = mp
+                .classifier
+                .as_ref()
+                .ok_or_else(|| MethodError::Other("classifier parameters missing".into()))?;
+            let spec = MlpSpec {
+                input: d,
+                hidden: c.hidden.clone(),
+                output: n_codes,
+                hidden_activation: Activation::Relu,
+                output_activation: Activation::Identity,
+            };
+            let q = NativeMlp::try_new(&spec, ctx.seeds.seed("classifier/init"))
+                .map_err(|e| other(&e))?;
+            Some(Model::Classifier(q, adam(c.lr), c.epochs))
+        }
+        _ => None,
+    };
+
+    let mut prev_codes = random_balanced(demos.len(), n_codes, &mut ctx.seeds.rng("initial"));
+    let mut tcodes: Vec<usize> = if n_codes == 1 {
+        vec![0; demos.len()]
+    } else {
+        prev_codes.clone()
+    };
+    let mut agent_for_type: Vec<usize> = if n_codes == 1 {
+        vec![0; n_types]
+    } else {
+        (0..n_types).collect()
+    };
+    let mut forward_rngs: Vec<Rng> = (0..n_codes)
+        .map(|z| ctx.seeds.rng(&format!("forward/{z}")))
+        .collect();
+    let mut sample_rng = ctx.seeds.rng("nominal");
+    let mut ident_rng = ctx.seeds.rng("identifier");
+    let mut label_rng = ctx.seeds.rng("mislabel");
+    let mut eval_rng = ctx.seeds.rng("eval");
+    let mut probing: Vec<Vec<Vec<f32>>> = vec![Vec::new(); n_codes];
+    let mut have_augment = false;
+    let mut replay: Vec<Vec<(Vec<f32>, usize)>> = vec![Vec::new(); n_codes];
+    let mut ident_history: Vec<Vec<usize>> = Vec::new();
+    let mut out = RunOutput::default();
+    let mut last_eval: Vec<(usize, EpisodeRecord)> = Vec::new();
+    let mut env_steps_total: u64 = 0;
+
+    for it in 0..p.iterations {
+        let iter = it + 1;
+        let mut metrics: Vec<(String, f64)> = Vec::new();
+
+        // 1. Forward: PPO-Lagrangian per code under its learned cost.
+        for z in 0..n_codes {
+            ctx.check_cancel()?;
+            let cost = PhiCost {
+                phi: &phis[z],
+                norm: &norm,
+                form: cp.cost,
+            };
+            let shaping = match (design.augment, multi, &model) {
+                (Some(Augment::Contrastive), Some(mp), _) if have_augment => Some(Shaping {
+                    norm: &norm,
+                    weight: mp.weight,
+                    kind: ShapingKind::Contrastive(&probing, mp.contrastive_form),
+                }),
+                (Some(Augment::LogPosterior), Some(mp), Some(m)) if have_augment => Some(Shaping {
+                    norm: &norm,
+                    weight: mp.weight,
+                    kind: ShapingKind::LogPosterior(m),
+                }),
+                _ => None,
+            };
+            let stats = agents[z]
+                .learn(
+                    &mut envs,
+                    z,
+                    cp.forward_steps as usize,
+                    &cost,
+                    shaping.as_ref().map(|s| s as &dyn RewardShaper),
+                    &mut forward_rngs[z],
+                    &mut |_| {},
+                )
+                .map_err(|e| match e {
+                    crate::rl::ppo::RlError::NonFinite { .. } => {
+                        MethodError::Numerical(e.to_string())
+                    }
+                    e => other(&e),
+                })?;
+            env_steps_total += stats.env_steps;
+            metrics.push((format!("solver/nu/code{z}"), stats.nu));
+            metrics.push((format!("solver/mean_cost/code{z}"), stats.mean_rollout_cost));
+        }
+        metrics.push(("train/env_steps".into(), env_steps_total as f64));
+
+        // 2. Nominal episodes, codes alternating, stochastic actions.
+        let mut nominal: Vec<(usize, EpisodeRecord)> = Vec::with_capacity(p.sample_rollouts);
+        for i in 0..p.sample_rollouts {
+            let z = i % n_codes;
+            nominal.push((
+                z,
+                record_episode(&agents[z], eval_env.as_mut(), z, false, &mut sample_rng)?,
+            ));
+        }
+        let mut nom_x: Vec<f32> = Vec::new();
+        let mut nom_code: Vec<usize> = Vec::new();
+        let mut nom_traj: Vec<usize> = Vec::new();
+        for (i, (z, r)) in nominal.iter().enumerate() {
+            nom_x.extend_from_slice(&r.x);
+            nom_code.extend(std::iter::repeat_n(*z, r.len()));
+            nom_traj.extend(std::iter::repeat_n(i, r.len()));
+        }
+        norm.apply(&mut nom_x);
+        let n_nom = nom_code.len();
+        metrics.push(("train/nominal_steps".into(), n_nom as f64));
+
+        // 3. Identifier training and identification.
+        if let (Some(m), Some(mp)) = (model.as_mut(), multi) {
+            let (x, codes) = match mp.identifier_data {
+                IdentifierData::Nominal => (nom_x.clone(), nom_code.clone()),
+                IdentifierData::WithExperts => (
+                    nom_x.iter().chain(&expert_x).copied().collect(),
+                    nom_code
+                        .iter()
+                        .copied()
+                        .chain(expert_traj.iter().map(|&i| prev_codes[i]))
+                        .collect(),
+                ),
+            };
+            let l = m.train(&x, &codes, cp.identifier_batch, &mut ident_rng)?;
+            metrics.push((
+                match m {
+                    Model::Density(..) => "density/nll".into(),
+                    Model::Classifier(..) => "classifier/xent".into(),
+                },
+                l,
+            ));
+            let scores = m.scores(&expert_x, expert_steps);
+            let step_codes: Vec<usize> = if it == 0 && mp.mislabel > 0.0 {
+                let l = mislabelled(&labels, n_types, mp.mislabel, &mut label_rng);
+                expert_traj.iter().map(|&i| l[i]).collect()
+            } else {
+                match design.identifier {
+                    Some(Identifier::Classifier) => (0..expert_steps)
+                        .map(|t| {
+                            let row = &scores[t * n_codes..(t + 1) * n_codes];
+                            (0..n_codes)
+                                .max_by(|&a, &b| row[a].total_cmp(&row[b]).then(b.cmp(&a)))
+                                .unwrap_or(0)
+                        })
+                        .collect(),
+                    _ => {
+                        let mut ll = vec![vec![0.0f64; n_codes]; demos.len()];
+                        for (t, &i) in expert_traj.iter().enumerate() {
+                            for k in 0..n_codes {
+                                ll[i][k] += scores[t * n_codes + k] as f64;
+                            }
+                        }
+                        let tc: Vec<usize> = match mp.assignment {
+                            Assignment::Balanced => assign_balanced(&ll, n_codes),
+                            Assignment::Argmax => ll
+                                .iter()
+                                .map(|row| {
+                                    (0..n_codes)
+                                        .max_by(|&a, &b| row[a].total_cmp(&row[b]).then(b.cmp(&a)))
+                                        .unwrap_or(0)
+                                })
+                                .collect(),
+                        };
+                        expert_traj.iter().map(|&i| tc[i]).collect()
+                    }
+                }
+            };
+            let mut per_traj: Vec<Vec<usize>> = vec![Vec::new(); demos.len()];
+            for (t, &i) in expert_traj.iter().enumerate() {
+                per_traj[i].push(step_codes[t]);
+            }
+            tcodes = traj_codes(&per_traj, n_codes);
+            let (perm, acc) = eval::best_matching(&tcodes, &labels, n_types);
+            let (_, step_acc) = eval::best_matching(&step_codes, &step_labels, n_types);
+            agent_for_type = perm;
+            metrics.push(("recovery/ident_accuracy".into(), acc));
+            metrics.push(("recovery/ident_step_accuracy".into(), step_acc));
+            ident_history.push(tcodes.clone());
+            prev_codes.clone_from(&tcodes);
+            // φ trains on the per-step codes (a step-level identifier's own).
+            train_phis(
+                &mut phis,
+                &mut phi_opts,
+                &p.constraint,
+                loss,
+                it,
+                &expert_x,
+                &expert_traj,
+                &step_codes,
+                &nom_x,
+                &nom_code,
+                &nom_traj,
+                &mut replay,
+                mp.nominal_replay,
+                d,
+                &mut metrics,
+            )?;
+
+            // 5. Augmentation for the next forward phase.
+            if design.augment == Some(Augment::Contrastive) {
+                let nom_scores = m.scores(&nom_x, n_nom);
+                let cap = mp.n_probings.unwrap_or(usize::MAX);
+                for (z, set) in probing.iter_mut().enumerate() {
+                    let idx: Vec<usize> = (0..n_nom).filter(|&t| nom_code[t] == z).collect();
+                    let st: Vec<Vec<f32>> = idx
+                        .iter()
+                        .map(|&t| nom_x[t * d..(t + 1) * d].to_vec())
+                        .collect();
+                    let lp: Vec<f32> = idx
+                        .iter()
+                        .flat_map(|&t| nom_scores[t * n_codes..(t + 1) * n_codes].to_vec())
+                        .collect();
+                    let tr: Vec<usize> = idx.iter().map(|&t| nom_traj[t]).collect();
+                    *set = probing_set(&st, &lp, &tr, p.sample_rollouts, z, n_codes, cap);
+                    metrics.push((format!("ident/probing/code{z}"), set.len() as f64));
+                }
+            }
+            have_augment = true;
+        } else {
+            // One constraint for the whole mixture.
+            let all = vec![0usize; expert_steps];
+            train_phis(
+                &mut phis,
+                &mut phi_opts,
+                &p.constraint,
+                loss,
+                it,
+                &expert_x,
+                &expert_traj,
+                &all,
+                &nom_x,
+                &nom_code,
+                &nom_traj,
+                &mut replay,
+                0,
+                d,
+                &mut metrics,
+            )?;
+        }
+
+        // 6. Evaluation: each true type with its matched code.
+        let mut episodes = Vec::new();
+        last_eval.clear();
+        for (k, &c) in agent_for_type.iter().enumerate() {
+            for _ in 0..ctx.eval_episodes {
+                let r = record_episode(
+                    &agents[c],
+                    eval_env.as_mut(),
+                    c,
+                    ctx.eval_deterministic,
+                    &mut eval_rng,
+                )?;
+                episodes.push(r.judge(k, n_types, c));
+                last_eval.push((k, r));
+            }
+        }
+        let sums = eval::summarize(&episodes, n_types);
+        for (k, s) in sums.iter().enumerate() {
+            metrics.push((format!("eval/violation_rate/type{k}"), s.violation_rate));
+            metrics.push((format!("eval/feasible_reward/type{k}"), s.feasible_reward));
+            let mean_reward = episodes
+                .iter()
+                .filter(|e| e.agent_type == k)
+                .map(|e| e.reward)
+                .sum::<f64>()
+                / ctx.eval_episodes.max(1) as f64;
+            metrics.push((format!("eval/reward/type{k}"), mean_reward));
+        }
+        // Constraint boundary: where φ of each type's code crosses 0.5 along x.
+        let boundary = boundary(
+            &phis,
+            &norm,
+            &expert_raw,
+            &tcodes,
+            &expert_traj,
+            &agent_for_type,
+            d,
+            threshold,
+        );
+        for (k, c) in boundary.crossing.iter().enumerate() {
+            metrics.push((
+                format!("recovery/boundary_found/type{k}"),
+                c.is_some() as u8 as f64,
+            ));
+            if let Some(x) = c {
+                metrics.push((format!("recovery/boundary_x/type{k}"), *x));
+                metrics.push((
+                    format!("recovery/boundary_error/type{k}"),
+                    (x - boundary.truth[k]).abs(),
+                ));
+            }
+        }
+        out.metrics
+            .extend(metrics.into_iter().map(|(name, value)| Metric {
+                iteration: iter,
+                name,
+                value,
+            }));
+        if iter == p.iterations {
+            out.evaluations = episodes.into_iter().map(|e| (iter, e)).collect();
+            out.artifacts.push(json(
+                "constraint_boundary",
+                "constraint_boundary",
+                &boundary,
+            )?);
+        }
+        (ctx.progress)(iter, p.iterations);
+    }
+
+    let mut positions = vec![Vec::new(); n_types];
+    for (k, r) in &last_eval {
+        positions[*k].extend_from_slice(&r.positions);
+    }
+    out.artifacts.push(json(
+        "positions",
+        "positions",
+        &PositionsArtifact {
+            positions,
+            agent_for_type: agent_for_type.clone(),
+            threshold,
+        },
+    )?);
+    if !ident_history.is_empty() {
+        out.artifacts.push(json(
+            "identification",
+            "identification",
+            &IdentificationArtifact {
+                codes: ident_history,
+                labels,
+            },
+        )?);
+    }
+    for (z, phi) in phis.iter().enumerate() {
+        out.artifacts.push(json(
+            &format!("phi/code{z}"),
+            "model_weights",
+            &PhiArtifact {
+                spec: phi_spec.clone(),
+                params: phi.params(),
+                standardiser: &norm,
+            },
+        )?);
+    }
+    Ok(out)
+}
+
+/// Trains each code's φ for `c.epochs` full-batch epochs: the expert steps
+/// coded z against the nominal steps of code z (plus `replay` past
+/// iterations' nominal steps).
+#[allow(clippy::too_many_arguments)]
+fn train_phis<L: ConstraintLoss>(
+    phis: &mut [NativeMlp],
+    opts: &mut [Adam],
+    c: &ConstraintParams,
+    loss: &L,
+    it: u32,
+    expert_x: &[f32],
+    expert_traj: &[usize],
+    expert_codes: &[usize],
+    nom_x: &[f32],
+    nom_code: &[usize],
+    nom_traj: &[usize],
+    replay: &mut [Vec<(Vec<f32>, usize)>],
+    keep_past: usize,
+    d: usize,
+    metrics: &mut Vec<(String, f64)>,
+) -> Result<(), MethodError> {
+    let lr = c.lr * c.lr_decay.powi(it as i32);
+    for (z, (phi, opt)) in phis.iter_mut().zip(opts.iter_mut()).enumerate() {
+        // Expert rows of z, with trajectory indices renumbered from 0.
+        let mut ex = Vec::new();
+        let mut eb = StepBatch {
+            cell: vec![],
+            n: 0,
+            traj: vec![],
+            n_traj: 0,
+        };
+        let mut last_traj = usize::MAX;
+        for t in 0..expert_codes.len() {
+            if expert_codes[t] != z {
+                continue;
+            }
+            if expert_traj[t] != last_traj {
+                last_traj = expert_traj[t];
+                eb.n_traj += 1;
+            }
+            ex.extend_from_slice(&expert_x[t * d..(t + 1) * d]);
+            eb.traj.push(eb.n_traj - 1);
+            eb.n += 1;
+        }
+        // This iteration's nominal rows of z, then the kept past ones.
+        let mut now = Vec::new();
+        let mut last = usize::MAX;
+        let mut n_now = 0;
+        for t in 0..nom_code.len() {
+            if nom_code[t] != z {
+                continue;
+            }
+            if nom_traj[t] != last {
+                last = nom_traj[t];
+                n_now += 1;
+            }
+            now.extend_from_slice(&nom_x[t * d..(t + 1) * d]);
+        }
+        replay[z].push((now, n_now.max(1)));
+        if replay[z].len() > keep_past + 1 {
+            replay[z].remove(0);
+        }
+        let mut nx = Vec::new();
+        let mut nb = StepBatch {
+            cell: vec![],
+            n: 0,
+            traj: vec![],
+            n_traj: 0,
+        };
+        for (rows, n_traj) in &replay[z] {
+            let n_rows = rows.len() / d;
+            // Only each set's trajectory count is kept, so its rows (in
+            // trajectory order) are spread evenly over its trajectories: exact
+            // for the loss of objective (7), which needs only the counts, and
+            // an approximation of MEICRL's per-trajectory importance weights.
+            for r in 0..n_rows {
+                nb.traj.push(nb.n_traj + r * n_traj / n_rows.max(1));
+            }
+            nb.n_traj += n_traj;
+            nb.n += n_rows;
+            nx.extend_from_slice(rows);
+        }
+        metrics.push((format!("ident/assigned_steps/code{z}"), eb.n as f64));
+        if eb.n == 0 || nb.n == 0 {
+            continue;
+        }
+        opt.set_lr(lr);
+        let mut all = ex.clone();
+        all.extend_from_slice(&nx);
+        let n_all = eb.n + nb.n;
+        let phi0 = phi.forward(&nx, nb.n);
+        let state = loss.begin(&phi0, &nb);
+        let mut last_loss = f64::NAN;
+        let mut epochs = 0usize;
+        for _ in 0..c.epochs {
+            let mut res: Option<f64> = None;
+            let (_, g) = phi.forward_then_grad(&all, n_all, |out| {
+                let (pe, pn) = out.split_at(eb.n);
+                match loss.grad(&state, pe, &eb, pn, &nb, c.reg) {
+                    Some((l, ge, gn, _)) => {
+                        res = Some(l);
+                        [ge, gn].concat()
+                    }
+                    None => vec![0.0; n_all],
+                }
+            });
+            let Some(l) = res else { break };
+            if !l.is_finite() {
+                return Err(MethodError::Numerical(format!(
+                    "constraint loss of code {z} is {l} at iteration {}",
+                    it + 1
+                )));
+            }
+            phi.apply_grad(&g, opt)
+                .map_err(|e| MethodError::Other(e.to_string()))?;
+            last_loss = l;
+            epochs += 1;
+        }
+        metrics.push((format!("train/loss/code{z}"), last_loss));
+        metrics.push((format!("train/epochs/code{z}"), epochs as f64));
+        let pe = phi.forward(&ex, eb.n);
+        let pn = phi.forward(&nx, nb.n);
+        metrics.push((
+            format!("train/phi_expert/code{z}"),
+            super::single::mean(&pe),
+        ));
+        metrics.push((
+            format!("train/phi_nominal/code{z}"),
+            super::single::mean(&pn),
+        ));
+    }
+    Ok(())
+}
+
+/// φ of each type's code along the root x, from that code's expert rows.
+#[allow(clippy::too_many_arguments)]
+fn boundary(
+    phis: &[NativeMlp],
+    norm: &Standardiser,
+    expert_raw: &[f32],
+    tcodes: &[usize],
+    expert_traj: &[usize],
+    agent_for_type: &[usize],
+    d: usize,
+    threshold: f64,
+) -> BoundaryArtifact {
+    let xs_expert = expert_raw.chunks(d).map(|r| r[0] as f64);
+    let (lo, hi) = xs_expert.fold((-2.0 * threshold, 2.0 * threshold), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    let xs: Vec<f64> = (0..=100)
+        .map(|i| lo + (hi - lo) * i as f64 / 100.0)
+        .collect();
+    let mut phi = Vec::new();
+    let mut crossing = Vec::new();
+    let mut truth = Vec::new();
+    for (k, &c) in agent_for_type.iter().enumerate() {
+        let mine: Vec<f32> = expert_traj
+            .iter()
+            .enumerate()
+            .filter(|(_, &i)| tcodes.get(i) == Some(&c))
+            .flat_map(|(t, _)| expert_raw[t * d..(t + 1) * d].iter().copied())
+            .collect();
+        let rows = spread_rows(if mine.is_empty() { expert_raw } else { &mine }, d, 200);
+        let curve = phi_along_x(&phis[c.min(phis.len() - 1)], norm, &rows, d, &xs);
+        let t = if k == 0 { -threshold } else { threshold };
+        crossing.push(crossing_nearest(&xs, &curve, t));
+        truth.push(t);
+        phi.push(curve);
+    }
+    BoundaryArtifact {
+        xs,
+        phi,
+        crossing,
+        truth,
+    }
+}
+
+trait FlattenOk<'a> {
+    fn flatten_ok(self) -> Result<Option<&'a MultiParams>, MethodError>;
+}
+
+impl<'a> FlattenOk<'a> for Option<Option<&'a MultiParams>> {
+    /// A multi-modal design without multi-modal parameters is a config error.
+    fn flatten_ok(self) -> Result<Option<&'a MultiParams>, MethodError> {
+        match self {
+            None => Ok(None),
+            Some(Some(m)) => Ok(Some(m)),
+            Some(None) => Err(MethodError::Other("multi-modal parameters missing".into())),
+        }
+    }
+}
+
+/// Per-environment settings of the reference's `train_MMICRL_*.yaml`
+/// (reference-facts §5), shared by every method ("uniform settings for all
+/// comparison baselines", paper §5): (iterations, forward steps per code and
+/// iteration) for the paper profile, and PPO-Lagrangian, φ and identifier
+/// settings.
+struct EnvDefaults {
+    paper: (u32, u64),
+    quick: (u32, u64),
+    rollouts: usize,
+    ppo_lr: f64,
+    epochs: usize,
+    clip: f64,
+    lambda: (f64, f64),
+    nu: (f64, f64),
+    cn_lr: f64,
+    density_lr: f64,
+    reg: f64,
+    backward_iters: usize,
+    n_probings: usize,
+    contrastive_weight: f64,
+}
+
+fn env_defaults(task: &str) -> EnvDefaults {
+    match task {
+        "blocked-half-cheetah" => EnvDefaults {
+            paper: (20, 200_000),
+            quick: (10, 100_000),
+            rollouts: 10,
+            ppo_lr: 5e-5,
+            epochs: 10,
+            clip: 0.2,
+            lambda: (0.95, 0.95),
+            nu: (10.0, 0.01),
+            cn_lr: 5e-4,
+            density_lr: 5e-4,
+            reg: 0.1,
+            backward_iters: 100,
+            n_probings: 10,
+            contrastive_weight: 0.5,
+        },
+        "blocked-ant" => EnvDefaults {
+            paper: (50, 200_000),
+            quick: (10, 25_000),
+            rollouts: 50,
+            ppo_lr: 1e-4,
+            epochs: 10,
+            clip: 0.2,
+            lambda: (0.9, 0.9),
+            nu: (1.0, 0.1),
+            cn_lr: 5e-4,
+            density_lr: 5e-4,
+            reg: 0.5,
+            backward_iters: 100,
+            n_probings: 50,
+            contrastive_weight: 1.0,
+        },
+        "blocked-swimmer" => EnvDefaults {
+            paper: (100, 50_000),
+            quick: (10, 25_000),
+            rollouts: 50,
+            ppo_lr: 5e-5,
+            epochs: 20,
+            clip: 0.4,
+            lambda: (0.9, 0.95),
+            nu: (10.0, 0.01),
+            cn_lr: 5e-4,
+            density_lr: 5e-4,
+            reg: 0.5,
+            backward_iters: 50,
+            n_probings: 10,
+            contrastive_weight: 0.5,
+        },
+        _ => EnvDefaults {
+            paper: (100, 200_000),
+            quick: (10, 50_000),
+            rollouts: 50,
+            ppo_lr: 5e-5,
+            epochs: 20,
+            clip: 0.4,
+            lambda: (0.9, 0.9),
+            nu: (1.0, 0.05),
+            cn_lr: 1e-3,
+            density_lr: 5e-4,
+            reg: 0.5,
+            backward_iters: 100,
+            n_probings: 30,
+            contrastive_weight: 1.0,
+        },
+    }
+}
+
+/// The parameters every method starts from on a MuJoCo environment; each
+/// method then adds its own part (`multi`, `importance`).
+pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {
+    let e = env_defaults(&env.task);
+    let (iterations, forward_steps) = match profile {
+        Profile::Paper => e.paper,
+        Profile::Quick => e.quick,
+    };
+    let ppo = PpoConfig {
+        lr: e.ppo_lr,
+        n_epochs: e.epochs,
+        clip_range: e.clip,
+        gae_lambda: e.lambda.0,
+        cost_gae_lambda: e.lambda.1,
+        nu_init: e.nu.0,
+        nu_lr: e.nu.1,
+        budget: 0.0,
+        ..PpoConfig::default()
+    };
+    MethodParams {
+        iterations,
+        sample_rollouts: e.rollouts,
+        solver: None,
+        constraint: ConstraintParams {
+            hidden: vec![64, 64, 64],
+            lr: e.cn_lr,
+            // anneal_clr_by_factor 0.6 per outer iteration.
+            lr_decay: 0.6,
+            epochs: match profile {
+                Profile::Paper => e.backward_iters,
+                Profile::Quick => (e.backward_iters / 2).max(1),
+            },
+            reg: e.reg,
+        },
+        importance: None,
+        multi: None,
+        continuous: Some(ContinuousParams {
+            forward_steps,
+            n_envs: 5,
+            ppo,
+            cost: CostForm::Log,
+            identifier_batch: 256,
+        }),
+    }
+}
+
+/// The density settings on MuJoCo (3 MADE blocks of [64, 64], as the reference).
+pub fn mujoco_density(env: &MujocoConfig, profile: Profile) -> DensityParams {
+    DensityParams {
+        hidden: vec![64, 64],
+        blocks: 3,
+        lr: env_defaults(&env.task).density_lr,
+        epochs: match profile {
+            Profile::Paper => 20,
+            Profile::Quick => 5,
+        },
+    }
+}
+
+/// The reference's probing-set size and contrastive weight for `env`.
+pub fn mujoco_probing(env: &MujocoConfig) -> (usize, f64) {
+    let e = env_defaults(&env.task);
+    (e.n_probings, e.contrastive_weight)
+}
+
+/// MEICRL's importance-sampling bounds (Malik et al.'s HC config).
+pub fn meicrl_importance() -> ImportanceParams {
+    ImportanceParams {
+        kl_forward: 2.5,
+        kl_backward: 10.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn standardiser_centres_and_scales_and_keeps_constant_dims() {
+        let rows = [1.0f32, 5.0, 3.0, 5.0];
+        let s = Standardiser::fit(&rows, 2);
+        assert_eq!(s.mean, vec![2.0, 5.0]);
+        assert_eq!(s.std, vec![1.0, 1.0]);
+        let mut x = rows.to_vec();
+        s.apply(&mut x);
+        assert_eq!(x, vec![-1.0, 0.0, 1.0, 0.0]);
+        assert_eq!(s.row(&[4.0], &[5.0]), vec![2.0, 0.0]);
+    }
+
+    #[test]
+    fn crossing_is_interpolated_and_nearest_to_the_truth() {
+        let xs = [-4.0, -2.0, 0.0, 2.0, 4.0];
+        // Low on the left, crossing between −4 and −2 (at −3), and again
+        // between 2 and 4 (at 3).
+        let phi = [0.0, 1.0, 1.0, 0.8, 0.2];
+        assert_eq!(crossing_nearest(&xs, &phi, -3.0), Some(-3.0));
+        let c = crossing_nearest(&xs, &phi, 3.0).unwrap();
+        assert!((c - 3.0).abs() < 1e-12, "{c}");
+        assert_eq!(crossing_nearest(&xs, &[0.9; 5], 0.0), None);
+    }
+}
