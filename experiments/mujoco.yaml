@@ -2,8 +2,9 @@
 # methods on the four Blocked MuJoCo environments, 3 seeds. Experts (70
 # demonstrations per agent type) are trained once by PPO-Lagrangian on each
 # type's true constraint and shared by every run; `mmicrl-bench experts
-# experiments/mujoco.yaml` builds just them. The methods' continuous versions
-# are not built yet: their runs fail with "does not support environment".
+# experiments/mujoco.yaml` builds just them. `profile: quick` budgets are sized
+# for one seed in about 2 hours on 2 cores (see README "MuJoCo"); `paper` is the
+# reference's. Runs resume from their last outer iteration when interrupted.
 name: mujoco
 seeds: [123, 321, 456]
 profile: quick

@@ -311,6 +311,9 @@ fn real_main() -> Result<i32> {
                 "{}: {} runs selected: {} done now, {} already done, {} failed, {} interrupted, {} stale kept; {} expert dataset(s) generated; {:.1} s",
                 plan.experiment, sum.selected, sum.done, sum.already_done, sum.failed.len(), sum.interrupted, sum.stale_kept, sum.experts_generated, sum.wall_seconds
             );
+            if sum.resumed > 0 {
+                println!("  {} run(s) continued from their checkpoint", sum.resumed);
+            }
             for (id, e) in &sum.failed {
                 println!("  failed {id}: {e}");
             }

@@ -836,3 +836,62 @@ fn every_method_runs_an_outer_iteration_on_every_mujoco_environment() {
         "{acc:?}"
     );
 }
+
+#[test]
+fn a_killed_mujoco_run_continues_from_its_checkpoint_with_identical_results() {
+    // The process is killed (SIGKILL: no chance to clean up) once the run's
+    // first checkpoint is in the store; the next `run` continues from it and
+    // ends with exactly the numbers of an uninterrupted run.
+    let d = tempfile::tempdir().unwrap();
+    let npz = random_demos(d.path(), "blocked-half-cheetah", 3, 30);
+    let spec = write_spec(
+        d.path(),
+        &format!(
+            "name: ck\nseeds: [2]\nexpert_rollouts: 6\neval_episodes: 2\nenvironments:\n  - mujoco: {{task: blocked-half-cheetah, horizon: 30, demos: {}}}\nmethods:\n  - {{method: mmicrl, iterations: 4, forward_steps: 3000, forward_rollout: 30, forward_envs: 2, sample_rollouts: 4, epochs: 5, density_epochs: 2}}\n",
+            npz.display()
+        ),
+    );
+    let (db, fresh) = (d.path().join("k.db"), d.path().join("fresh.db"));
+    let mut child = bin()
+        .args(["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()])
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    loop {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        let written = Store::open(&db)
+            .ok()
+            .and_then(|s| {
+                let runs = s.experiment_runs("ck").ok()?;
+                s.checkpoint(&runs.first()?.run_id).ok()?
+            })
+            .is_some();
+        if written {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before its first checkpoint was seen"
+        );
+        assert!(t0.elapsed().as_secs() < 120);
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("1 run(s) continued from their checkpoint"), "{t}");
+    let o = run(&["--db", fresh.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let metrics = |p: &Path| {
+        let s = Store::open(p).unwrap();
+        let r = s.experiment_runs("ck").unwrap();
+        assert_eq!(r[0].status, "done");
+        // A finished run keeps no checkpoint.
+        assert!(s.checkpoint(&r[0].run_id).unwrap().is_none());
+        s.run_metrics(&r[0].run_id).unwrap()
+    };
+    let (a, b) = (metrics(&db), metrics(&fresh));
+    assert!(a.iter().any(|(it, _, _)| *it == 4));
+    assert_eq!(a, b);
+}

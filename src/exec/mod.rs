@@ -82,12 +82,15 @@ pub struct Summary {
     pub failed: Vec<(String, String)>,
     pub interrupted: usize,
     pub experts_generated: usize,
+    /// Runs that continued from a stored checkpoint instead of iteration 0.
+    pub resumed: usize,
     pub wall_seconds: f64,
 }
 
 enum Event {
     Started(String),
     Progress(String, u32, u32),
+    Checkpoint(String, u32, Vec<u8>),
     Finished(String, Result<RunOutput, MethodError>, f64),
     Skipped,
 }
@@ -245,6 +248,8 @@ pub fn run_one(
     data: &ExpertData,
     progress: &(dyn Fn(u32, u32) + Sync),
     cancel: &AtomicBool,
+    resume: Option<&[u8]>,
+    checkpoint: &(dyn Fn(u32, Vec<u8>) + Sync),
 ) -> Result<RunOutput, MethodError> {
     let seeds = SeedTree::new(config.seed);
     let mut rng = seeds.rng("mixture");
@@ -267,6 +272,8 @@ pub fn run_one(
         eval_deterministic: config.eval.deterministic,
         progress,
         cancel,
+        resume,
+        checkpoint,
     };
     method.run(&ctx)
 }
@@ -340,6 +347,31 @@ pub fn execute(
     let mut started_at: BTreeMap<String, Instant> = BTreeMap::new();
     let by_id: BTreeMap<&str, &PlannedRun> = todo.iter().map(|r| (r.id.as_str(), *r)).collect();
 
+    // Checkpoints of earlier attempts, read here (the store stays on this
+    // thread); only this very binary's are used, since a run is a pure
+    // function of its config, its seed and the code.
+    let binary = binary_identity();
+    let mut resumes: BTreeMap<String, Vec<u8>> = BTreeMap::new();
+    for r in &todo {
+        if let Some(c) = store.checkpoint(&r.id)? {
+            if c.binary == binary {
+                tracing::info!(
+                    "run {} resumes after iteration {}",
+                    &r.id[..8],
+                    c.iteration
+                );
+                resumes.insert(r.id.clone(), c.state);
+            } else {
+                tracing::warn!(
+                    "run {}: its checkpoint (iteration {}) was written by another build; it starts again from iteration 0",
+                    &r.id[..8],
+                    c.iteration
+                );
+            }
+        }
+    }
+    summary.resumed = resumes.len();
+
     std::thread::scope(|scope| -> Result<(), ExecError> {
         let (tx, rx) = mpsc::channel::<Event>();
         let cancel_ref = &cancel;
@@ -347,6 +379,7 @@ pub fn execute(
         let expert_errors = &expert_errors;
         let todo_ref = &todo;
         let pool = &pool;
+        let resumes = &resumes;
         scope.spawn(move || {
             pool.scope(|s| {
                 for r in todo_ref.iter() {
@@ -368,9 +401,17 @@ pub fn execute(
                                         let _ = t.send(Event::Progress(id.clone(), i, n));
                                     }
                                 };
+                                let id = r.id.clone();
+                                let txc = std::sync::Mutex::new(tx.clone());
+                                let checkpoint = move |i: u32, state: Vec<u8>| {
+                                    if let Ok(t) = txc.lock() {
+                                        let _ = t.send(Event::Checkpoint(id.clone(), i, state));
+                                    }
+                                };
+                                let resume = resumes.get(&r.id).map(Vec::as_slice);
                                 // A panic inside a method is that run's failure, not the sweep's.
                                 match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                                    run_one(&r.config, d, &progress, cancel_ref)
+                                    run_one(&r.config, d, &progress, cancel_ref, resume, &checkpoint)
                                 })) {
                                     Ok(r) => r,
                                     Err(p) => Err(MethodError::Other(format!(
@@ -405,6 +446,9 @@ pub fn execute(
                     b.set_message(format!("{} {} seed {}", r.env, r.method, r.seed));
                     bars.insert(id.clone(), b);
                     started_at.insert(id, Instant::now());
+                }
+                Event::Checkpoint(id, i, state) => {
+                    store.put_checkpoint(&id, i, &binary, &state)?;
                 }
                 Event::Progress(id, i, n) => {
                     if let Some(b) = bars.get(&id) {
@@ -458,6 +502,22 @@ pub fn execute(
     sweep.finish_and_clear();
     summary.wall_seconds = start.elapsed().as_secs_f64();
     Ok(summary)
+}
+
+/// SHA-256 of the running executable: checkpoints are only valid for the
+/// build that wrote them. Falls back to the build's git provenance.
+pub fn binary_identity() -> String {
+    static ID: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    ID.get_or_init(|| {
+        std::env::current_exe()
+            .and_then(std::fs::read)
+            .map(|b| crate::store::sha256_hex(&b))
+            .unwrap_or_else(|_| {
+                let p = Provenance::current();
+                format!("git:{}:{}", p.git_commit, p.git_dirty)
+            })
+    })
+    .clone()
 }
 
 fn panic_message(p: &Box<dyn std::any::Any + Send>) -> String {

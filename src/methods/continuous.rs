@@ -42,12 +42,12 @@ use crate::envs::{Action, ActionSpace, EnvConfig, Environment};
 use crate::eval;
 use crate::experts::demos::DemoTrajectory;
 use crate::nn::{Activation, Adam, AdamConfig, Cfde, CfdeSpec, MlpSpec, NativeMlp};
-use crate::rl::ppo::{CostFn, PpoConfig, PpoLagrangian, RewardShaper};
+use crate::rl::ppo::{CostFn, PpoConfig, PpoLagrangian, PpoState, RewardShaper, RngState};
 use crate::seed::Rng;
 use crate::spec::Profile;
 use rand::seq::SliceRandom as _;
 use rand::RngCore as _;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Which identifier and augmentation a method uses; `None` for both is a
 /// single-constraint baseline.
@@ -197,6 +197,27 @@ enum Model {
 }
 
 impl Model {
+    fn params(&self) -> (Vec<f32>, Adam) {
+        match self {
+            Model::Density(m, o, _) => (m.params(), o.clone()),
+            Model::Classifier(q, o, _) => (q.params(), o.clone()),
+        }
+    }
+
+    fn restore(&mut self, params: &[f32], opt: Adam) -> Result<(), MethodError> {
+        let r = match self {
+            Model::Density(m, o, _) => {
+                *o = opt;
+                m.set_params(params)
+            }
+            Model::Classifier(q, o, _) => {
+                *o = opt;
+                q.set_params(params)
+            }
+        };
+        r.map_err(|e| MethodError::Other(format!("checkpoint: identifier: {e}")))
+    }
+
     /// n × n_codes: log p(x|k) (density) or log q(k|x) (classifier).
     fn scores(&self, x: &[f32], n: usize) -> Vec<f32> {
         match self {
@@ -305,6 +326,33 @@ impl RewardShaper for Shaping<'_> {
         };
         self.weight * s
     }
+}
+
+/// Everything the loop carries from one outer iteration to the next: a
+/// checkpoint. Restoring it and running the remaining iterations gives the
+/// same numbers as never stopping (test
+/// `interrupted_run_resumes_to_identical_results`). The environments need no
+/// state: every forward phase and every episode starts with a reset.
+#[derive(Debug, Serialize, Deserialize)]
+struct LoopState {
+    /// Outer iterations completed.
+    iteration: u32,
+    agents: Vec<PpoState>,
+    phis: Vec<Vec<f32>>,
+    phi_opts: Vec<Adam>,
+    /// Identifier parameters and optimiser (multi-modal methods).
+    model: Option<(Vec<f32>, Adam)>,
+    prev_codes: Vec<usize>,
+    tcodes: Vec<usize>,
+    agent_for_type: Vec<usize>,
+    forward_rngs: Vec<RngState>,
+    rngs: [RngState; 4],
+    probing: Vec<Vec<Vec<f32>>>,
+    have_augment: bool,
+    replay: Vec<Vec<(Vec<f32>, usize)>>,
+    ident_history: Vec<Vec<usize>>,
+    metrics: Vec<Metric>,
+    env_steps_total: u64,
 }
 
 /// The stored positions of the final evaluation (Figure 3).
@@ -600,8 +648,47 @@ pub fn run_continuous<L: ConstraintLoss>(
     let mut out = RunOutput::default();
     let mut last_eval: Vec<(usize, EpisodeRecord)> = Vec::new();
     let mut env_steps_total: u64 = 0;
+    let mut start = 0u32;
+    if let Some(bytes) = ctx.resume {
+        let bad = |e: &dyn std::fmt::Display| MethodError::Other(format!("checkpoint: {e}"));
+        let st: LoopState = serde_json::from_slice(bytes).map_err(|e| bad(&e))?;
+        if st.agents.len() != n_codes || st.phis.len() != n_codes || st.iteration >= p.iterations {
+            return Err(bad(&"it does not match this run's configuration"));
+        }
+        agents = st
+            .agents
+            .into_iter()
+            .map(PpoLagrangian::from_state)
+            .collect::<Result<_, _>>()
+            .map_err(|e| bad(&e))?;
+        for (phi, w) in phis.iter_mut().zip(&st.phis) {
+            phi.set_params(w).map_err(|e| bad(&e))?;
+        }
+        phi_opts = st.phi_opts;
+        match (model.as_mut(), st.model) {
+            (Some(m), Some((w, o))) => m.restore(&w, o)?,
+            (None, None) => {}
+            _ => return Err(bad(&"identifier state does not match the method")),
+        }
+        prev_codes = st.prev_codes;
+        tcodes = st.tcodes;
+        agent_for_type = st.agent_for_type;
+        forward_rngs = st.forward_rngs.iter().map(RngState::restore).collect();
+        let [a, b, c, e] = &st.rngs;
+        sample_rng = a.restore();
+        ident_rng = b.restore();
+        label_rng = c.restore();
+        eval_rng = e.restore();
+        probing = st.probing;
+        have_augment = st.have_augment;
+        replay = st.replay;
+        ident_history = st.ident_history;
+        out.metrics = st.metrics;
+        env_steps_total = st.env_steps_total;
+        start = st.iteration;
+    }
 
-    for it in 0..p.iterations {
+    for it in start..p.iterations {
         let iter = it + 1;
         let mut metrics: Vec<(String, f64)> = Vec::new();
 
@@ -864,6 +951,33 @@ pub fn run_continuous<L: ConstraintLoss>(
                 "constraint_boundary",
                 &boundary,
             )?);
+        } else {
+            let st = LoopState {
+                iteration: iter,
+                agents: agents.iter().map(PpoLagrangian::state).collect(),
+                phis: phis.iter().map(NativeMlp::params).collect(),
+                phi_opts: phi_opts.clone(),
+                model: model.as_ref().map(Model::params),
+                prev_codes: prev_codes.clone(),
+                tcodes: tcodes.clone(),
+                agent_for_type: agent_for_type.clone(),
+                forward_rngs: forward_rngs.iter().map(RngState::of).collect(),
+                rngs: [
+                    RngState::of(&sample_rng),
+                    RngState::of(&ident_rng),
+                    RngState::of(&label_rng),
+                    RngState::of(&eval_rng),
+                ],
+                probing: probing.clone(),
+                have_augment,
+                replay: replay.clone(),
+                ident_history: ident_history.clone(),
+                metrics: out.metrics.clone(),
+                env_steps_total,
+            };
+            let bytes = serde_json::to_vec(&st)
+                .map_err(|e| MethodError::Other(format!("checkpoint: {e}")))?;
+            (ctx.checkpoint)(iter, bytes);
         }
         (ctx.progress)(iter, p.iterations);
     }
@@ -1102,7 +1216,11 @@ impl<'a> FlattenOk<'a> for Option<Option<&'a MultiParams>> {
 /// (reference-facts §5), shared by every method ("uniform settings for all
 /// comparison baselines", paper §5): (iterations, forward steps per code and
 /// iteration) for the paper profile, and PPO-Lagrangian, φ and identifier
-/// settings.
+/// settings. `quick` is sized so that experiments/mujoco.yaml with one seed
+/// (24 runs) fits in 2 hours on 2 cores: Half-Cheetah keeps the paper's 8M
+/// steps per run (about 6 minutes on one core), Ant gets 15% of its 10M,
+/// Swimmer 20% of its 10M, Walker 7.5% of its 40M (Ant steps cost 10×
+/// Half-Cheetah's).
 struct EnvDefaults {
     paper: (u32, u64),
     quick: (u32, u64),
@@ -1124,7 +1242,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
     match task {
         "blocked-half-cheetah" => EnvDefaults {
             paper: (20, 200_000),
-            quick: (10, 100_000),
+            quick: (20, 200_000),
             rollouts: 10,
             ppo_lr: 5e-5,
             epochs: 10,
@@ -1140,7 +1258,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
         },
         "blocked-ant" => EnvDefaults {
             paper: (50, 200_000),
-            quick: (10, 25_000),
+            quick: (10, 75_000),
             rollouts: 50,
             ppo_lr: 1e-4,
             epochs: 10,
@@ -1156,7 +1274,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
         },
         "blocked-swimmer" => EnvDefaults {
             paper: (100, 50_000),
-            quick: (10, 25_000),
+            quick: (20, 50_000),
             rollouts: 50,
             ppo_lr: 5e-5,
             epochs: 20,
@@ -1172,7 +1290,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
         },
         _ => EnvDefaults {
             paper: (100, 200_000),
-            quick: (10, 50_000),
+            quick: (20, 75_000),
             rollouts: 50,
             ppo_lr: 5e-5,
             epochs: 20,
@@ -1265,6 +1383,146 @@ pub fn meicrl_importance() -> ImportanceParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::experts::demos::DemoSet;
+    use crate::experts::Mixture;
+    use crate::methods::{MethodConfig, RunOutput};
+    use crate::seed::SeedTree;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Mutex;
+
+    /// Six 15-step random-action demonstrations of Half-Cheetah, three per type.
+    fn mixture() -> Mixture {
+        let cfg = EnvConfig::Mujoco(MujocoConfig {
+            task: "blocked-half-cheetah".into(),
+            horizon: 15,
+        });
+        let mut env = cfg.make().unwrap();
+        let mut rng = crate::seed::SeedTree::new(3).rng("demos");
+        let mut trajectories = Vec::new();
+        for i in 0..6u64 {
+            let mut obs = env.reset(i);
+            let mut t = DemoTrajectory {
+                obs: vec![],
+                actions: vec![],
+                rewards: vec![],
+                terminated: false,
+            };
+            for _ in 0..15 {
+                let a: Vec<f64> = (0..6)
+                    .map(|_| (rng.next_u32() as f64 / u32::MAX as f64) * 2.0 - 1.0)
+                    .collect();
+                t.obs.extend(obs.iter().map(|&v| v as f32));
+                t.actions.extend(a.iter().map(|&v| v as f32));
+                let st = env.step(&Action::Continuous(a));
+                t.rewards.push(st.reward as f32);
+                obs = st.obs;
+            }
+            trajectories.push(t);
+        }
+        let set = DemoSet {
+            obs_dim: 18,
+            act_dim: 6,
+            trajectories,
+            labels: Some(vec![0, 1, 0, 1, 0, 1]),
+            source: "test".into(),
+        };
+        Mixture::select_demos(&set, 6, &mut SeedTree::new(1).rng("mixture")).unwrap()
+    }
+
+    fn method(name: &str, iterations: u32) -> MethodConfig {
+        let env = MujocoConfig {
+            task: "blocked-half-cheetah".into(),
+            horizon: 15,
+        };
+        let m = crate::methods::lookup(name).unwrap();
+        let mut params = m.defaults(Profile::Quick, &EnvConfig::Mujoco(env));
+        params.iterations = iterations;
+        params.sample_rollouts = 4;
+        params.constraint.epochs = 3;
+        let c = params.continuous.as_mut().unwrap();
+        c.forward_steps = 30;
+        c.n_envs = 2;
+        c.ppo.n_steps = 15;
+        c.ppo.batch_size = 10;
+        if let Some(d) = params.multi.as_mut().and_then(|m| m.density.as_mut()) {
+            d.epochs = 2;
+        }
+        MethodConfig {
+            name: name.into(),
+            label: name.into(),
+            params,
+        }
+    }
+
+    /// Runs `m`; `stop_after` sets the cancel flag once that iteration is done.
+    fn run(
+        m: &MethodConfig,
+        resume: Option<&[u8]>,
+        stop_after: Option<u32>,
+    ) -> (Result<RunOutput, MethodError>, Vec<(u32, Vec<u8>)>) {
+        let env = EnvConfig::Mujoco(MujocoConfig {
+            task: "blocked-half-cheetah".into(),
+            horizon: 15,
+        });
+        let experts = mixture();
+        let cancel = AtomicBool::new(false);
+        let saved = Mutex::new(Vec::new());
+        let progress = |i: u32, _: u32| {
+            if Some(i) == stop_after {
+                cancel.store(true, Ordering::SeqCst);
+            }
+        };
+        let checkpoint = |i: u32, b: Vec<u8>| saved.lock().unwrap().push((i, b));
+        let ctx = RunContext {
+            env: &env,
+            method: m,
+            seeds: SeedTree::new(11).child("method"),
+            experts: &experts,
+            eval_episodes: 2,
+            eval_deterministic: true,
+            progress: &progress,
+            cancel: &cancel,
+            resume,
+            checkpoint: &checkpoint,
+        };
+        let out = crate::methods::lookup(&m.name).unwrap().run(&ctx);
+        (out, saved.into_inner().unwrap())
+    }
+
+    #[test]
+    fn interrupted_run_resumes_to_identical_results() {
+        for name in ["mmicrl", "infogail-icrl", "meicrl"] {
+            let m = method(name, 3);
+            let (whole, saved) = run(&m, None, None);
+            let whole = whole.unwrap();
+            // A checkpoint after each iteration but the last.
+            assert_eq!(
+                saved.iter().map(|(i, _)| *i).collect::<Vec<_>>(),
+                vec![1, 2],
+                "{name}"
+            );
+            // Stopped after iteration 1, then resumed from its checkpoint.
+            let (stopped, saved1) = run(&m, None, Some(1));
+            assert!(matches!(stopped, Err(MethodError::Interrupted)), "{name}");
+            assert_eq!(saved1.len(), 1, "{name}");
+            assert_eq!(saved1[0].1, saved[0].1, "{name}: checkpoints differ");
+            let (resumed, saved2) = run(&m, Some(&saved1[0].1), None);
+            let resumed = resumed.unwrap();
+            assert_eq!(saved2.iter().map(|(i, _)| *i).collect::<Vec<_>>(), vec![2]);
+            assert_eq!(resumed.metrics, whole.metrics, "{name}");
+            assert_eq!(resumed.evaluations, whole.evaluations, "{name}");
+            assert_eq!(resumed.artifacts, whole.artifacts, "{name}");
+            assert!(whole.metrics.iter().any(|x| x.iteration == 1), "{name}");
+        }
+    }
+
+    #[test]
+    fn a_checkpoint_of_another_configuration_is_refused() {
+        let (_, saved) = run(&method("mmicrl", 2), None, None);
+        let (r, _) = run(&method("meicrl", 2), Some(&saved[0].1), None);
+        let e = r.unwrap_err().to_string();
+        assert!(e.contains("checkpoint"), "{e}");
+    }
 
     #[test]
     fn standardiser_centres_and_scales_and_keeps_constant_dims() {

@@ -68,7 +68,9 @@ pub enum MethodError {
 }
 
 /// What a run gets: its config, its seeds, the unlabeled experts, a progress
-/// callback and a cancel flag. Nothing else (no store, no spec, no globals).
+/// callback and a cancel flag, and (for the methods that checkpoint) the state
+/// to resume from and a sink for new checkpoints. Nothing else (no store, no
+/// spec, no globals).
 pub struct RunContext<'a> {
     pub env: &'a EnvConfig,
     pub method: &'a MethodConfig,
@@ -78,6 +80,10 @@ pub struct RunContext<'a> {
     pub eval_deterministic: bool,
     pub progress: &'a (dyn Fn(u32, u32) + Sync),
     pub cancel: &'a AtomicBool,
+    /// A checkpoint this run wrote earlier (same run id, same binary).
+    pub resume: Option<&'a [u8]>,
+    /// Called with (iteration, state) after each outer iteration but the last.
+    pub checkpoint: &'a (dyn Fn(u32, Vec<u8>) + Sync),
 }
 
 impl RunContext<'_> {

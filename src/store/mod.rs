@@ -5,6 +5,10 @@
 //! blocking API, so compute stays in rayon outside any runtime. One writer: the
 //! executor's main thread.
 
+mod checkpoint;
+
+pub use checkpoint::Checkpoint;
+
 use crate::methods::RunOutput;
 use crate::plan::Plan;
 use sha2::{Digest, Sha256};
@@ -334,7 +338,8 @@ impl Store {
         self.rt
             .block_on(async {
                 let mut tx = self.pool.begin().await?;
-                for t in ["metrics", "evaluations", "run_artifacts"] {
+                // A finished run needs no checkpoint: it goes in the same transaction.
+                for t in ["metrics", "evaluations", "run_artifacts", "checkpoints"] {
                     sqlx::query(&format!("DELETE FROM {t} WHERE run_id = ?")).bind(run_id).execute(&mut *tx).await?;
                 }
                 for m in &out.metrics {
