@@ -353,7 +353,15 @@ pub fn runs(path: &Path, spec_text: &str) -> Result<Vec<RunRow>, String> {
             data.insert(key.clone(), ds);
         }
         let t = Instant::now();
-        run_one(&r.config, &data[&key], &|_, _| {}, &cancel, None, &|_, _| {}).map_err(|e| e.to_string())?;
+        run_one(
+            &r.config,
+            &data[&key],
+            &|_, _| {},
+            &cancel,
+            None,
+            &|_, _| {},
+        )
+        .map_err(|e| e.to_string())?;
         rows.push(RunRow {
             env: r.env.clone(),
             method: r.method.clone(),

@@ -98,6 +98,10 @@ enum Cmd {
         /// Output folder (default: results/<experiment name>/).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Methods (labels, comma-separated) of the MuJoCo position histograms
+        /// (paper Figure 3), one panel each [default: infogail-icrl,mmicrl, those present].
+        #[arg(long, value_delimiter = ',', value_name = "METHODS")]
+        positions_methods: Option<Vec<String>>,
     },
 }
 
@@ -395,7 +399,11 @@ fn real_main() -> Result<i32> {
             }
             Ok(0)
         }
-        Cmd::Report { spec, out } => {
+        Cmd::Report {
+            spec,
+            out,
+            positions_methods,
+        } => {
             let (_, plan) = load(&spec)?;
             if !cli.db.exists() {
                 bail!(
@@ -405,10 +413,17 @@ fn real_main() -> Result<i32> {
                 );
             }
             let store = Store::open(&cli.db)?;
-            let input = report::collect::collect(&store, &plan.experiment)?;
+            let opts = report::ReportOptions { positions_methods };
+            let r = report::collect_report(&store, &plan.experiment, &opts)?;
             let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&plan.experiment));
-            let files = report::render(&input, &dir)?;
-            println!("{}", report::table::markdown(&input.table));
+            let files = report::render_report(&r, &dir)?;
+            // The tables written: the Gridworld one, paper Table 2, or both.
+            if !r.base.table.is_empty() || r.continuous.is_empty() {
+                println!("{}", report::table::markdown(&r.base.table));
+            }
+            if !r.continuous.is_empty() {
+                println!("{}", report::table2::markdown(&r.continuous));
+            }
             println!("wrote {} files to {}", files.len(), dir.display());
             Ok(0)
         }

@@ -880,8 +880,16 @@ fn a_killed_mujoco_run_continues_from_its_checkpoint_with_identical_results() {
     let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
-    assert!(t.contains("1 run(s) continued from their checkpoint"), "{t}");
-    let o = run(&["--db", fresh.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    assert!(
+        t.contains("1 run(s) continued from their checkpoint"),
+        "{t}"
+    );
+    let o = run(&[
+        "--db",
+        fresh.to_str().unwrap(),
+        "run",
+        spec.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     let metrics = |p: &Path| {
         let s = Store::open(p).unwrap();

@@ -355,11 +355,7 @@ pub fn execute(
     for r in &todo {
         if let Some(c) = store.checkpoint(&r.id)? {
             if c.binary == binary {
-                tracing::info!(
-                    "run {} resumes after iteration {}",
-                    &r.id[..8],
-                    c.iteration
-                );
+                tracing::info!("run {} resumes after iteration {}", &r.id[..8], c.iteration);
                 resumes.insert(r.id.clone(), c.state);
             } else {
                 tracing::warn!(
@@ -411,7 +407,14 @@ pub fn execute(
                                 let resume = resumes.get(&r.id).map(Vec::as_slice);
                                 // A panic inside a method is that run's failure, not the sweep's.
                                 match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                                    run_one(&r.config, d, &progress, cancel_ref, resume, &checkpoint)
+                                    run_one(
+                                        &r.config,
+                                        d,
+                                        &progress,
+                                        cancel_ref,
+                                        resume,
+                                        &checkpoint,
+                                    )
                                 })) {
                                     Ok(r) => r,
                                     Err(p) => Err(MethodError::Other(format!(

@@ -1537,6 +1537,57 @@ mod tests {
     }
 
     #[test]
+    fn episodes_are_judged_by_each_types_own_constraint() {
+        // Type 0 first violates at step 2, type 1 at step 1: the feasible
+        // reward sums the rewards strictly before that step.
+        let r = EpisodeRecord {
+            x: vec![],
+            rewards: vec![1.0, 2.0, 3.0],
+            costs: vec![0.0, 0.0, 0.0, 1.0, 1.0, 1.0],
+            positions: vec![],
+        };
+        let e0 = r.judge(0, 2, 1);
+        assert_eq!(
+            (e0.feasible_reward, e0.violated, e0.reward),
+            (3.0, true, 6.0)
+        );
+        assert_eq!((e0.agent_type, e0.agent), (0, 1));
+        let e1 = r.judge(1, 2, 0);
+        assert_eq!((e1.feasible_reward, e1.violated), (1.0, true));
+        let clean = EpisodeRecord {
+            costs: vec![0.0; 6],
+            ..r
+        };
+        assert_eq!(clean.judge(1, 2, 0).feasible_reward, 6.0);
+    }
+
+    #[test]
+    fn the_learned_cost_is_minus_log_phi_of_the_standardised_pair() {
+        // φ with no hidden layer: σ(w·x + b) with w = (1, 0), b = 0.
+        let spec = MlpSpec {
+            input: 2,
+            hidden: vec![],
+            output: 1,
+            hidden_activation: Activation::Relu,
+            output_activation: Activation::Sigmoid,
+        };
+        let phi = NativeMlp::try_from_params(&spec, &[1.0, 0.0, 0.0]).unwrap();
+        let norm = Standardiser {
+            mean: vec![1.0, 0.0],
+            std: vec![2.0, 1.0],
+        };
+        let c = PhiCost {
+            phi: &phi,
+            norm: &norm,
+            form: CostForm::Log,
+        };
+        // Standardised obs (3 − 1)/2 = 1: φ = σ(1), cost = ln(1 + e^−1).
+        let got = c.cost(&[3.0], &[5.0], &[], &[], 0);
+        let want = (1.0 + (-1.0f64).exp()).ln();
+        assert!((got - want).abs() < 1e-6, "{got} vs {want}");
+    }
+
+    #[test]
     fn crossing_is_interpolated_and_nearest_to_the_truth() {
         let xs = [-4.0, -2.0, 0.0, 2.0, 4.0];
         // Low on the left, crossing between −4 and −2 (at −3), and again

@@ -1,12 +1,13 @@
 //! Collects a [`ReportInput`] from the store: the only place the report reads SQL results.
 
 use super::model::{
-    CostGrid, Curve, CurvePlot, MapFigure, MapPanel, ReportInput, RobustnessFigure, Stat, TableRow,
+    CostGrid, Curve, CurvePlot, MapFigure, MapPanel, Report, ReportInput, RobustnessFigure, Stat,
+    TableRow,
 };
 use crate::envs::EnvConfig;
 use crate::experts::ExpertDataset;
 use crate::plan::RunConfig;
-use crate::store::{MetricRow, Store, StoreError, StoredRun};
+use crate::store::{MetricRow, RunEvalRow, Store, StoreError, StoredRun};
 use std::collections::BTreeMap;
 
 #[derive(Debug, thiserror::Error)]
@@ -19,6 +20,8 @@ pub enum CollectError {
     NoRuns(String),
     #[error("stored data for run {run} is unreadable: {why}")]
     Bad { run: String, why: String },
+    #[error("`{method}` is not a method of this experiment (its methods: {known})")]
+    UnknownMethod { method: String, known: String },
 }
 
 /// Trajectories per type drawn on the ground-truth panel.
@@ -34,17 +37,17 @@ struct Trajectories {
     agents: Vec<Vec<Vec<(usize, usize)>>>,
 }
 
-fn first_seen(order: &mut Vec<String>, s: &str) {
+pub(super) fn first_seen(order: &mut Vec<String>, s: &str) {
     if !order.iter().any(|x| x == s) {
         order.push(s.to_string());
     }
 }
 
 /// The identification accuracy of the multi-modal methods.
-const IDENT_METRIC: &str = "recovery/ident_accuracy";
+pub(super) const IDENT_METRIC: &str = "recovery/ident_accuracy";
 
 /// The method label of the unperturbed reference in the robustness figure.
-const ROBUSTNESS_REFERENCE: &str = "mmicrl";
+pub(super) const ROBUSTNESS_REFERENCE: &str = "mmicrl";
 
 fn iou_metric(k: usize) -> String {
     format!("recovery/iou/type{k}")
@@ -79,7 +82,7 @@ fn final_values(rows: &[MetricRow]) -> BTreeMap<(String, String, String), Vec<f6
 }
 
 /// A robustness-test run: its label says so, or its config mislabels demonstrations.
-fn is_mislabel_run(r: &StoredRun) -> bool {
+pub(super) fn is_mislabel_run(r: &StoredRun) -> bool {
     if r.method.contains("mislabel") {
         return true;
     }
@@ -95,7 +98,7 @@ fn is_mislabel_run(r: &StoredRun) -> bool {
 /// The method labels of `env`'s robustness figure, in spec order: the plain
 /// reference first (when the experiment has it), then every mislabel variant.
 /// Empty when `env` has no mislabel variant.
-fn robustness_methods(runs: &[StoredRun], env: &str) -> Vec<String> {
+pub(super) fn robustness_methods(runs: &[StoredRun], env: &str) -> Vec<String> {
     let mut variants: Vec<String> = Vec::new();
     for r in runs.iter().filter(|r| r.env == env && is_mislabel_run(r)) {
         first_seen(&mut variants, &r.method);
@@ -114,24 +117,107 @@ fn robustness_methods(runs: &[StoredRun], env: &str) -> Vec<String> {
     out
 }
 
-pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectError> {
-    let runs = store.experiment_runs(experiment)?;
-    if runs.is_empty() {
-        return Err(CollectError::NoRuns(experiment.to_string()));
-    }
-    let (mut envs, mut methods) = (Vec::new(), Vec::new());
-    for r in &runs {
-        first_seen(&mut envs, &r.env);
-        first_seen(&mut methods, &r.method);
-    }
-    let pos = |v: &[String], s: &str| v.iter().position(|x| x == s).unwrap_or(usize::MAX);
+/// What `report` is asked for beyond the spec.
+#[derive(Debug, Clone, Default)]
+pub struct ReportOptions {
+    /// The methods (labels) of Figure 3's panels; None: InfoGAIL-ICRL and MMICRL,
+    /// those the experiment has.
+    pub positions_methods: Option<Vec<String>>,
+}
 
-    // Every eval/ and recovery/ metric row, for the table's recovery columns and the curves.
-    let mut metric_rows: Vec<MetricRow> = Vec::new();
-    for prefix in ["eval/", "recovery/"] {
-        metric_rows.extend(store.metrics(experiment, prefix)?);
+/// An experiment's data, read from the store once for every part of the report.
+pub(super) struct Loaded {
+    pub experiment: String,
+    pub runs: Vec<StoredRun>,
+    /// Environment labels in spec order.
+    pub envs: Vec<String>,
+    /// Method labels in spec order (a method's colour is its index here).
+    pub methods: Vec<String>,
+    /// The first run's config of each environment, at the env's index.
+    pub configs: Vec<RunConfig>,
+    /// Every eval/ and recovery/ metric of the done runs.
+    pub metric_rows: Vec<MetricRow>,
+    /// Per run and type, the means of its final evaluation.
+    pub evals: Vec<RunEvalRow>,
+}
+
+impl Loaded {
+    pub fn load(store: &Store, experiment: &str) -> Result<Loaded, CollectError> {
+        let runs = store.experiment_runs(experiment)?;
+        if runs.is_empty() {
+            return Err(CollectError::NoRuns(experiment.to_string()));
+        }
+        let (mut envs, mut methods, mut configs) = (Vec::new(), Vec::new(), Vec::new());
+        for r in &runs {
+            if !envs.contains(&r.env) {
+                // An env's first run speaks for its config (all its runs share the env).
+                configs.push(
+                    serde_json::from_str::<RunConfig>(&r.config_json).map_err(|e| {
+                        CollectError::Bad {
+                            run: r.run_id.clone(),
+                            why: e.to_string(),
+                        }
+                    })?,
+                );
+                envs.push(r.env.clone());
+            }
+            first_seen(&mut methods, &r.method);
+        }
+        let mut metric_rows: Vec<MetricRow> = Vec::new();
+        for prefix in ["eval/", "recovery/"] {
+            metric_rows.extend(store.metrics(experiment, prefix)?);
+        }
+        let evals = store.final_evals(experiment)?;
+        Ok(Loaded {
+            experiment: experiment.to_string(),
+            runs,
+            envs,
+            methods,
+            configs,
+            metric_rows,
+            evals,
+        })
     }
-    let finals = final_values(&metric_rows);
+
+    /// The position of `s` in `v`; usize::MAX (sorting last) when absent.
+    pub fn pos(v: &[String], s: &str) -> usize {
+        v.iter().position(|x| x == s).unwrap_or(usize::MAX)
+    }
+
+    pub fn is_mujoco(&self, env: &str) -> bool {
+        let e = Self::pos(&self.envs, env);
+        matches!(
+            self.configs.get(e).map(|c| &c.env),
+            Some(EnvConfig::Mujoco(_))
+        )
+    }
+}
+
+/// The generic and Gridworld parts of the report (the table, maps, curves and
+/// robustness figures; MuJoCo environments have their own table and robustness
+/// figure in [`collect_report`]).
+pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectError> {
+    collect_base(store, &Loaded::load(store, experiment)?)
+}
+
+/// The whole report: [`collect`]'s parts and the MuJoCo parts (paper section 5.2).
+pub fn collect_report(
+    store: &Store,
+    experiment: &str,
+    opts: &ReportOptions,
+) -> Result<Report, CollectError> {
+    let data = Loaded::load(store, experiment)?;
+    Ok(Report {
+        base: collect_base(store, &data)?,
+        continuous: super::collect_mujoco::collect(store, &data, opts)?,
+    })
+}
+
+fn collect_base(store: &Store, data: &Loaded) -> Result<ReportInput, CollectError> {
+    let (runs, envs, methods) = (&data.runs, &data.envs, &data.methods);
+    let pos = Loaded::pos;
+    let metric_rows = &data.metric_rows;
+    let finals = final_values(metric_rows);
     let final_stat = |env: &str, method: &str, name: &str| {
         let key = (env.to_string(), method.to_string(), name.to_string());
         Stat::from_values(finals.get(&key).map_or(&[][..], Vec::as_slice))
@@ -139,9 +225,9 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
 
     // The table: per-seed means from the store, then mean ± std over seeds.
     let mut cells: BTreeMap<(usize, usize, i64), [Vec<f64>; 3]> = BTreeMap::new();
-    for e in store.final_evals(experiment)? {
+    for e in data.evals.iter().filter(|e| !data.is_mujoco(&e.env)) {
         let c = cells
-            .entry((pos(&envs, &e.env), pos(&methods, &e.method), e.agent_type))
+            .entry((pos(envs, &e.env), pos(methods, &e.method), e.agent_type))
             .or_default();
         c[0].push(e.feasible_reward);
         c[1].push(e.violation_rate);
@@ -164,15 +250,10 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
     // Figure-2 maps: ground truth with experts, then each method's first done run.
     let mut maps = Vec::new();
     let mut n_types_of: BTreeMap<&str, usize> = BTreeMap::new();
-    for env in &envs {
+    for (env, cfg) in envs.iter().zip(&data.configs) {
         let Some(first) = runs.iter().find(|r| &r.env == env) else {
             continue;
         };
-        let cfg: RunConfig =
-            serde_json::from_str(&first.config_json).map_err(|e| CollectError::Bad {
-                run: first.run_id.clone(),
-                why: e.to_string(),
-            })?;
         n_types_of.insert(env.as_str(), cfg.env.n_types());
         // Figure-2 maps exist only for the Gridworld.
         let EnvConfig::Gridworld(map) = &cfg.env else {
@@ -205,7 +286,7 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
             costs: truth,
             trajectories: expert_paths,
         }];
-        for m in &methods {
+        for m in methods {
             let Some(r) = runs
                 .iter()
                 .find(|r| &r.env == env && &r.method == m && r.status == "done")
@@ -242,9 +323,9 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
 
     // Learning curves: every eval/ and recovery/ metric, mean ± std over seeds per iteration.
     let mut series: BTreeMap<(usize, String, usize), BTreeMap<i64, Vec<f64>>> = BTreeMap::new();
-    for m in &metric_rows {
+    for m in metric_rows {
         series
-            .entry((pos(&envs, &m.env), m.name.clone(), pos(&methods, &m.method)))
+            .entry((pos(envs, &m.env), m.name.clone(), pos(methods, &m.method)))
             .or_default()
             .entry(m.iteration)
             .or_default()
@@ -271,10 +352,14 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
         }
     }
 
-    // Robustness (paper Figure 5): mislabel variants against the plain reference.
+    // Robustness (paper Figure 5): mislabel variants against the plain reference
+    // (the MuJoCo ones are drawn against environment steps, in collect_mujoco).
     let mut robustness = Vec::new();
     for (e, env) in envs.iter().enumerate() {
-        let labels = robustness_methods(&runs, env);
+        if data.is_mujoco(env) {
+            continue;
+        }
+        let labels = robustness_methods(runs, env);
         if labels.is_empty() {
             continue;
         }
@@ -283,7 +368,7 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
             curves: labels
                 .iter()
                 .filter_map(|l| {
-                    let m = pos(&methods, l);
+                    let m = pos(methods, l);
                     series
                         .get(&(e, metric.clone(), m))
                         .map(|pts| curve_of(m, pts))
@@ -304,7 +389,7 @@ pub fn collect(store: &Store, experiment: &str) -> Result<ReportInput, CollectEr
         });
     }
     Ok(ReportInput {
-        experiment: experiment.to_string(),
+        experiment: data.experiment.clone(),
         table,
         maps,
         curves,

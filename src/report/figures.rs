@@ -10,15 +10,15 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::model::{Curve, CurvePlot, MapFigure, MapPanel, RobustnessFigure};
+use super::model::{Curve, CurvePlot, CurveX, MapFigure, MapPanel, RobustnessFigure};
 use super::render::ReportError;
 
-const FONT: &str = "sans-serif";
+pub(super) const FONT: &str = "sans-serif";
 
-type DrawResult = Result<(), Box<dyn Error>>;
+pub(super) type DrawResult = Result<(), Box<dyn Error>>;
 
 /// Registers the embedded DejaVu fonts once; there is no system font to fall back on.
-fn ensure_fonts(path: &Path) -> Result<(), ReportError> {
+pub(super) fn ensure_fonts(path: &Path) -> Result<(), ReportError> {
     static FONTS: OnceLock<bool> = OnceLock::new();
     let ok = *FONTS.get_or_init(|| {
         plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
@@ -35,19 +35,19 @@ fn ensure_fonts(path: &Path) -> Result<(), ReportError> {
 }
 
 /// Something drawable at a fixed pixel size on any plotters backend.
-trait Figure {
+pub(super) trait Figure {
     fn size(&self) -> (u32, u32);
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
         DB::ErrorType: 'static;
 }
 
-enum Format {
+pub(super) enum Format {
     Png,
     Svg,
 }
 
-fn format_of(path: &Path) -> Result<Format, ReportError> {
+pub(super) fn format_of(path: &Path) -> Result<Format, ReportError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -62,7 +62,7 @@ fn format_of(path: &Path) -> Result<Format, ReportError> {
     }
 }
 
-fn write_figure(fig: &impl Figure, path: &Path) -> Result<(), ReportError> {
+pub(super) fn write_figure(fig: &impl Figure, path: &Path) -> Result<(), ReportError> {
     let format = format_of(path)?;
     ensure_fonts(path)?;
     let plot_err = |e: Box<dyn Error>| ReportError::Plot {
@@ -132,23 +132,23 @@ fn golden_hue(k: usize) -> RGBColor {
     RGBColor(r, g, b)
 }
 
-fn font(size: f64) -> FontDesc<'static> {
+pub(super) fn font(size: f64) -> FontDesc<'static> {
     FontDesc::new(FontFamily::Name(FONT), size, FontStyle::Normal)
 }
 
-fn bold_font(size: f64) -> FontDesc<'static> {
+pub(super) fn bold_font(size: f64) -> FontDesc<'static> {
     FontDesc::new(FontFamily::Name(FONT), size, FontStyle::Bold)
 }
 
 /// Text width in pixels; a generous estimate if layout fails.
-fn text_width(f: &FontDesc, text: &str) -> i32 {
+pub(super) fn text_width(f: &FontDesc, text: &str) -> i32 {
     f.box_size(text)
         .map(|(w, _)| w as i32)
         .unwrap_or_else(|_| (text.chars().count() as f64 * f.get_size() * 0.62) as i32)
 }
 
 /// Largest font size ≤ `size` (down to 9) at which `text` fits in `width`.
-fn fitting_font(text: &str, size: f64, width: i32, bold: bool) -> FontDesc<'static> {
+pub(super) fn fitting_font(text: &str, size: f64, width: i32, bold: bool) -> FontDesc<'static> {
     let mut s = size;
     loop {
         let f = if bold { bold_font(s) } else { font(s) };
@@ -159,7 +159,7 @@ fn fitting_font(text: &str, size: f64, width: i32, bold: bool) -> FontDesc<'stat
     }
 }
 
-fn anchored<'a>(f: FontDesc<'a>, h: HPos, v: VPos) -> TextStyle<'a> {
+pub(super) fn anchored<'a>(f: FontDesc<'a>, h: HPos, v: VPos) -> TextStyle<'a> {
     TextStyle::from(f).color(&BLACK).pos(Pos::new(h, v))
 }
 
@@ -549,38 +549,52 @@ pub fn map_figure(fig: &MapFigure, path: &Path) -> Result<(), ReportError> {
 const CURVE_W: i32 = 960;
 const CURVE_H: i32 = 560;
 
+/// A curve's (x, mean, std) points.
+type Points = Vec<(f64, f64, f64)>;
+
 /// A plot's finite points and the axis ranges that fit them (with their std bands).
-struct CurveData<'a> {
-    plot: &'a CurvePlot,
-    /// Per curve: (iteration, mean, std) for the finite points.
-    series: Vec<Vec<(i64, f64, f64)>>,
-    x: (i64, i64),
+pub(super) struct CurveData<'a> {
+    metric: &'a str,
+    /// Per curve: its colour index and (x, mean, std) for the finite points.
+    series: Vec<(usize, Points)>,
+    x: (f64, f64),
     y: (f64, f64),
+    /// The x axis's title, and whether only whole-number ticks are labelled.
+    x_axis: &'static str,
+    whole_x: bool,
 }
 
 impl<'a> CurveData<'a> {
-    fn new(plot: &'a CurvePlot) -> Self {
-        let series: Vec<Vec<(i64, f64, f64)>> = plot
+    pub(super) fn new<X: CurveX>(plot: &'a CurvePlot<X>) -> Self {
+        let series: Vec<(usize, Points)> = plot
             .curves
             .iter()
             .map(|c| {
-                c.points
+                let pts = c
+                    .points
                     .iter()
-                    .filter(|(_, s)| s.n > 0 && s.mean.is_finite())
-                    .map(|&(it, s)| {
+                    .filter(|(x, s)| s.n > 0 && s.mean.is_finite() && x.value().is_finite())
+                    .map(|&(x, s)| {
                         let std = if s.std.is_finite() { s.std.abs() } else { 0.0 };
-                        (it as i64, s.mean, std)
+                        (x.value(), s.mean, std)
                     })
-                    .collect()
+                    .collect();
+                (c.colour, pts)
             })
             .collect();
-        let all = || series.iter().flatten();
-        let (mut x0, mut x1) =
-            all().fold((i64::MAX, i64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let all = || series.iter().flat_map(|(_, p)| p);
+        let (mut x0, mut x1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        });
         if x0 > x1 {
-            (x0, x1) = (0, 1);
-        } else if x0 == x1 {
-            (x0, x1) = (x0 - 1, x1 + 1);
+            (x0, x1) = (0.0, 1.0);
+        } else if x1 - x0 < 1e-9 {
+            let pad = if X::WHOLE {
+                1.0
+            } else {
+                0.5 * x0.abs().max(1.0)
+            };
+            (x0, x1) = (x0 - pad, x1 + pad);
         }
         let (mut y0, mut y1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
             (a.min(p.1 - p.2), b.max(p.1 + p.2))
@@ -597,15 +611,30 @@ impl<'a> CurveData<'a> {
             (y0, y1) = (y0 - pad, y1 + pad);
         }
         CurveData {
-            plot,
+            metric: plot.metric.as_str(),
             series,
             x: (x0, x1),
             y: (y0, y1),
+            x_axis: X::AXIS,
+            whole_x: X::WHOLE,
+        }
+    }
+
+    /// A tick label: whole numbers only on an iteration axis; steps as 250k, 1.5M.
+    fn x_label(&self, v: f64) -> String {
+        if self.whole_x {
+            if (v - v.round()).abs() < 1e-6 {
+                format!("{}", v.round() as i64)
+            } else {
+                String::new()
+            }
+        } else {
+            steps_label(v)
         }
     }
 
     /// Draws the chart (axes, bands, lines; no legend) filling `area`.
-    fn draw_chart<DB: DrawingBackend>(
+    pub(super) fn draw_chart<DB: DrawingBackend>(
         &self,
         area: &DrawingArea<DB, Shift>,
         caption: &str,
@@ -624,20 +653,30 @@ impl<'a> CurveData<'a> {
             .x_label_area_size(50)
             .y_label_area_size(80)
             .build_cartesian_2d(self.x.0..self.x.1, self.y.0..self.y.1)?;
+        let x_label = |v: &f64| self.x_label(*v);
+        // At most one tick per whole number on an iteration axis, so that none is left
+        // without a label; otherwise plotters' default of 11.
+        let x_ticks = if self.whole_x {
+            ((self.x.1 - self.x.0).round() as usize + 1).clamp(2, 11)
+        } else {
+            11
+        };
         chart
             .configure_mesh()
-            .x_desc("iteration")
-            .y_desc(self.plot.metric.as_str())
+            .x_labels(x_ticks)
+            .x_desc(self.x_axis)
+            .y_desc(self.metric)
+            .x_label_formatter(&x_label)
             .axis_desc_style(font(17.0))
             .label_style(font(14.0))
             .max_light_lines(1)
             .light_line_style(RGBColor(240, 240, 240))
             .bold_line_style(RGBColor(215, 215, 215))
             .draw()?;
-        for (c, pts) in self.plot.curves.iter().zip(&self.series) {
-            let colour = method_colour(c.colour);
+        for (c, pts) in &self.series {
+            let colour = method_colour(*c);
             if pts.len() >= 2 {
-                let band: Vec<(i64, f64)> = pts
+                let band: Vec<(f64, f64)> = pts
                     .iter()
                     .map(|&(x, m, s)| (x, m + s))
                     .chain(pts.iter().rev().map(|&(x, m, s)| (x, m - s)))
@@ -658,7 +697,7 @@ impl<'a> CurveData<'a> {
                 )?;
             }
         }
-        if self.series.iter().all(|s| s.is_empty()) {
+        if self.series.iter().all(|(_, s)| s.is_empty()) {
             area.draw_text(
                 "no data",
                 &anchored(font(20.0), HPos::Center, VPos::Center),
@@ -669,8 +708,26 @@ impl<'a> CurveData<'a> {
     }
 }
 
+/// Environment steps as a short tick label: 800, 250k, 1.5M.
+pub(super) fn steps_label(v: f64) -> String {
+    let a = v.abs();
+    let (scaled, unit) = if a >= 1e6 {
+        (v / 1e6, "M")
+    } else if a >= 1e3 {
+        (v / 1e3, "k")
+    } else {
+        (v, "")
+    };
+    let s = format!("{scaled:.2}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    let s = if s == "-0" { "0" } else { s };
+    format!("{s}{unit}")
+}
+
 /// (label, colour index) of each curve, for a legend.
-fn legend_entries<'c>(curves: impl IntoIterator<Item = &'c Curve>) -> Vec<(String, usize)> {
+pub(super) fn legend_entries<'c, X: 'c>(
+    curves: impl IntoIterator<Item = &'c Curve<X>>,
+) -> Vec<(String, usize)> {
     curves
         .into_iter()
         .map(|c| (c.method.clone(), c.colour))
@@ -678,7 +735,7 @@ fn legend_entries<'c>(curves: impl IntoIterator<Item = &'c Curve>) -> Vec<(Strin
 }
 
 /// Width of a method legend with these entries.
-fn legend_width(entries: &[(String, usize)]) -> i32 {
+pub(super) fn legend_width(entries: &[(String, usize)]) -> i32 {
     let lf = font(15.0);
     let widest = entries
         .iter()
@@ -690,7 +747,7 @@ fn legend_width(entries: &[(String, usize)]) -> i32 {
 }
 
 /// A "method" legend (band swatch and line per entry) starting at height `top`.
-fn draw_method_legend<DB: DrawingBackend>(
+pub(super) fn draw_method_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[(String, usize)],
     top: i32,
@@ -722,16 +779,18 @@ where
 
 struct CurvePlan<'a> {
     data: CurveData<'a>,
+    caption: String,
     legend: Vec<(String, usize)>,
     legend_w: i32,
 }
 
 impl<'a> CurvePlan<'a> {
-    fn new(plot: &'a CurvePlot) -> Self {
+    fn new<X: CurveX>(plot: &'a CurvePlot<X>) -> Self {
         let legend = legend_entries(&plot.curves);
         let legend_w = legend_width(&legend);
         CurvePlan {
             data: CurveData::new(plot),
+            caption: format!("{}: {}", plot.env, plot.metric),
             legend,
             legend_w,
         }
@@ -749,16 +808,15 @@ impl Figure for CurvePlan<'_> {
     {
         root.fill(&WHITE)?;
         let (chart_area, legend_area) = root.split_horizontally(CURVE_W);
-        let plot = self.data.plot;
-        let caption = format!("{}: {}", plot.env, plot.metric);
-        self.data.draw_chart(&chart_area, &caption, 22.0)?;
+        self.data.draw_chart(&chart_area, &self.caption, 22.0)?;
         // Legend outside the plot so it never hides a curve.
         draw_method_legend(&legend_area, &self.legend, 60)
     }
 }
 
-/// Metric vs iteration, one line per method with a mean ± std band; .png or .svg by extension.
-pub fn curve_plot(plot: &CurvePlot, path: &Path) -> Result<(), ReportError> {
+/// Metric vs iteration (or environment steps), one line per method with a mean ± std
+/// band; .png or .svg by extension.
+pub fn curve_plot<X: CurveX>(plot: &CurvePlot<X>, path: &Path) -> Result<(), ReportError> {
     format_of(path)?;
     ensure_fonts(path)?;
     write_figure(&CurvePlan::new(plot), path)
@@ -775,7 +833,7 @@ const ROBUSTNESS_HEADER_H: i32 = 46;
 /// A grid of curve panels: column k holds type k's violation rate (top) and feasible
 /// reward (bottom); the last column holds identification accuracy above the legend.
 struct RobustnessPlan<'a> {
-    fig: &'a RobustnessFigure,
+    env: &'a str,
     /// Row-major (2 × cols) captions and data; the legend cell is `None`.
     cells: Vec<Option<(String, CurveData<'a>)>>,
     cols: i32,
@@ -783,7 +841,7 @@ struct RobustnessPlan<'a> {
 }
 
 impl<'a> RobustnessPlan<'a> {
-    fn new(fig: &'a RobustnessFigure) -> Result<Self, ReportError> {
+    fn new<X: CurveX>(fig: &'a RobustnessFigure<X>) -> Result<Self, ReportError> {
         let n_types = fig.violation_rate.len();
         if fig.feasible_reward.len() != n_types {
             return Err(ReportError::Invalid(format!(
@@ -793,7 +851,7 @@ impl<'a> RobustnessPlan<'a> {
                 fig.feasible_reward.len()
             )));
         }
-        let panel = |caption: String, plot: &'a CurvePlot| Some((caption, CurveData::new(plot)));
+        let panel = |caption: String, plot: &'a CurvePlot<X>| Some((caption, CurveData::new(plot)));
         let mut cells = Vec::with_capacity(2 * (n_types + 1));
         for (k, p) in fig.violation_rate.iter().enumerate() {
             cells.push(panel(format!("violation rate, agent type z{k}"), p));
@@ -820,7 +878,7 @@ impl<'a> RobustnessPlan<'a> {
         }
         legend.sort_by_key(|e| e.1);
         Ok(RobustnessPlan {
-            fig,
+            env: &fig.env,
             cells,
             cols: n_types as i32 + 1,
             legend,
@@ -830,7 +888,7 @@ impl<'a> RobustnessPlan<'a> {
     fn title(&self) -> String {
         format!(
             "{}: robustness to mislabelled demonstrations (mean ± std over seeds)",
-            self.fig.env
+            self.env
         )
     }
 }
@@ -865,8 +923,12 @@ impl Figure for RobustnessPlan<'_> {
 }
 
 /// Paper Figure 5 style: violation rate and feasible reward per type and identification
-/// accuracy against iteration, a line per method; .png or .svg by extension.
-pub fn robustness_figure(fig: &RobustnessFigure, path: &Path) -> Result<(), ReportError> {
+/// accuracy against iteration (or environment steps), a line per method; .png or .svg
+/// by extension.
+pub fn robustness_figure<X: CurveX>(
+    fig: &RobustnessFigure<X>,
+    path: &Path,
+) -> Result<(), ReportError> {
     format_of(path)?;
     ensure_fonts(path)?;
     write_figure(&RobustnessPlan::new(fig)?, path)
@@ -1139,6 +1201,29 @@ pub(crate) mod tests {
         fig.feasible_reward.pop();
         let err = robustness_figure(&fig, &dir.path().join("bad.svg")).unwrap_err();
         assert!(matches!(err, ReportError::Invalid(_)), "{err}");
+    }
+
+    #[test]
+    fn step_labels_are_short() {
+        assert_eq!(steps_label(0.0), "0");
+        assert_eq!(steps_label(800.0), "800");
+        assert_eq!(steps_label(250_000.0), "250k");
+        assert_eq!(steps_label(1_500_000.0), "1.5M");
+        assert_eq!(steps_label(2_000_000.0), "2M");
+        assert_eq!(steps_label(1_234.5), "1.23k");
+        assert_eq!(steps_label(-0.001), "0");
+    }
+
+    #[test]
+    fn iteration_axes_label_whole_numbers_only() {
+        let plot = sample_curves("g", "m");
+        let d = CurveData::new(&plot);
+        assert_eq!(
+            (d.x_label(5.0), d.x_label(2.5)),
+            ("5".to_string(), String::new())
+        );
+        assert_eq!(d.x, (0.0, 1000.0));
+        assert_eq!(d.x_axis, "iteration");
     }
 
     #[test]

@@ -1,9 +1,22 @@
 //! Tables and figures, rendered from the store.
 
 pub mod collect;
+pub mod collect_mujoco;
 pub mod figures;
+pub mod figures_mujoco;
+pub mod html;
+pub mod iqm;
+pub mod markdown;
 pub mod model;
+pub mod names;
 pub mod render;
 pub mod table;
+pub mod table2;
+pub mod table_boundary;
+pub mod table_iqm;
 
-pub use render::{render, ReportError};
+#[cfg(test)]
+mod tests;
+
+pub use collect::{collect_report, ReportOptions};
+pub use render::{render, render_report, ReportError};

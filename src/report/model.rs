@@ -90,47 +90,230 @@ pub struct MapFigure {
     pub panels: Vec<MapPanel>,
 }
 
-/// One line of a learning-curve plot: a method's metric against iteration, over seeds.
+/// The x value of a learning curve's points: what its x axis counts.
+pub trait CurveX: Copy + Serialize {
+    /// The x axis's title.
+    const AXIS: &'static str;
+    /// Whether only whole numbers are meaningful ticks.
+    const WHOLE: bool;
+    fn value(self) -> f64;
+}
+
+/// Iterations (the Gridworld's and the generic curves' axis).
+impl CurveX for u32 {
+    const AXIS: &'static str = "iteration";
+    const WHOLE: bool = true;
+    fn value(self) -> f64 {
+        self as f64
+    }
+}
+
+/// The mean over seeds of `train/env_steps` at an iteration: the axis of the
+/// MuJoCo learning curves (paper Figures 4 and 5).
+#[derive(Debug, Clone, Copy, PartialEq, PartialOrd, Serialize)]
+pub struct EnvSteps(pub f64);
+
+impl CurveX for EnvSteps {
+    const AXIS: &'static str = "environment steps";
+    const WHOLE: bool = false;
+    fn value(self) -> f64 {
+        self.0
+    }
+}
+
+/// One line of a learning-curve plot: a method's metric against `X` (iterations
+/// unless said otherwise), over seeds.
 #[derive(Debug, Clone, Serialize)]
-pub struct Curve {
+pub struct Curve<X = u32> {
     pub method: String,
     /// The method's position in the experiment (spec order), so that a method keeps
     /// its colour in every plot, including those where other methods have no data.
     pub colour: usize,
-    /// (iteration, statistic over seeds) sorted by iteration.
-    pub points: Vec<(u32, Stat)>,
+    /// (x, statistic over seeds) sorted by x.
+    pub points: Vec<(X, Stat)>,
 }
 
 /// One learning-curve plot: one environment × one metric, a line per method.
 #[derive(Debug, Clone, Serialize)]
-pub struct CurvePlot {
+pub struct CurvePlot<X = u32> {
     pub env: String,
     /// Metric name as stored, e.g. "eval/feasible_reward/type0".
     pub metric: String,
-    pub curves: Vec<Curve>,
+    pub curves: Vec<Curve<X>>,
 }
 
 /// Paper Figure 5 for one environment: learning curves of the mislabelled-demonstration
 /// variants of MMICRL against the unperturbed `mmicrl` (when the experiment has it).
 #[derive(Debug, Clone, Serialize)]
-pub struct RobustnessFigure {
+pub struct RobustnessFigure<X = u32> {
     pub env: String,
     /// `eval/violation_rate/type{k}` at index k, one per true type.
-    pub violation_rate: Vec<CurvePlot>,
+    pub violation_rate: Vec<CurvePlot<X>>,
     /// `eval/feasible_reward/type{k}` at index k, one per true type.
-    pub feasible_reward: Vec<CurvePlot>,
+    pub feasible_reward: Vec<CurvePlot<X>>,
     /// `recovery/ident_accuracy`.
-    pub identification: CurvePlot,
+    pub identification: CurvePlot<X>,
 }
 
 /// Everything `report` renders for one experiment.
 #[derive(Debug, Clone, Serialize)]
 pub struct ReportInput {
     pub experiment: String,
-    /// Sorted by env, then method (in spec order), then agent type.
+    /// Sorted by env, then method (in spec order), then agent type. MuJoCo
+    /// environments are not here: they have paper Table 2 ([`ContinuousReport`]).
     pub table: Vec<TableRow>,
     pub maps: Vec<MapFigure>,
     pub curves: Vec<CurvePlot>,
-    /// One per environment with a mislabel (robustness) variant; empty otherwise.
+    /// One per Gridworld environment with a mislabel (robustness) variant; empty
+    /// otherwise (the MuJoCo ones, against environment steps, are in [`ContinuousReport`]).
     pub robustness: Vec<RobustnessFigure>,
+}
+
+// ---------------------------------------------------------------------------
+// The continuous (MuJoCo) results of paper section 5.2
+// ---------------------------------------------------------------------------
+
+/// A MuJoCo environment of the experiment: a column group of Table 2.
+#[derive(Debug, Clone, Serialize)]
+pub struct MujocoEnv {
+    /// The run label, e.g. "blocked-half-cheetah".
+    pub label: String,
+    /// As the paper writes it, e.g. "Blocked Half-Cheetah".
+    pub title: String,
+    /// Type 0 may not go below −threshold, type 1 not above +threshold.
+    pub threshold: f64,
+    pub n_types: usize,
+}
+
+impl MujocoEnv {
+    /// The true boundary of type k: −threshold for type 0, +threshold otherwise.
+    pub fn truth(&self, k: usize) -> f64 {
+        if k == 0 {
+            -self.threshold
+        } else {
+            self.threshold
+        }
+    }
+}
+
+/// One cell group of Table 2: one environment × method × true agent type, at the
+/// final iteration, over seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct ContinuousRow {
+    pub env: String,
+    pub method: String,
+    pub agent_type: usize,
+    pub feasible_reward: Stat,
+    /// In [0, 1].
+    pub violation_rate: Stat,
+}
+
+/// An interquartile mean with its 95% stratified-bootstrap confidence interval.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Interval {
+    pub iqm: f64,
+    pub low: f64,
+    pub high: f64,
+}
+
+/// One row of the IQM table (rliable-style aggregates over seeds).
+#[derive(Debug, Clone, Serialize)]
+pub struct IqmRow {
+    pub method: String,
+    /// None: every environment of the experiment (each env × type a stratum).
+    pub env: Option<String>,
+    /// None: every agent type.
+    pub agent_type: Option<usize>,
+    /// None where an aggregate would mix reward scales (the all-environment rows).
+    pub feasible_reward: Option<Interval>,
+    pub violation_rate: Option<Interval>,
+    /// Scores aggregated (seeds, times strata for the aggregates).
+    pub n: usize,
+}
+
+/// How well one method's learned constraint finds one type's true boundary, at the
+/// final iteration, over seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct BoundaryRow {
+    pub env: String,
+    pub method: String,
+    pub agent_type: usize,
+    /// The true boundary (−threshold for type 0, +threshold for type 1).
+    pub truth: f64,
+    /// Where φ crosses 0.5 along the root x, over the seeds where it does.
+    pub x: Stat,
+    /// |x − truth| over the same seeds.
+    pub error: Stat,
+    /// Seeds whose φ crosses 0.5, of `seeds`.
+    pub found: usize,
+    pub seeds: usize,
+    /// Final `recovery/ident_accuracy` of this (env, method); n = 0 for the baselines.
+    pub identification: Stat,
+}
+
+/// Paper Figure 3, one panel: where one method's agents went, per true type.
+#[derive(Debug, Clone, Serialize)]
+pub struct PositionsPanel {
+    pub method: String,
+    /// Runs pooled.
+    pub seeds: usize,
+    /// Per type: the fraction of that type's visited states in each bin.
+    pub density: Vec<Vec<f64>>,
+    /// Per type: the states pooled.
+    pub states: Vec<usize>,
+}
+
+/// Paper Figure 3 for one environment: histograms of the root x of every state the
+/// final evaluation episodes visited, a panel per method, on shared bins.
+#[derive(Debug, Clone, Serialize)]
+pub struct PositionsFigure {
+    pub env: String,
+    /// Bin edges, ascending (one more than each density's length).
+    pub edges: Vec<f64>,
+    /// The true boundary of each type, drawn as vertical lines.
+    pub truth: Vec<f64>,
+    pub panels: Vec<PositionsPanel>,
+}
+
+/// Paper Figure 4 for one environment: feasible reward and violation rate per type
+/// against environment steps, a line per method.
+#[derive(Debug, Clone, Serialize)]
+pub struct LearningFigure {
+    pub env: String,
+    /// `eval/feasible_reward/type{k}` at index k.
+    pub feasible_reward: Vec<CurvePlot<EnvSteps>>,
+    /// `eval/violation_rate/type{k}` at index k.
+    pub violation_rate: Vec<CurvePlot<EnvSteps>>,
+}
+
+/// Everything `report` renders for the MuJoCo environments of an experiment; empty
+/// (no `envs`) for a Gridworld experiment.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct ContinuousReport {
+    /// Table 2's environments, in spec order.
+    pub envs: Vec<MujocoEnv>,
+    /// Table 2's methods (its rows), in spec order.
+    pub methods: Vec<String>,
+    /// Sorted by env, method, agent type.
+    pub rows: Vec<ContinuousRow>,
+    /// Per (env, method, type), then one all-environment row per method.
+    pub iqm: Vec<IqmRow>,
+    pub boundaries: Vec<BoundaryRow>,
+    pub positions: Vec<PositionsFigure>,
+    pub learning: Vec<LearningFigure>,
+    /// Paper Figure 5 against environment steps, one per env with a mislabel variant.
+    pub robustness: Vec<RobustnessFigure<EnvSteps>>,
+}
+
+impl ContinuousReport {
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+}
+
+/// A whole report: the generic and Gridworld parts, and the MuJoCo parts.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    pub base: ReportInput,
+    pub continuous: ContinuousReport,
 }

@@ -1,10 +1,10 @@
-//! Writes a whole report (tables, maps, curves, README index) into a folder.
+//! Writes a whole report (tables, maps, curves, README and index.html) into a folder.
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
-use super::model::ReportInput;
-use super::{figures, table};
+use super::model::{ContinuousReport, CurveX, EnvSteps, Report, ReportInput, RobustnessFigure};
+use super::{figures, figures_mujoco, html, iqm, table, table2, table_boundary, table_iqm};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -87,20 +87,116 @@ fn md_text(s: &str) -> String {
     out
 }
 
-/// Writes table.{md,tex,csv}, maps/*.{png,svg}, curves/*.{png,svg},
-/// robustness_<env>.{png,svg} and README.md into `out_dir`; returns the written files, sorted.
-pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
-    create_dir(out_dir)?;
-    let mut written = Vec::new();
-    let mut put = |rel: &str, contents: &str| -> Result<(), ReportError> {
-        let path = out_dir.join(rel);
-        write_file(&path, contents)?;
-        written.push(path);
-        Ok(())
-    };
+/// The report folder being written: its files, and the README and index.html that
+/// list them, built side by side so that both show the same things.
+struct Writer<'a> {
+    out_dir: &'a Path,
+    written: Vec<PathBuf>,
+    readme: String,
+    page: html::Page,
+}
 
+impl<'a> Writer<'a> {
+    fn new(out_dir: &'a Path, experiment: &str) -> Result<Self, ReportError> {
+        create_dir(out_dir)?;
+        Ok(Writer {
+            out_dir,
+            written: Vec::new(),
+            readme: format!("# Report: {}\n\n", md_text(experiment)),
+            page: html::Page::new(&format!("Report: {experiment}")),
+        })
+    }
+
+    fn put(&mut self, rel: &str, contents: &str) -> Result<(), ReportError> {
+        let path = self.out_dir.join(rel);
+        write_file(&path, contents)?;
+        self.written.push(path);
+        Ok(())
+    }
+
+    fn dir(&self, rel: &str) -> Result<(), ReportError> {
+        create_dir(&self.out_dir.join(rel))
+    }
+
+    /// A figure drawn by `draw` into `<stem>.png` and `<stem>.svg`, shown under `heading`.
+    fn figure(
+        &mut self,
+        heading: &str,
+        alt: &str,
+        stem: &str,
+        draw: impl Fn(&Path) -> Result<(), ReportError>,
+    ) -> Result<(), ReportError> {
+        let (png, svg) = (format!("{stem}.png"), format!("{stem}.svg"));
+        draw(&self.out_dir.join(&png))?;
+        draw(&self.out_dir.join(&svg))?;
+        let (h, a) = (md_text(heading), md_text(alt));
+        self.readme
+            .push_str(&format!("### {h}\n\n![{a}]({png})\n\n[SVG]({svg})\n\n"));
+        self.page.heading(3, heading);
+        self.page.figure(alt, &svg, &png);
+        self.written.push(self.out_dir.join(png));
+        self.written.push(self.out_dir.join(svg));
+        Ok(())
+    }
+
+    /// A table's files (`<stem>.md` and the others given), shown in full under `title`.
+    fn table(
+        &mut self,
+        title: &str,
+        intro: &str,
+        stem: &str,
+        markdown: &str,
+        others: &[(&str, &str, String)],
+    ) -> Result<(), ReportError> {
+        let md = format!("{stem}.md");
+        self.put(&md, markdown)?;
+        let mut links = vec![("Markdown", md.clone())];
+        for (label, ext, contents) in others {
+            let rel = format!("{stem}.{ext}");
+            self.put(&rel, contents)?;
+            links.push((*label, rel));
+        }
+        let md_links: Vec<String> = links.iter().map(|(l, r)| format!("[{l}]({r})")).collect();
+        self.readme.push_str(&format!(
+            "## {}\n\n{intro}\n\nFiles: {}\n\n{markdown}\n",
+            md_text(title),
+            md_links.join(" · ")
+        ));
+        self.page.heading(2, title);
+        self.page.paragraph(intro);
+        let html_links: Vec<(&str, &str)> = links.iter().map(|(l, r)| (*l, r.as_str())).collect();
+        self.page.links("Files", &html_links);
+        self.page.table(markdown);
+        Ok(())
+    }
+
+    fn section(&mut self, title: &str, intro: Option<&str>) {
+        self.readme.push_str(&format!("## {}\n\n", md_text(title)));
+        self.page.heading(2, title);
+        if let Some(i) = intro {
+            self.readme.push_str(&format!("{i}\n\n"));
+            self.page.paragraph(i);
+        }
+    }
+
+    fn finish(mut self, index: bool) -> Result<Vec<PathBuf>, ReportError> {
+        let readme_path = self.out_dir.join("README.md");
+        write_file(&readme_path, &self.readme)?;
+        self.written.push(readme_path);
+        if index {
+            let path = self.out_dir.join("index.html");
+            write_file(&path, &self.page.finish())?;
+            self.written.push(path);
+        }
+        self.written.sort();
+        Ok(self.written)
+    }
+}
+
+/// The Gridworld table: table.{md,tex,csv}, shown in the README.
+fn base_table(w: &mut Writer, input: &ReportInput) -> Result<(), ReportError> {
     let md_table = table::markdown(&input.table);
-    put("table.md", &md_table)?;
+    w.put("table.md", &md_table)?;
     let caption = format!(
         "{}: feasible cumulative reward, constraint-violation rate, goal-reaching rate and \
          constraint IoU per agent type, and type-identification accuracy per method, at the \
@@ -108,88 +204,239 @@ pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, Repor
          method does not identify types).",
         input.experiment
     );
-    put("table.tex", &table::latex(&input.table, &caption))?;
-    put("table.csv", &table::csv(&input.table)?)?;
+    w.put("table.tex", &table::latex(&input.table, &caption))?;
+    w.put("table.csv", &table::csv(&input.table)?)?;
 
-    let mut readme = format!(
-        "# Report: {}\n\nTables: [Markdown](table.md) · [LaTeX](table.tex) · [CSV](table.csv)\n\n\
-         ## Gridworld table\n\n",
-        md_text(&input.experiment)
+    w.readme.push_str(
+        "Tables: [Markdown](table.md) · [LaTeX](table.tex) · [CSV](table.csv)\n\n## Gridworld table\n\n",
+    );
+    w.page.heading(2, "Gridworld table");
+    w.page.links(
+        "Files",
+        &[
+            ("Markdown", "table.md"),
+            ("LaTeX", "table.tex"),
+            ("CSV", "table.csv"),
+        ],
     );
     if input.table.is_empty() {
-        readme.push_str("No table rows.\n\n");
+        w.readme.push_str("No table rows.\n\n");
+        w.page.paragraph("No table rows.");
     } else {
-        readme.push_str(
+        let intro =
+            "Mean ± std over seeds; the best method per environment and agent type is in bold.";
+        w.readme.push_str(
             "Mean ± std over seeds; the best method per environment and agent type is in **bold**.\n\n",
         );
-        readme.push_str(&md_table);
-        readme.push('\n');
+        w.readme.push_str(&md_table);
+        w.readme.push('\n');
+        w.page.paragraph(intro);
+        w.page.table(&md_table);
     }
+    Ok(())
+}
 
-    let mut figures_written = Vec::new();
-    if !input.maps.is_empty() {
-        create_dir(&out_dir.join("maps"))?;
-        readme.push_str("## Constraint maps\n\n");
-        let mut stems = Stems::default();
-        for fig in &input.maps {
-            let stem = stems.claim(&fig.env);
-            let (png, svg) = (format!("maps/{stem}.png"), format!("maps/{stem}.svg"));
-            figures::map_figure(fig, &out_dir.join(&png))?;
-            figures::map_figure(fig, &out_dir.join(&svg))?;
-            let env = md_text(&fig.env);
-            readme.push_str(&format!(
-                "### {env}\n\n![{env} constraint maps]({png})\n\n[SVG]({svg})\n\n"
-            ));
-            figures_written.extend([png, svg]);
-        }
+fn base_maps(w: &mut Writer, input: &ReportInput) -> Result<(), ReportError> {
+    if input.maps.is_empty() {
+        return Ok(());
     }
-    if !input.curves.is_empty() {
-        create_dir(&out_dir.join("curves"))?;
-        readme.push_str("## Learning curves\n\n");
-        let mut stems = Stems::default();
-        let mut last_env: Option<&str> = None;
-        for plot in &input.curves {
-            let stem = stems.claim(&format!("{}__{}", plot.env, plot.metric.replace('/', "_")));
-            let (png, svg) = (format!("curves/{stem}.png"), format!("curves/{stem}.svg"));
-            figures::curve_plot(plot, &out_dir.join(&png))?;
-            figures::curve_plot(plot, &out_dir.join(&svg))?;
-            if last_env != Some(plot.env.as_str()) {
-                readme.push_str(&format!("### {}\n\n", md_text(&plot.env)));
-                last_env = Some(plot.env.as_str());
-            }
-            let metric = md_text(&plot.metric);
-            readme.push_str(&format!(
-                "#### {metric}\n\n![{metric}]({png})\n\n[SVG]({svg})\n\n"
-            ));
-            figures_written.extend([png, svg]);
-        }
+    w.dir("maps")?;
+    w.section("Constraint maps", None);
+    let mut stems = Stems::default();
+    for fig in &input.maps {
+        let stem = format!("maps/{}", stems.claim(&fig.env));
+        w.figure(
+            &fig.env,
+            &format!("{} constraint maps", fig.env),
+            &stem,
+            |p| figures::map_figure(fig, p),
+        )?;
     }
-    if !input.robustness.is_empty() {
-        readme.push_str(
-            "## Robustness to mislabelled demonstrations\n\n\
-             Violation rate and feasible reward per agent type and identification accuracy \
-             against iteration, for the mislabel variants and the unperturbed `mmicrl` \
-             (mean ± std over seeds).\n\n",
+    Ok(())
+}
+
+fn base_curves(w: &mut Writer, input: &ReportInput) -> Result<(), ReportError> {
+    if input.curves.is_empty() {
+        return Ok(());
+    }
+    w.dir("curves")?;
+    w.section("Learning curves", None);
+    let mut stems = Stems::default();
+    let mut last_env: Option<&str> = None;
+    for plot in &input.curves {
+        let stem = stems.claim(&format!("{}__{}", plot.env, plot.metric.replace('/', "_")));
+        let (png, svg) = (format!("curves/{stem}.png"), format!("curves/{stem}.svg"));
+        figures::curve_plot(plot, &w.out_dir.join(&png))?;
+        figures::curve_plot(plot, &w.out_dir.join(&svg))?;
+        if last_env != Some(plot.env.as_str()) {
+            w.readme
+                .push_str(&format!("### {}\n\n", md_text(&plot.env)));
+            w.page.heading(3, &plot.env);
+            last_env = Some(plot.env.as_str());
+        }
+        let metric = md_text(&plot.metric);
+        w.readme.push_str(&format!(
+            "#### {metric}\n\n![{metric}]({png})\n\n[SVG]({svg})\n\n"
+        ));
+        w.page.heading(4, &plot.metric);
+        w.page.figure(&plot.metric, &svg, &png);
+        w.written.push(w.out_dir.join(png));
+        w.written.push(w.out_dir.join(svg));
+    }
+    Ok(())
+}
+
+fn robustness_section<X: CurveX>(
+    w: &mut Writer,
+    figs: &[RobustnessFigure<X>],
+    stems: &mut Stems,
+) -> Result<(), ReportError> {
+    for fig in figs {
+        let stem = stems.claim(&format!("robustness_{}", fig.env));
+        w.figure(&fig.env, &format!("{} robustness", fig.env), &stem, |p| {
+            figures::robustness_figure(fig, p)
+        })?;
+    }
+    Ok(())
+}
+
+/// Paper Figure 5, Gridworld and MuJoCo environments in one section.
+fn robustness(
+    w: &mut Writer,
+    gridworld: &[RobustnessFigure],
+    mujoco: &[RobustnessFigure<EnvSteps>],
+) -> Result<(), ReportError> {
+    if gridworld.is_empty() && mujoco.is_empty() {
+        return Ok(());
+    }
+    let axis = match (gridworld.is_empty(), mujoco.is_empty()) {
+        (false, true) => "iteration",
+        (true, false) => "environment steps",
+        _ => "iteration (Gridworld) or environment steps (MuJoCo)",
+    };
+    w.section(
+        "Robustness to mislabelled demonstrations",
+        Some(&format!(
+            "Violation rate and feasible reward per agent type and identification accuracy \
+             against {axis}, for the mislabel variants and the unperturbed `mmicrl` \
+             (mean ± std over seeds)."
+        )),
+    );
+    let mut stems = Stems::default();
+    robustness_section(w, gridworld, &mut stems)?;
+    robustness_section(w, mujoco, &mut stems)
+}
+
+/// Table 2, Figures 3 and 4, and the IQM and boundary tables.
+fn continuous(w: &mut Writer, c: &ContinuousReport, experiment: &str) -> Result<(), ReportError> {
+    if c.is_empty() {
+        return Ok(());
+    }
+    let caption = format!(
+        "{experiment}: MuJoCo testing performance. Feasible cumulative reward and constraint \
+         violation rate of agents z0 / z1 at the final iteration (mean and standard deviation \
+         over seeds). The best performance is in bold."
+    );
+    w.table(
+        "Table 2: MuJoCo testing performance",
+        "Feasible cumulative reward and constraint violation rate per agent type (z0 / z1) at \
+         the final iteration, mean ± std over seeds; the best method per environment and type \
+         is in bold (highest reward, lowest violation).",
+        "table2",
+        &table2::markdown(c),
+        &[
+            ("LaTeX", "tex", table2::latex(c, &caption)),
+            ("CSV", "csv", table2::csv(c)?),
+        ],
+    )?;
+    if !c.positions.is_empty() {
+        w.dir("positions")?;
+        w.section(
+            "Figure 3: where the agents go",
+            Some(
+                "Histogram of the x-coordinate of every state visited by each agent type in the \
+                 final evaluation, pooled over seeds; dashed lines are the true boundaries.",
+            ),
         );
         let mut stems = Stems::default();
-        for fig in &input.robustness {
-            let stem = stems.claim(&format!("robustness_{}", fig.env));
-            let (png, svg) = (format!("{stem}.png"), format!("{stem}.svg"));
-            figures::robustness_figure(fig, &out_dir.join(&png))?;
-            figures::robustness_figure(fig, &out_dir.join(&svg))?;
-            let env = md_text(&fig.env);
-            readme.push_str(&format!(
-                "### {env}\n\n![{env} robustness]({png})\n\n[SVG]({svg})\n\n"
-            ));
-            figures_written.extend([png, svg]);
+        for fig in &c.positions {
+            let stem = format!("positions/{}", stems.claim(&fig.env));
+            w.figure(&fig.env, &format!("{} positions", fig.env), &stem, |p| {
+                figures_mujoco::positions_figure(fig, p)
+            })?;
         }
     }
-    written.extend(figures_written.iter().map(|rel| out_dir.join(rel)));
-    let readme_path = out_dir.join("README.md");
-    write_file(&readme_path, &readme)?;
-    written.push(readme_path);
-    written.sort();
-    Ok(written)
+    if !c.learning.is_empty() {
+        w.dir("learning")?;
+        w.section(
+            "Figure 4: learning curves",
+            Some(
+                "Feasible cumulative reward and constraint violation rate per agent type against \
+                 environment steps (mean over seeds of each iteration's steps), mean ± std over \
+                 seeds.",
+            ),
+        );
+        let mut stems = Stems::default();
+        for fig in &c.learning {
+            let stem = format!("learning/{}", stems.claim(&fig.env));
+            w.figure(
+                &fig.env,
+                &format!("{} learning curves", fig.env),
+                &stem,
+                |p| figures_mujoco::learning_figure(fig, p),
+            )?;
+        }
+    }
+    w.table(
+        "Interquartile means (beyond the paper)",
+        &format!(
+            "IQM over seeds of the final feasible reward and violation rate with a 95% \
+             stratified-bootstrap confidence interval ({} resamples, rliable's method); the \
+             `all` rows pool every environment × type of a method (violation rate only: the \
+             rewards have a scale per environment).",
+            iqm::RESAMPLES
+        ),
+        "iqm",
+        &table_iqm::markdown(&c.iqm),
+        &[("CSV", "csv", table_iqm::csv(&c.iqm)?)],
+    )?;
+    w.table(
+        "Learned constraint boundaries (beyond the paper)",
+        "Where each method's learned constraint φ of the code acting for a type crosses 0.5 \
+         along the root x at the final iteration (mean ± std over the seeds where it does), \
+         against the true boundary; the error is |x − truth|, Found counts those seeds.",
+        "boundary",
+        &table_boundary::markdown(&c.boundaries),
+        &[("CSV", "csv", table_boundary::csv(&c.boundaries)?)],
+    )?;
+    Ok(())
+}
+
+/// Writes table.{md,tex,csv}, maps/*.{png,svg}, curves/*.{png,svg},
+/// robustness_<env>.{png,svg} and README.md into `out_dir`; returns the written files, sorted.
+pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+    let mut w = Writer::new(out_dir, &input.experiment)?;
+    base_table(&mut w, input)?;
+    base_maps(&mut w, input)?;
+    base_curves(&mut w, input)?;
+    robustness(&mut w, &input.robustness, &[])?;
+    w.finish(false)
+}
+
+/// The whole report: [`render`]'s files (the Gridworld table only when the experiment
+/// has Gridworld rows or nothing else), the MuJoCo tables (table2, iqm, boundary) and
+/// figures (positions/, learning/, robustness_<env>), README.md and index.html.
+pub fn render_report(report: &Report, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+    let (base, c) = (&report.base, &report.continuous);
+    let mut w = Writer::new(out_dir, &base.experiment)?;
+    if !base.table.is_empty() || c.is_empty() {
+        base_table(&mut w, base)?;
+    }
+    base_maps(&mut w, base)?;
+    continuous(&mut w, c, &base.experiment)?;
+    base_curves(&mut w, base)?;
+    robustness(&mut w, &base.robustness, &c.robustness)?;
+    w.finish(true)
 }
 
 #[cfg(test)]

@@ -85,12 +85,12 @@ impl Metric {
     }
 }
 
-fn has_value(s: &Stat) -> bool {
+pub(super) fn has_value(s: &Stat) -> bool {
     s.n > 0 && s.mean.is_finite()
 }
 
 /// `{:.prec$}` without a "-0.00" for tiny negatives.
-fn fixed(v: f64, prec: usize) -> String {
+pub(super) fn fixed(v: f64, prec: usize) -> String {
     let s = format!("{v:.prec$}");
     match s.strip_prefix('-') {
         Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
@@ -163,7 +163,7 @@ fn agent_label(k: usize) -> String {
     format!("z{k}")
 }
 
-fn md_escape(s: &str) -> String {
+pub(super) fn md_escape(s: &str) -> String {
     s.replace('|', "\\|")
 }
 
