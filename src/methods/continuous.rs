@@ -349,10 +349,19 @@ struct LoopState {
     rngs: [RngState; 4],
     probing: Vec<Vec<Vec<f32>>>,
     have_augment: bool,
-    replay: Vec<Vec<(Vec<f32>, usize)>>,
+    replay: Vec<Vec<NominalSet>>,
     ident_history: Vec<Vec<usize>>,
     metrics: Vec<Metric>,
     env_steps_total: u64,
+}
+
+/// One iteration's nominal steps of one code, kept for φ's loss
+/// (`nominal_replay`): standardised rows and the trajectory of each row.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct NominalSet {
+    rows: Vec<f32>,
+    traj: Vec<usize>,
+    n_traj: usize,
 }
 
 /// The stored positions of the final evaluation (Figure 3).
@@ -643,7 +652,7 @@ pub fn run_continuous<L: ConstraintLoss>(
     let mut eval_rng = ctx.seeds.rng("eval");
     let mut probing: Vec<Vec<Vec<f32>>> = vec![Vec::new(); n_codes];
     let mut have_augment = false;
-    let mut replay: Vec<Vec<(Vec<f32>, usize)>> = vec![Vec::new(); n_codes];
+    let mut replay: Vec<Vec<NominalSet>> = vec![Vec::new(); n_codes];
     let mut ident_history: Vec<Vec<usize>> = Vec::new();
     let mut out = RunOutput::default();
     let mut last_eval: Vec<(usize, EpisodeRecord)> = Vec::new();
@@ -1035,7 +1044,7 @@ fn train_phis<L: ConstraintLoss>(
     nom_x: &[f32],
     nom_code: &[usize],
     nom_traj: &[usize],
-    replay: &mut [Vec<(Vec<f32>, usize)>],
+    replay: &mut [Vec<NominalSet>],
     keep_past: usize,
     d: usize,
     metrics: &mut Vec<(String, f64)>,
@@ -1063,21 +1072,22 @@ fn train_phis<L: ConstraintLoss>(
             eb.traj.push(eb.n_traj - 1);
             eb.n += 1;
         }
-        // This iteration's nominal rows of z, then the kept past ones.
-        let mut now = Vec::new();
+        // This iteration's nominal rows of z (with each row's trajectory,
+        // numbered from 0), then the kept past ones.
+        let mut now = NominalSet::default();
         let mut last = usize::MAX;
-        let mut n_now = 0;
         for t in 0..nom_code.len() {
             if nom_code[t] != z {
                 continue;
             }
             if nom_traj[t] != last {
                 last = nom_traj[t];
-                n_now += 1;
+                now.n_traj += 1;
             }
-            now.extend_from_slice(&nom_x[t * d..(t + 1) * d]);
+            now.rows.extend_from_slice(&nom_x[t * d..(t + 1) * d]);
+            now.traj.push(now.n_traj - 1);
         }
-        replay[z].push((now, n_now.max(1)));
+        replay[z].push(now);
         if replay[z].len() > keep_past + 1 {
             replay[z].remove(0);
         }
@@ -1088,18 +1098,11 @@ fn train_phis<L: ConstraintLoss>(
             traj: vec![],
             n_traj: 0,
         };
-        for (rows, n_traj) in &replay[z] {
-            let n_rows = rows.len() / d;
-            // Only each set's trajectory count is kept, so its rows (in
-            // trajectory order) are spread evenly over its trajectories: exact
-            // for the loss of objective (7), which needs only the counts, and
-            // an approximation of MEICRL's per-trajectory importance weights.
-            for r in 0..n_rows {
-                nb.traj.push(nb.n_traj + r * n_traj / n_rows.max(1));
-            }
-            nb.n_traj += n_traj;
-            nb.n += n_rows;
-            nx.extend_from_slice(rows);
+        for set in &replay[z] {
+            nb.traj.extend(set.traj.iter().map(|&i| nb.n_traj + i));
+            nb.n_traj += set.n_traj;
+            nb.n += set.traj.len();
+            nx.extend_from_slice(&set.rows);
         }
         metrics.push((format!("ident/assigned_steps/code{z}"), eb.n as f64));
         if eb.n == 0 || nb.n == 0 {
@@ -1585,6 +1588,77 @@ mod tests {
         let got = c.cost(&[3.0], &[5.0], &[], &[], 0);
         let want = (1.0 + (-1.0f64).exp()).ln();
         assert!((got - want).abs() < 1e-6, "{got} vs {want}");
+    }
+
+    /// A φ loss that records the nominal batches it is given and stops.
+    struct Spy(std::cell::RefCell<Vec<(Vec<usize>, usize)>>);
+
+    impl ConstraintLoss for Spy {
+        type State = ();
+        fn begin(&self, _: &[f32], n: &StepBatch) {
+            self.0.borrow_mut().push((n.traj.clone(), n.n_traj));
+        }
+        fn grad(
+            &self,
+            _: &(),
+            _: &[f32],
+            _: &StepBatch,
+            _: &[f32],
+            _: &StepBatch,
+            _: f64,
+        ) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<Metric>)> {
+            None
+        }
+    }
+
+    #[test]
+    fn phi_sees_each_nominal_step_with_its_own_trajectory_replay_included() {
+        // Code 0's nominal trajectories have 1 and 3 steps (code 1's 2 steps
+        // sit between them); one past iteration is kept.
+        let spec = MlpSpec {
+            input: 1,
+            hidden: vec![],
+            output: 1,
+            hidden_activation: Activation::Relu,
+            output_activation: Activation::Sigmoid,
+        };
+        let mut phis = vec![NativeMlp::try_new(&spec, 1).unwrap()];
+        let mut opts = vec![Adam::new(AdamConfig::default())];
+        let c = ConstraintParams {
+            hidden: vec![],
+            lr: 1e-3,
+            lr_decay: 1.0,
+            epochs: 1,
+            reg: 0.0,
+        };
+        let spy = Spy(Default::default());
+        let mut replay = vec![Vec::new()];
+        let nom_x = [0.0f32; 6];
+        let nom_code = [0, 1, 1, 0, 0, 0];
+        let nom_traj = [0, 1, 1, 2, 2, 2];
+        for it in 0..2 {
+            train_phis(
+                &mut phis,
+                &mut opts,
+                &c,
+                &spy,
+                it,
+                &[0.0],
+                &[0],
+                &[0],
+                &nom_x,
+                &nom_code,
+                &nom_traj,
+                &mut replay,
+                1,
+                1,
+                &mut Vec::new(),
+            )
+            .unwrap();
+        }
+        let seen = spy.0.into_inner();
+        assert_eq!(seen[0], (vec![0, 1, 1, 1], 2));
+        assert_eq!(seen[1], (vec![0, 1, 1, 1, 2, 3, 3, 3], 4));
     }
 
     #[test]
