@@ -1457,12 +1457,11 @@ mod tests {
         }
     }
 
+    /// A run's result and the checkpoints it wrote.
+    type Outcome = (Result<RunOutput, MethodError>, Vec<(u32, Vec<u8>)>);
+
     /// Runs `m`; `stop_after` sets the cancel flag once that iteration is done.
-    fn run(
-        m: &MethodConfig,
-        resume: Option<&[u8]>,
-        stop_after: Option<u32>,
-    ) -> (Result<RunOutput, MethodError>, Vec<(u32, Vec<u8>)>) {
+    fn run(m: &MethodConfig, resume: Option<&[u8]>, stop_after: Option<u32>) -> Outcome {
         let env = EnvConfig::Mujoco(MujocoConfig {
             task: "blocked-half-cheetah".into(),
             horizon: 15,
