@@ -23,11 +23,12 @@ impl Task for Swimmer {
     }
     fn reset_noise(&self) -> ResetNoise {
         // gymnasium's ±0.1 on x would start half the episodes past the ±0.01
-        // thresholds, a violation before the first action: x starts at 0
-        // (docs/deviations.md).
+        // thresholds, a violation before the first action: x starts at 0. Its
+        // ±0.1 on the velocities makes even a motionless swimmer drift past
+        // ±0.01 in 99% of episodes: it starts at rest (docs/deviations.md 27).
         ResetNoise {
             qpos: 0.1,
-            qvel: 0.1,
+            qvel: 0.0,
             qvel_normal: false,
             pin_root_x: true,
         }

@@ -140,3 +140,21 @@ fn a_missing_model_folder_is_a_clear_error() {
     let err = MujocoConfig::new("blocked-hopper").unwrap_err();
     assert!(err.to_string().contains("blocked-half-cheetah"));
 }
+
+#[test]
+fn swimmer_starts_at_rest_so_standing_still_never_violates() {
+    // With gymnasium's velocity noise, zero actions drift past ±0.01 within
+    // 500 steps in 496 of 500 episodes (measured): the constraint would be
+    // broken by the initial state alone. At rest (joint angles still noisy),
+    // standing still keeps x at 0 from every start.
+    let mut e = env("blocked-swimmer");
+    for seed in 0..50 {
+        let o = e.reset(seed);
+        assert!(o[5..].iter().all(|&v| v == 0.0), "at rest: {o:?}");
+        assert!(o[2..5].iter().any(|&q| q != 0.0), "joint angles keep their noise");
+        for _ in 0..500 {
+            let s = e.step(&act(&e, 0.0));
+            assert!(s.obs[0].abs() <= 0.01 && s.costs == [0.0, 0.0], "seed {seed}");
+        }
+    }
+}
