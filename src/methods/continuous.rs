@@ -312,19 +312,36 @@ enum ShapingKind<'a> {
 
 impl RewardShaper for Shaping<'_> {
     fn bonus(&self, obs: &[f64], action: &[f64], code: usize) -> f64 {
-        let x = self.norm.row(obs, action);
-        let s = match &self.kind {
-            ShapingKind::Contrastive(probing, form) => contrastive_score(&x, probing, code, *form),
+        self.bonus_batch(obs, action, 1, code)[0]
+    }
+
+    /// One identifier call for a whole rollout: the CFDE costs ~150 µs per
+    /// call whatever the rows (dfdx), so per step it was most of a run.
+    fn bonus_batch(&self, obs: &[f64], actions: &[f64], n: usize, code: usize) -> Vec<f64> {
+        let (od, ad) = (obs.len() / n.max(1), actions.len() / n.max(1));
+        let mut x = Vec::with_capacity(n * (od + ad));
+        for i in 0..n {
+            x.extend(obs[i * od..(i + 1) * od].iter().map(|&v| v as f32));
+            x.extend(actions[i * ad..(i + 1) * ad].iter().map(|&v| v as f32));
+        }
+        self.norm.apply(&mut x);
+        let d = od + ad;
+        match &self.kind {
+            ShapingKind::Contrastive(probing, form) => x
+                .chunks(d.max(1))
+                .map(|r| self.weight * contrastive_score(r, probing, code, *form))
+                .collect(),
             ShapingKind::LogPosterior(model) => {
-                let s = model.scores(&x, 1);
-                let post = match model {
-                    Model::Density(..) => log_softmax_rows(&s, s.len()),
+                let k = model.n_codes();
+                let s = model.scores(&x, n);
+                let post: Vec<f64> = match model {
+                    // log p(z|x) = log p(x|z) − log Σ_k p(x|k) (uniform prior).
+                    Model::Density(..) => log_softmax_rows(&s, k),
                     Model::Classifier(..) => s.iter().map(|&v| v as f64).collect(),
                 };
-                post[code]
+                (0..n).map(|i| self.weight * post[i * k + code]).collect()
             }
-        };
-        self.weight * s
+        }
     }
 }
 

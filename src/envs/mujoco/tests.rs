@@ -151,10 +151,16 @@ fn swimmer_starts_at_rest_so_standing_still_never_violates() {
     for seed in 0..50 {
         let o = e.reset(seed);
         assert!(o[5..].iter().all(|&v| v == 0.0), "at rest: {o:?}");
-        assert!(o[2..5].iter().any(|&q| q != 0.0), "joint angles keep their noise");
+        assert!(
+            o[2..5].iter().any(|&q| q != 0.0),
+            "joint angles keep their noise"
+        );
         for _ in 0..500 {
             let s = e.step(&act(&e, 0.0));
-            assert!(s.obs[0].abs() <= 0.01 && s.costs == [0.0, 0.0], "seed {seed}");
+            assert!(
+                s.obs[0].abs() <= 0.01 && s.costs == [0.0, 0.0],
+                "seed {seed}"
+            );
         }
     }
 }

@@ -341,6 +341,21 @@ impl CostFn for ZeroCost {
 /// (MMICRL's contrastive term).
 pub trait RewardShaper {
     fn bonus(&self, obs: &[f64], action: &[f64], code: usize) -> f64;
+    /// The bonuses of `n` rows at once (`obs` is n × obs_dim, `actions`
+    /// n × act_dim): a rollout's worth in one call, for shapers whose model
+    /// costs per call rather than per row. The default goes row by row.
+    fn bonus_batch(&self, obs: &[f64], actions: &[f64], n: usize, code: usize) -> Vec<f64> {
+        let (od, ad) = (obs.len() / n.max(1), actions.len() / n.max(1));
+        (0..n)
+            .map(|i| {
+                self.bonus(
+                    &obs[i * od..(i + 1) * od],
+                    &actions[i * ad..(i + 1) * ad],
+                    code,
+                )
+            })
+            .collect()
+    }
 }
 
 /// One finished episode.
@@ -1214,8 +1229,16 @@ impl PpoLagrangian {
         let std: Vec<f64> = self.log_std.iter().map(|&s| (s as f64).exp()).collect();
         let log_std: Vec<f64> = self.log_std.iter().map(|&s| s as f64).collect();
         let mut mean64 = vec![0.0; act_dim];
-        let mut shaped = vec![0.0; n_envs];
-        let mut done = vec![false; n_envs];
+        // The shaper sees the whole rollout at once, after it is collected.
+        let rows = self.cfg.n_steps * n_envs;
+        let (mut sh_obs, mut sh_act) = match shaper {
+            Some(_) => (
+                Vec::with_capacity(rows * obs_dim),
+                Vec::with_capacity(rows * act_dim),
+            ),
+            None => (Vec::new(), Vec::new()),
+        };
+        let mut dones = vec![false; rows];
         // Truncated rows whose final observations await normalisation.
         let mut pending: Vec<(usize, Vec<f64>)> = Vec::new();
         let mut next_raw = vec![0.0; obs_dim];
@@ -1249,19 +1272,22 @@ impl PpoLagrangian {
                 };
                 let obs = &live.raw[e * obs_dim..(e + 1) * obs_dim];
                 let c = cost.cost(obs, applied, &step.obs, &step.costs, code);
-                let bonus = shaper.map_or(0.0, |s| s.bonus(obs, applied, code));
-                if !c.is_finite() || !bonus.is_finite() {
+                if !c.is_finite() {
                     return Err(RlError::NonFinite {
-                        what: format!("cost ({c}) or reward bonus ({bonus})"),
+                        what: format!("cost ({c})"),
                         update: self.updates,
                     });
                 }
+                if shaper.is_some() {
+                    sh_obs.extend_from_slice(obs);
+                    sh_act.extend_from_slice(applied);
+                }
                 buf.costs[i] = c;
-                shaped[e] = step.reward + bonus;
+                buf.rewards[i] = step.reward;
                 self.env_steps += 1;
                 let acc = &mut live.episodes[e];
                 acc.add(step.reward, step.costs[code]);
-                done[e] = step.done;
+                dones[i] = step.done;
                 if step.done {
                     finished += 1;
                     buf.ends[i] = if step.truncated {
@@ -1309,22 +1335,6 @@ impl PpoLagrangian {
                 );
                 buf.terminal_rows.push(i);
             }
-            // VecNormalize's reward scaling by the std of the discounted return.
-            if self.cfg.normalise_reward {
-                for (ret, &r) in live.returns.iter_mut().zip(&shaped) {
-                    *ret = *ret * self.cfg.gamma + r;
-                }
-                self.ret_rms.update(&live.returns);
-                let rewards = &mut buf.rewards[row0..row0 + n_envs];
-                for (e, out) in rewards.iter_mut().enumerate() {
-                    *out = self.ret_rms.scale(shaped[e], self.cfg.clip_reward);
-                    if done[e] {
-                        live.returns[e] = 0.0;
-                    }
-                }
-            } else {
-                buf.rewards[row0..row0 + n_envs].copy_from_slice(&shaped);
-            }
             // The same scaling for the costs: a rare violation then weighs as
             // much in the cost advantages as a frequent one.
             let costs = &buf.costs[row0..row0 + n_envs];
@@ -1336,7 +1346,7 @@ impl PpoLagrangian {
                 for e in 0..n_envs {
                     buf.critic_costs[row0 + e] =
                         self.cost_rms.scale(costs[e], self.cfg.clip_reward);
-                    if done[e] {
+                    if dones[row0 + e] {
                         live.cost_returns[e] = 0.0;
                     }
                 }
@@ -1345,6 +1355,37 @@ impl PpoLagrangian {
             }
         }
         buf.last_inputs.copy_from_slice(&live.inputs);
+        // The shaping bonus of every step, in one call.
+        if let Some(sh) = shaper {
+            let bonus = sh.bonus_batch(&sh_obs, &sh_act, rows, code);
+            if let Some(b) = bonus.iter().find(|b| !b.is_finite()) {
+                return Err(RlError::NonFinite {
+                    what: format!("reward bonus ({b})"),
+                    update: self.updates,
+                });
+            }
+            for (r, b) in buf.rewards[..rows].iter_mut().zip(&bonus) {
+                *r += b;
+            }
+        }
+        // VecNormalize's reward scaling by the std of the discounted return,
+        // step by step in rollout order (nothing during the rollout reads it).
+        if self.cfg.normalise_reward {
+            for t in 0..self.cfg.n_steps {
+                let row0 = t * n_envs;
+                for (e, ret) in live.returns.iter_mut().enumerate() {
+                    *ret = *ret * self.cfg.gamma + buf.rewards[row0 + e];
+                }
+                self.ret_rms.update(&live.returns);
+                for e in 0..n_envs {
+                    let out = &mut buf.rewards[row0 + e];
+                    *out = self.ret_rms.scale(*out, self.cfg.clip_reward);
+                    if dones[row0 + e] {
+                        live.returns[e] = 0.0;
+                    }
+                }
+            }
+        }
         Ok(finished)
     }
 

@@ -650,3 +650,55 @@ fn cost_scaling_divides_by_the_std_of_the_discounted_cost_return() {
         assert!(a.cost_rms.count > SB3_INITIAL_COUNT);
     }
 }
+
+/// A bonus of `k`·x per step, recording how many rows each batch call saw.
+struct Linear {
+    k: f64,
+    calls: std::cell::RefCell<Vec<usize>>,
+}
+
+impl RewardShaper for Linear {
+    fn bonus(&self, obs: &[f64], _: &[f64], _: usize) -> f64 {
+        self.k * obs[0]
+    }
+    fn bonus_batch(&self, obs: &[f64], a: &[f64], n: usize, code: usize) -> Vec<f64> {
+        self.calls.borrow_mut().push(n);
+        (0..n)
+            .map(|i| self.bonus(&obs[i..i + 1], &a[i..i + 1], code))
+            .collect()
+    }
+}
+
+#[test]
+fn the_shaping_bonus_is_added_per_step_in_one_call_per_rollout() {
+    let run = |shaper: Option<&dyn RewardShaper>, cfg: &PpoConfig| {
+        let mut a = agent(cfg, 5);
+        let mut e = envs(2, || PointMass::boxed(0.0));
+        let mut rng = Rng::seed_from_u64(11);
+        a.learn(
+            &mut e,
+            0,
+            3 * 64 * 2,
+            &TrueCost,
+            shaper,
+            &mut rng,
+            &mut |_| {},
+        )
+        .unwrap();
+        json(&a)
+    };
+    // A zero bonus changes nothing, bit for bit; a non-zero one changes the
+    // update; the shaper is called once per rollout with all its rows.
+    let zero = Linear {
+        k: 0.0,
+        calls: Default::default(),
+    };
+    let cfg = small_cfg();
+    assert_eq!(run(None, &cfg), run(Some(&zero), &cfg));
+    assert_eq!(*zero.calls.borrow(), vec![128, 128, 128]);
+    let some = Linear {
+        k: 1.0,
+        calls: Default::default(),
+    };
+    assert_ne!(run(None, &cfg), run(Some(&some), &cfg));
+}
