@@ -70,6 +70,13 @@ pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> Lear
         // where ν₀ 1 gave 0%, and Swimmer's type 1 at 55% against 5%.
         ppo.nu_init = 1.0;
         ppo.nu_lr = 0.05;
+        if env.task == "blocked-swimmer" {
+            // A Swimmer violation is a few steps of 500, so the mean per-step
+            // cost the dual sees is ~0.01 and ν barely moved at 0.05 (4-10%
+            // of gate episodes violating). 0.5 passes the gate on expert
+            // seeds 1, 2 and 123; 2.0 failed seed 1 (deviation 43).
+            ppo.nu_lr = 0.5;
+        }
     }
     let paper_steps: u64 = match env.task.as_str() {
         "blocked-half-cheetah" => 30 * 200_000,

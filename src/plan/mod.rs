@@ -191,6 +191,7 @@ fn resolve_mujoco(
             || m.expert_envs.is_some()
             || m.expert_rollout.is_some()
             || m.expert_nu_init.is_some()
+            || m.expert_nu_lr.is_some()
             || m.expert_cost_scaling.is_some()
         {
             return Err(spec.error_at(
@@ -257,6 +258,16 @@ fn resolve_mujoco(
                 ));
             }
             l.ppo.nu_init = nu.value;
+        }
+        if let Some(lr) = &m.expert_nu_lr {
+            if !(lr.value >= 0.0 && lr.value.is_finite()) {
+                return Err(spec.error_at(
+                    &lr.referenced,
+                    "`expert_nu_lr` must be a finite number ≥ 0",
+                    "the step size of the experts' dual ascent, e.g. 0.05",
+                ));
+            }
+            l.ppo.nu_lr = lr.value;
         }
         if let Some(c) = &m.expert_cost_scaling {
             l.ppo.normalise_cost = c.value;
@@ -617,10 +628,11 @@ mod tests {
         assert!(!learned(&base).ppo.normalise_cost);
         let p = plan(&M.replace(
             "{task: blocked-half-cheetah}",
-            "{task: blocked-half-cheetah, expert_nu_init: 10, expert_cost_scaling: true}",
+            "{task: blocked-half-cheetah, expert_nu_init: 10, expert_nu_lr: 0.5, expert_cost_scaling: true}",
         ))
         .unwrap();
         assert_eq!(learned(&p).ppo.nu_init, 10.0);
+        assert_eq!(learned(&p).ppo.nu_lr, 0.5);
         assert!(learned(&p).ppo.normalise_cost);
         // A different expert config is a different dataset key.
         assert_ne!(

@@ -66,6 +66,8 @@ pub struct MujocoEntry {
     pub expert_envs: Option<Spanned<usize>>,
     /// Initial Lagrange multiplier ν₀ of the experts' PPO (default: the reference's).
     pub expert_nu_init: Option<Spanned<f64>>,
+    /// Step size of the experts' dual ascent on ν (default: the reference's).
+    pub expert_nu_lr: Option<Spanned<f64>>,
     /// Scale the experts' costs for their cost critic (`normalise_cost`, default false).
     pub expert_cost_scaling: Option<Spanned<bool>>,
 }
