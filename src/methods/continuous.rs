@@ -28,8 +28,8 @@
 //! feeds φ raw observations; see docs/deviations.md).
 
 use super::multi::{
-    assign_balanced, contrastive_score, log_softmax_rows, mislabelled, probing_set,
-    random_balanced, softmax_xent, traj_codes, Assignment, Augment, Identifier, IdentifierData,
+    contrastive_score, identify, log_softmax_rows, mislabelled, probing_set, random_balanced,
+    softmax_xent, traj_codes, Augment, Identifier, IdentifierData,
 };
 use super::params::{
     ConstraintParams, ContinuousParams, CostForm, DensityParams, ImportanceParams, MethodParams,
@@ -808,36 +808,14 @@ pub fn run_continuous<L: ConstraintLoss>(
                 let l = mislabelled(&labels, n_types, mp.mislabel, &mut label_rng);
                 expert_traj.iter().map(|&i| l[i]).collect()
             } else {
-                match design.identifier {
-                    Some(Identifier::Classifier) => (0..expert_steps)
-                        .map(|t| {
-                            let row = &scores[t * n_codes..(t + 1) * n_codes];
-                            (0..n_codes)
-                                .max_by(|&a, &b| row[a].total_cmp(&row[b]).then(b.cmp(&a)))
-                                .unwrap_or(0)
-                        })
-                        .collect(),
-                    _ => {
-                        let mut ll = vec![vec![0.0f64; n_codes]; demos.len()];
-                        for (t, &i) in expert_traj.iter().enumerate() {
-                            for k in 0..n_codes {
-                                ll[i][k] += scores[t * n_codes + k] as f64;
-                            }
-                        }
-                        let tc: Vec<usize> = match mp.assignment {
-                            Assignment::Balanced => assign_balanced(&ll, n_codes),
-                            Assignment::Argmax => ll
-                                .iter()
-                                .map(|row| {
-                                    (0..n_codes)
-                                        .max_by(|&a, &b| row[a].total_cmp(&row[b]).then(b.cmp(&a)))
-                                        .unwrap_or(0)
-                                })
-                                .collect(),
-                        };
-                        expert_traj.iter().map(|&i| tc[i]).collect()
-                    }
-                }
+                identify(
+                    design.identifier.unwrap_or(Identifier::Density),
+                    mp.assignment,
+                    &scores,
+                    &expert_traj,
+                    demos.len(),
+                    n_codes,
+                )
             };
             let mut per_traj: Vec<Vec<usize>> = vec![Vec::new(); demos.len()];
             for (t, &i) in expert_traj.iter().enumerate() {

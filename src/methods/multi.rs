@@ -534,6 +534,45 @@ struct IdentificationArtifact {
     labels: Vec<usize>,
 }
 
+/// The code of every expert step from the identifier's scores
+/// (`scores[t * n_codes + k]`: log p(x_t|k) or log q(k|x_t)): a trajectory-level
+/// identifier (the density) gives each trajectory, by its summed
+/// log-likelihoods, the code of `assignment`; the classifier takes each step's
+/// argmax. Ties go to the lower code.
+pub(crate) fn identify(
+    identifier: Identifier,
+    assignment: Assignment,
+    scores: &[f32],
+    traj_of_step: &[usize],
+    n_traj: usize,
+    n_codes: usize,
+) -> Vec<usize> {
+    let argmax = |row: &[f64]| {
+        (0..n_codes)
+            .max_by(|&a, &b| row[a].total_cmp(&row[b]).then(b.cmp(&a)))
+            .unwrap_or(0)
+    };
+    match identifier {
+        Identifier::Density => {
+            let mut ll = vec![vec![0.0f64; n_codes]; n_traj];
+            for (t, &i) in traj_of_step.iter().enumerate() {
+                for k in 0..n_codes {
+                    ll[i][k] += scores[t * n_codes + k] as f64;
+                }
+            }
+            let tc: Vec<usize> = match assignment {
+                Assignment::Balanced => assign_balanced(&ll, n_codes),
+                Assignment::Argmax => ll.iter().map(|row| argmax(row)).collect(),
+            };
+            traj_of_step.iter().map(|&i| tc[i]).collect()
+        }
+        Identifier::Classifier => scores
+            .chunks(n_codes.max(1))
+            .map(|row| argmax(&row.iter().map(|&v| v as f64).collect::<Vec<_>>()))
+            .collect(),
+    }
+}
+
 /// Majority code of each trajectory's steps (ties to the lower code).
 pub(crate) fn traj_codes(step_codes: &[Vec<usize>], n_codes: usize) -> Vec<usize> {
     step_codes
@@ -812,36 +851,14 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
             let l = mislabelled(&labels, n_types, mp.mislabel, &mut label_rng);
             expert_traj.iter().map(|&i| l[i]).collect()
         } else {
-            match design.identifier {
-                Identifier::Density => {
-                    let mut ll = vec![vec![0.0f64; n_codes]; experts.len()];
-                    for (t, &i) in expert_traj.iter().enumerate() {
-                        for k in 0..n_codes {
-                            ll[i][k] += expert_scores[t * n_codes + k] as f64;
-                        }
-                    }
-                    let tc: Vec<usize> = match mp.assignment {
-                        Assignment::Balanced => assign_balanced(&ll, n_codes),
-                        Assignment::Argmax => ll
-                            .iter()
-                            .map(|row| {
-                                (0..n_codes)
-                                    .max_by(|&a, &b| row[a].total_cmp(&row[b]).then(b.cmp(&a)))
-                                    .unwrap_or(0)
-                            })
-                            .collect(),
-                    };
-                    expert_traj.iter().map(|&i| tc[i]).collect()
-                }
-                Identifier::Classifier => (0..expert_steps)
-                    .map(|t| {
-                        let row = &expert_scores[t * n_codes..(t + 1) * n_codes];
-                        (0..n_codes)
-                            .max_by(|&a, &b| row[a].total_cmp(&row[b]).then(b.cmp(&a)))
-                            .unwrap_or(0)
-                    })
-                    .collect(),
-            }
+            identify(
+                design.identifier,
+                mp.assignment,
+                &expert_scores,
+                &expert_traj,
+                experts.len(),
+                n_codes,
+            )
         };
         let mut per_traj_steps: Vec<Vec<usize>> = vec![Vec::new(); experts.len()];
         for (t, &i) in expert_traj.iter().enumerate() {
