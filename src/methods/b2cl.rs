@@ -57,6 +57,7 @@ pub const COMMON_KEYS: &[&str] = &[
     "forward_lr",
     "forward_rollout",
     "forward_envs",
+    "forward_cost_scaling",
     "identifier_batch",
     "iterations",
     "sample_rollouts",

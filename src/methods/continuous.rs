@@ -1322,6 +1322,11 @@ pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {
         nu_init: e.nu.0,
         nu_lr: e.nu.1,
         budget: 0.0,
+        // The reference's VecNormalize scales the learned costs too. Unscaled,
+        // −log φ (up to 18 per step) swamps the standardised reward advantages:
+        // on Half-Cheetah and Ant seed 123 scaling raised MMICRL's final
+        // feasible reward (docs/deviations.md, "cost scaling of the forward agents").
+        normalise_cost: true,
         ..PpoConfig::default()
     };
     MethodParams {

@@ -208,6 +208,7 @@ impl MethodParams {
             set!(c.identifier_batch, p.identifier_batch);
             set!(c.ppo.n_steps, p.forward_rollout);
             set!(c.n_envs, p.forward_envs);
+            set!(c.ppo.normalise_cost, p.forward_cost_scaling);
             for (key, set) in [
                 ("temperature", p.temperature.is_some()),
                 ("lagrange_steps", p.lagrange_steps.is_some()),
@@ -224,6 +225,7 @@ impl MethodParams {
                 ("identifier_batch", p.identifier_batch.is_some()),
                 ("forward_rollout", p.forward_rollout.is_some()),
                 ("forward_envs", p.forward_envs.is_some()),
+                ("forward_cost_scaling", p.forward_cost_scaling.is_some()),
             ] {
                 if set {
                     return not_here(key, "Gridworld");

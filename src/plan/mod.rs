@@ -650,4 +650,38 @@ mod tests {
             "{e}"
         );
     }
+
+    #[test]
+    fn forward_keys_reach_the_forward_ppo_and_are_refused_on_the_gridworld() {
+        let ppo = |p: &Plan| {
+            p.runs[0]
+                .config
+                .method
+                .params
+                .continuous
+                .clone()
+                .expect("a MuJoCo run has continuous params")
+                .ppo
+        };
+        let base = plan(M).unwrap();
+        assert!(ppo(&base).normalise_cost);
+        let p = plan(&M.replace(
+            "[meicrl]",
+            "[{method: meicrl, forward_cost_scaling: false, forward_lr: 1e-4}]",
+        ))
+        .unwrap();
+        assert!(!ppo(&p).normalise_cost);
+        assert_eq!(ppo(&p).lr, 1e-4);
+        assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
+        let e = plan(&BASE.replace(
+            "[b2cl, meicrl]",
+            "[{method: b2cl, forward_cost_scaling: true}]",
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("`forward_cost_scaling` does not apply to Gridworld"),
+            "{e}"
+        );
+    }
 }

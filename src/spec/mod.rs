@@ -254,6 +254,10 @@ pub struct ParamsPatch {
     /// MuJoCo: environments each forward agent steps in lockstep.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub forward_envs: Option<usize>,
+    /// MuJoCo: scale the learned costs the forward agents' cost critic sees
+    /// by the std of their discounted return (the reference's `norm_cost`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forward_cost_scaling: Option<bool>,
 }
 
 impl ParamsPatch {
@@ -308,7 +312,8 @@ impl ParamsPatch {
             forward_lr,
             identifier_batch,
             forward_rollout,
-            forward_envs
+            forward_envs,
+            forward_cost_scaling
         )
     }
 }
