@@ -903,3 +903,31 @@ fn a_killed_mujoco_run_continues_from_its_checkpoint_with_identical_results() {
     assert!(a.iter().any(|(it, _, _)| *it == 4));
     assert_eq!(a, b);
 }
+
+/// Every spec shipped in experiments/ expands into a plan (a key renamed in
+/// the code cannot silently break one of them).
+#[test]
+fn every_shipped_spec_plans() {
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("store.db");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
+    let mut specs: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+        .collect();
+    specs.sort();
+    assert!(specs.len() >= 10, "{specs:?}");
+    for s in &specs {
+        let o = run(&[
+            "--db",
+            db.to_str().unwrap(),
+            "plan",
+            s.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}: {}", s.display(), text(&o));
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert!(!j["runs"].as_array().unwrap().is_empty(), "{}", s.display());
+    }
+}

@@ -1,0 +1,17 @@
+# Does the forward agents' cost scaling matter? (docs/deviations.md item 44)
+# MMICRL with the learned cost −log φ scaled for the cost critic as the
+# reference's VecNormalize does (the default) against unscaled, seed 123,
+# quick profile. Experts as in mujoco.yaml (same dataset key, so a store that
+# ran mujoco.yaml reuses them).
+name: mujoco-cost-scaling
+seeds: [123]
+profile: quick
+expert_rollouts: 10
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-half-cheetah}
+  - mujoco: {task: blocked-ant}
+  - mujoco: {task: blocked-walker}
+methods:
+  - mmicrl
+  - {method: mmicrl, label: mmicrl-unscaled, forward_cost_scaling: false}
