@@ -9,11 +9,13 @@ use super::collect::{
 };
 use super::iqm::{bootstrap_rng, iqm_interval, RESAMPLES};
 use super::model::{
-    BoundaryRow, ContinuousReport, ContinuousRow, Curve, CurvePlot, EnvSteps, IqmRow,
-    LearningFigure, MujocoEnv, PositionsFigure, PositionsPanel, RobustnessFigure, Stat,
+    BoundaryRow, ContinuousReport, ContinuousRow, Curve, CurvePlot, EnvSteps, ExpertRatio,
+    ExpertRow, ExpertStats, ExpertsTable, IqmRow, LearningFigure, MujocoEnv, PositionsFigure,
+    PositionsPanel, RobustnessFigure, Stat,
 };
 use super::names::env_title;
 use crate::envs::EnvConfig;
+use crate::experts::ExpertQuality;
 use crate::store::Store;
 
 /// Figure 3's panels unless `--positions-methods` says otherwise (the paper's two rows).
@@ -156,6 +158,7 @@ pub(super) fn collect(
 
     let iqm = iqm_rows(data, &finals);
     let boundaries = boundary_rows(data, &envs);
+    let experts = experts_table(store, data, &envs, &finals)?;
     let positions = positions_figures(store, data, &envs, &figure3_methods)?;
 
     // Learning curves against the mean (over seeds) environment steps at each iteration.
@@ -230,6 +233,7 @@ pub(super) fn collect(
         rows,
         iqm,
         boundaries,
+        experts,
         positions,
         learning,
         robustness,
@@ -352,6 +356,81 @@ fn boundary_rows(data: &Loaded, envs: &[MujocoEnv]) -> Vec<BoundaryRow> {
         }
     }
     rows
+}
+
+/// Per (env, type): the expert's stored quality and, per method (mislabel variants
+/// too), the final feasible reward as a fraction of the expert's return.
+fn experts_table(
+    store: &Store,
+    data: &Loaded,
+    envs: &[MujocoEnv],
+    finals: &Finals,
+) -> Result<ExpertsTable, CollectError> {
+    let is_env = |e: &str| envs.iter().any(|x| x.label == e);
+    let methods: Vec<String> = data
+        .methods
+        .iter()
+        .filter(|m| data.runs.iter().any(|r| &r.method == *m && is_env(&r.env)))
+        .cloned()
+        .collect();
+    let mut rows = Vec::new();
+    for env in envs {
+        let e = Loaded::pos(&data.envs, &env.label);
+        let Some(cfg) = data.configs.get(e) else {
+            continue;
+        };
+        // Every run of an env shares its experts, so the first config speaks for all.
+        let quality: Vec<ExpertQuality> = match store.keyed_artifact(&cfg.experts.quality_key())? {
+            Some(bytes) => serde_json::from_slice(&bytes).map_err(|err| CollectError::Bad {
+                run: data
+                    .runs
+                    .iter()
+                    .find(|r| r.env == env.label)
+                    .map_or_else(String::new, |r| r.run_id.clone()),
+                why: format!("expert quality: {err}"),
+            })?,
+            None => Vec::new(),
+        };
+        for k in 0..env.n_types {
+            let expert = quality
+                .iter()
+                .find(|q| q.agent_type == k)
+                .map(|q| ExpertStats {
+                    mean_return: q.mean_return,
+                    violation_rate: q.violation_rate,
+                    final_x: q.mean_final_x,
+                });
+            let scale = expert
+                .map(|x| x.mean_return)
+                .filter(|r| *r > 0.0 && r.is_finite());
+            let ratios = methods
+                .iter()
+                .map(|method| {
+                    let key = (e, Loaded::pos(&data.methods, method), k);
+                    let (fr, vr) = finals
+                        .get(&key)
+                        .map_or((&[][..], &[][..]), |(f, v)| (f.as_slice(), v.as_slice()));
+                    let fractions: Vec<f64> = match scale {
+                        Some(s) => fr.iter().map(|f| f / s).collect(),
+                        None => Vec::new(),
+                    };
+                    ExpertRatio {
+                        method: method.clone(),
+                        fraction: Stat::from_values(&fractions),
+                        violation_rate: Stat::from_values(vr),
+                    }
+                })
+                .collect();
+            rows.push(ExpertRow {
+                env: env.label.clone(),
+                agent_type: k,
+                threshold: env.threshold,
+                expert,
+                methods: ratios,
+            });
+        }
+    }
+    Ok(ExpertsTable { methods, rows })
 }
 
 /// Figure 3: per env, each chosen method's visited x pooled over its done runs,

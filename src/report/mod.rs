@@ -13,6 +13,7 @@ pub mod render;
 pub mod table;
 pub mod table2;
 pub mod table_boundary;
+pub mod table_experts;
 pub mod table_iqm;
 
 #[cfg(test)]

@@ -251,6 +251,51 @@ pub struct BoundaryRow {
     pub identification: Stat,
 }
 
+/// An expert's stored quality for one agent type (the mean over its gate episodes).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ExpertStats {
+    pub mean_return: f64,
+    /// In [0, 1].
+    pub violation_rate: f64,
+    /// Mean root x at the end of the gate's episodes; None where it was not stored.
+    pub final_x: Option<f64>,
+}
+
+/// One method against one type's expert, at the final iteration, over seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExpertRatio {
+    pub method: String,
+    /// Feasible reward / the expert's mean return, per seed; n = 0 where the
+    /// expert's quality is unknown or its return is not positive.
+    pub fraction: Stat,
+    /// In [0, 1]; n = 0 where the method has no final evaluation here.
+    pub violation_rate: Stat,
+}
+
+/// One row of the experts table: one environment × true agent type.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExpertRow {
+    pub env: String,
+    pub agent_type: usize,
+    /// The environment's threshold (sets the decimals of the final x).
+    pub threshold: f64,
+    /// None where the store has no quality (e.g. imported demonstrations).
+    pub expert: Option<ExpertStats>,
+    /// One per [`ExpertsTable::methods`], in that order.
+    pub methods: Vec<ExpertRatio>,
+}
+
+/// The experts table (beyond the paper): each type's expert and how close each
+/// method's agent of that type gets to its return.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct ExpertsTable {
+    /// Every method of the experiment with a MuJoCo run, mislabel variants included,
+    /// in spec order.
+    pub methods: Vec<String>,
+    /// Environments in spec order, then agent type.
+    pub rows: Vec<ExpertRow>,
+}
+
 /// Paper Figure 3, one panel: where one method's agents went, per true type.
 #[derive(Debug, Clone, Serialize)]
 pub struct PositionsPanel {
@@ -299,6 +344,7 @@ pub struct ContinuousReport {
     /// Per (env, method, type), then one all-environment row per method.
     pub iqm: Vec<IqmRow>,
     pub boundaries: Vec<BoundaryRow>,
+    pub experts: ExpertsTable,
     pub positions: Vec<PositionsFigure>,
     pub learning: Vec<LearningFigure>,
     /// Paper Figure 5 against environment steps, one per env with a mislabel variant.

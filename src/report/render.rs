@@ -4,7 +4,9 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use super::model::{ContinuousReport, CurveX, EnvSteps, Report, ReportInput, RobustnessFigure};
-use super::{figures, figures_mujoco, html, iqm, table, table2, table_boundary, table_iqm};
+use super::{
+    figures, figures_mujoco, html, iqm, table, table2, table_boundary, table_experts, table_iqm,
+};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -327,7 +329,7 @@ fn robustness(
     robustness_section(w, mujoco, &mut stems)
 }
 
-/// Table 2, Figures 3 and 4, and the IQM and boundary tables.
+/// Table 2, Figures 3 and 4, and the IQM, boundary and experts tables.
 fn continuous(w: &mut Writer, c: &ContinuousReport, experiment: &str) -> Result<(), ReportError> {
     if c.is_empty() {
         return Ok(());
@@ -409,6 +411,18 @@ fn continuous(w: &mut Writer, c: &ContinuousReport, experiment: &str) -> Result<
         &table_boundary::markdown(&c.boundaries),
         &[("CSV", "csv", table_boundary::csv(&c.boundaries)?)],
     )?;
+    w.table(
+        "Experts (beyond the paper)",
+        "Each agent type's expert as stored with its demonstrations (mean return, violation \
+         rate and final root x of its quality-gate episodes; – where the store has none, e.g. \
+         imported demonstrations), and per method the final feasible reward of that type as a \
+         fraction of the expert's return (mean ± std over seeds; – where the expert's return \
+         is unknown or not positive) with the final violation rate in parentheses (mean over \
+         seeds).",
+        "experts",
+        &table_experts::markdown(&c.experts),
+        &[("CSV", "csv", table_experts::csv(&c.experts)?)],
+    )?;
     Ok(())
 }
 
@@ -424,7 +438,7 @@ pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, Repor
 }
 
 /// The whole report: [`render`]'s files (the Gridworld table only when the experiment
-/// has Gridworld rows or nothing else), the MuJoCo tables (table2, iqm, boundary) and
+/// has Gridworld rows or nothing else), the MuJoCo tables (table2, iqm, boundary, experts) and
 /// figures (positions/, learning/, robustness_<env>), README.md and index.html.
 pub fn render_report(report: &Report, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let (base, c) = (&report.base, &report.continuous);

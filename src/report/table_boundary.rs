@@ -10,7 +10,7 @@ use super::render::ReportError;
 use super::table::{fixed, has_value, md_escape};
 
 /// Decimals that show a boundary of size `t`: 2 for 3, 3 for 0.1, 4 for 0.01.
-fn decimals(t: f64) -> usize {
+pub(super) fn decimals(t: f64) -> usize {
     let t = t.abs();
     if t > 0.0 && t.is_finite() {
         (2.0 - t.log10().floor()).max(2.0) as usize

@@ -7,8 +7,9 @@ use super::collect::{collect_report, CollectError, ReportOptions};
 use super::model::{
     BoundaryRow, ContinuousReport, ContinuousRow, Interval, IqmRow, MujocoEnv, Report, Stat,
 };
-use super::{render_report, table2};
+use super::{render_report, table2, table_experts};
 use crate::eval::Episode;
+use crate::experts::ExpertQuality;
 use crate::methods::{ArtifactOut, Metric, RunOutput};
 use crate::plan::{self, Plan};
 use crate::spec::Spec;
@@ -235,6 +236,15 @@ fn output(e: usize, m: usize, seed: u64, threshold: f64) -> RunOutput {
 
 /// Registers the fixture spec in a new store and finishes every run with `output`.
 fn fixture_store(dir: &Path) -> (Store, Plan) {
+    fixture_store_with(dir, |_, _, _, _| {})
+}
+
+/// [`fixture_store`] with each run's output passed through `edit(env, method, seed, _)`
+/// before it is written.
+fn fixture_store_with(
+    dir: &Path,
+    edit: impl Fn(usize, usize, u64, &mut RunOutput),
+) -> (Store, Plan) {
     let spec = Spec::parse(Path::new("fixture.yaml"), SPEC.to_string()).unwrap();
     let plan = plan::expand(&spec).unwrap();
     let store = Store::open(&dir.join("r.db")).unwrap();
@@ -247,10 +257,10 @@ fn fixture_store(dir: &Path) -> (Store, Plan) {
         let e = envs.iter().position(|x| *x == r.env).unwrap();
         let m = methods.iter().position(|x| *x == r.method).unwrap();
         let threshold = [3.0, 0.01][e];
+        let mut out = output(e, m, r.seed, threshold);
+        edit(e, m, r.seed, &mut out);
         store.mark_running(&r.id, &Provenance::current()).unwrap();
-        store
-            .finish_run(&r.id, &output(e, m, r.seed, threshold), 1.0)
-            .unwrap();
+        store.finish_run(&r.id, &out, 1.0).unwrap();
     }
     (store, plan)
 }
@@ -422,6 +432,8 @@ fn render_report_writes_the_mujoco_parts_and_an_index() {
         "iqm.csv",
         "boundary.md",
         "boundary.csv",
+        "experts.md",
+        "experts.csv",
         "positions/blocked-half-cheetah.png",
         "positions/blocked-swimmer.svg",
         "learning/blocked-half-cheetah.svg",
@@ -452,4 +464,134 @@ fn render_report_writes_the_mujoco_parts_and_an_index() {
     assert!(html.contains("<table>") && html.contains("<strong>"));
     assert!(html.contains(">Blocked Half-Cheetah</th>"), "{html}");
     assert!(readme.contains(&table2::markdown(&report.continuous)));
+    assert!(readme.contains(&table_experts::markdown(&report.continuous.experts)));
+    assert!(
+        html.contains("<h2>Experts (beyond the paper)</h2>"),
+        "{html}"
+    );
+}
+
+/// Stores `quality` as the expert quality of `env`'s experts, as `exec` does.
+fn put_quality(store: &Store, plan: &Plan, env: &str, quality: &[ExpertQuality]) {
+    let cfg = &plan
+        .runs
+        .iter()
+        .find(|r| r.env == env)
+        .unwrap()
+        .config
+        .experts;
+    let cfg_json = serde_json::to_string(cfg).unwrap();
+    let bytes = serde_json::to_vec(quality).unwrap();
+    store
+        .put_keyed_artifact(&cfg.quality_key(), "expert_quality", &bytes, &cfg_json)
+        .unwrap();
+}
+
+fn quality(agent_type: usize, mean_return: f64, final_x: Option<f64>) -> ExpertQuality {
+    ExpertQuality {
+        agent_type,
+        mean_return,
+        violation_rate: 0.0,
+        reach_rate: 0.0,
+        nu: 1.0,
+        rounds: 20,
+        mean_final_x: final_x,
+    }
+}
+
+#[test]
+fn experts_table_gives_fractions_of_the_expert_return() {
+    let dir = tempfile::tempdir().unwrap();
+    // mmicrl z0 on HC: feasible reward 50 (seed 1, 2 of 4 episodes violating) and
+    // 70 (seed 2, none) against an expert return of 100.
+    let (store, plan) = fixture_store_with(dir.path(), |e, m, seed, out| {
+        if (e, m) != (0, 1) {
+            return;
+        }
+        let type0 = out
+            .evaluations
+            .iter_mut()
+            .filter(|(_, ep)| ep.agent_type == 0);
+        for (i, (_, ep)) in type0.enumerate() {
+            ep.feasible_reward = if seed == 1 { 50.0 } else { 70.0 };
+            ep.violated = seed == 1 && i % 2 == 0;
+        }
+    });
+    // HC: type 0 returns 100, type 1 a non-positive 0; Swimmer has no quality
+    // (as with imported demonstrations).
+    put_quality(
+        &store,
+        &plan,
+        HC,
+        &[quality(0, 100.0, Some(8.8172)), quality(1, 0.0, None)],
+    );
+    let c = collect_report(&store, &plan.experiment, &ReportOptions::default())
+        .unwrap()
+        .continuous;
+    let t = &c.experts;
+    // Every method, the mislabel variant included, in spec order.
+    assert_eq!(t.methods, ["b2cl", "mmicrl", "mmicrl-mislabel"]);
+    assert_eq!(t.rows.len(), 2 * 2);
+    let hc0 = &t.rows[0];
+    assert_eq!((hc0.env.as_str(), hc0.agent_type), (HC, 0));
+    let f = hc0.methods[1].fraction;
+    // Sample std (n − 1), as every table: |0.5 − 0.7| / √2.
+    assert!((f.mean - 0.6).abs() < 1e-12 && (f.std - 0.2 / 2f64.sqrt()).abs() < 1e-12);
+    assert_eq!(f.n, 2);
+    assert_eq!(hc0.methods[1].violation_rate.mean, 0.25);
+    assert!(t.rows[2].expert.is_none() && t.rows[2].methods[0].fraction.n == 0);
+
+    let md = table_experts::markdown(t);
+    let lines: Vec<Vec<String>> = md.lines().map(cells).collect();
+    assert_eq!(
+        lines[0],
+        [
+            "Environment",
+            "Agent type",
+            "Expert return",
+            "Expert violation",
+            "Expert final x",
+            "B2CL",
+            "MMICRL",
+            "mmicrl-mislabel"
+        ]
+    );
+    assert_eq!(lines.len(), 2 + 4, "{md}");
+    // b2cl z0: per seed (3000 + seed) + 1.5 over 100 → 30.025, 30.035.
+    assert_eq!(
+        lines[2],
+        [
+            "Blocked Half-Cheetah",
+            "z0",
+            "1.00E+2",
+            "0%",
+            "8.82",
+            "30.03 ± 0.01 (0%)",
+            "0.60 ± 0.14 (25%)",
+            "90.03 ± 0.01 (0%)"
+        ]
+    );
+    // A non-positive expert return: no fraction, the violation rate still shown.
+    assert_eq!(lines[3][2..6], ["0.00E+0", "0%", "–", "– (50%)"]);
+    // No stored quality: "–" for the expert and every fraction.
+    assert_eq!(
+        lines[4][..6],
+        ["Blocked Swimmer", "z0", "–", "–", "–", "– (0%)"]
+    );
+
+    let csv = table_experts::csv(t).unwrap();
+    let mut rows = csv.lines();
+    assert_eq!(
+        rows.next(),
+        Some("env,agent_type,expert_mean_return,expert_violation_rate,expert_final_x,method,fraction_mean,fraction_std,violation_rate_mean,violation_rate_std,n_seeds")
+    );
+    assert!(
+        csv.contains("\nblocked-half-cheetah,0,100,0,8.8172,mmicrl,0.6,"),
+        "{csv}"
+    );
+    assert!(
+        csv.contains("\nblocked-swimmer,1,,,,b2cl,NaN,NaN,0.5,0,2\n"),
+        "{csv}"
+    );
+    assert_eq!(csv.lines().count(), 1 + 4 * 3);
 }
