@@ -285,6 +285,7 @@ pub fn execute(
     cancel: Arc<AtomicBool>,
 ) -> Result<Summary, ExecError> {
     let start = Instant::now();
+    let _lock = store.lock_for_runs()?;
     let abandoned = store.recover_abandoned()?;
     if abandoned > 0 {
         tracing::warn!(

@@ -38,6 +38,21 @@ pub enum StoreError {
     Runtime(std::io::Error),
     #[error("store {path}: {message}")]
     Corrupt { path: PathBuf, message: String },
+    #[error("store {path} is in use by another `mmicrl-bench run` (it holds {lock}); one process runs a store's runs at a time: wait for it, or give this sweep its own --db")]
+    Busy { path: PathBuf, lock: PathBuf },
+    #[error("cannot lock the store {path} for running ({lock}): {source}")]
+    Lock {
+        path: PathBuf,
+        lock: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// Held while a process runs a store's runs (see [`Store::lock_for_runs`]);
+/// dropping it releases the lock.
+#[derive(Debug)]
+pub struct RunLock {
+    _file: std::fs::File,
 }
 
 /// Where a stored run stands.
@@ -280,7 +295,37 @@ impl Store {
             .map_err(|e| self.sql(e))
     }
 
+    /// Takes the store's run lock, an OS file lock on `<store>.run-lock`. A
+    /// second process running the same store would otherwise take the first
+    /// one's live runs for abandoned ones ([`Store::recover_abandoned`]). The
+    /// OS drops the lock with the process, so a killed run never leaves it held.
+    pub fn lock_for_runs(&self) -> Result<RunLock, StoreError> {
+        let mut name = self.path.as_os_str().to_owned();
+        name.push(".run-lock");
+        let lock = PathBuf::from(name);
+        let err = |source| StoreError::Lock {
+            path: self.path.clone(),
+            lock: lock.clone(),
+            source,
+        };
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lock)
+            .map_err(err)?;
+        match file.try_lock() {
+            Ok(()) => Ok(RunLock { _file: file }),
+            Err(std::fs::TryLockError::WouldBlock) => Err(StoreError::Busy {
+                path: self.path.clone(),
+                lock,
+            }),
+            Err(std::fs::TryLockError::Error(e)) => Err(err(e)),
+        }
+    }
+
     /// Runs left `running` by a process that died are `interrupted`. Returns how many.
+    /// Call it only while holding [`Store::lock_for_runs`].
     pub fn recover_abandoned(&self) -> Result<u64, StoreError> {
         self.rt
             .block_on(sqlx::query("UPDATE runs SET status = 'interrupted', error = 'the process running it stopped' WHERE status = 'running'").execute(&self.pool))
@@ -550,6 +595,25 @@ mod tests {
         assert!(std::fs::read_to_string(&p)
             .unwrap()
             .starts_with("these are my notes"));
+    }
+
+    #[test]
+    fn a_second_runner_of_a_store_is_refused_until_the_first_lets_go() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("x.db");
+        let a = Store::open(&p).unwrap();
+        let b = Store::open(&p).unwrap();
+        let held = a.lock_for_runs().unwrap();
+        let e = b.lock_for_runs().unwrap_err();
+        assert!(matches!(e, StoreError::Busy { .. }), "{e}");
+        assert!(
+            e.to_string()
+                .contains("in use by another `mmicrl-bench run`")
+                && e.to_string().contains("x.db.run-lock"),
+            "{e}"
+        );
+        drop(held);
+        assert!(b.lock_for_runs().is_ok());
     }
 
     #[test]
