@@ -3,7 +3,8 @@
 # demonstrations per agent type) are trained once by PPO-Lagrangian on each
 # type's true constraint and shared by every run; `mmicrl-bench experts
 # experiments/mujoco.yaml` builds just them. `profile: quick` budgets are sized
-# for one seed in about 2 hours on 2 cores (see README "MuJoCo"); `paper` is the
+# for one seed in under 2 hours on 2 cores (measured: 73 min for the 24 runs,
+# at most 91 min with the experts; README "MuJoCo"); `paper` is the
 # reference's. Runs resume from their last outer iteration when interrupted.
 name: mujoco
 seeds: [123, 321, 456]
