@@ -339,6 +339,11 @@ pub fn csv(rows: &[TableRow]) -> Result<String, ReportError> {
             n.to_string(),
         ])?;
     }
+    csv_text(w)
+}
+
+/// A finished in-memory CSV writer's text (every table's CSV ends here).
+pub(super) fn csv_text(w: csv::Writer<Vec<u8>>) -> Result<String, ReportError> {
     let bytes = w
         .into_inner()
         .map_err(|e| ReportError::Csv(csv::Error::from(e.into_error())))?;

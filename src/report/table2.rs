@@ -9,7 +9,7 @@ use super::markdown::pipe_table;
 use super::model::{ContinuousReport, ContinuousRow, Stat};
 use super::names::method_title;
 use super::render::ReportError;
-use super::table::{fixed, has_value, latex_escape, md_escape};
+use super::table::{csv_text, fixed, has_value, latex_escape, md_escape};
 
 /// `{:.2E}` as the paper writes it: "5.03E+1", "7.40E-1" (no "-0.00E+0").
 pub fn sci(v: f64) -> String {
@@ -301,10 +301,7 @@ pub fn csv(report: &ContinuousReport) -> Result<String, ReportError> {
             r.feasible_reward.n.max(r.violation_rate.n).to_string(),
         ])?;
     }
-    let bytes = w
-        .into_inner()
-        .map_err(|e| ReportError::Csv(csv::Error::from(e.into_error())))?;
-    String::from_utf8(bytes).map_err(|e| ReportError::Invalid(format!("CSV is not UTF-8: {e}")))
+    csv_text(w)
 }
 
 #[cfg(test)]

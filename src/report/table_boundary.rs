@@ -7,7 +7,7 @@
 use super::markdown::pipe_table;
 use super::model::{BoundaryRow, Stat};
 use super::render::ReportError;
-use super::table::{fixed, has_value, md_escape};
+use super::table::{csv_text, fixed, has_value, md_escape};
 
 /// Decimals that show a boundary of size `t`: 2 for 3, 3 for 0.1, 4 for 0.01.
 pub(super) fn decimals(t: f64) -> usize {
@@ -96,10 +96,7 @@ pub fn csv(rows: &[BoundaryRow]) -> Result<String, ReportError> {
             r.identification.std.to_string(),
         ])?;
     }
-    let bytes = w
-        .into_inner()
-        .map_err(|e| ReportError::Csv(csv::Error::from(e.into_error())))?;
-    String::from_utf8(bytes).map_err(|e| ReportError::Invalid(format!("CSV is not UTF-8: {e}")))
+    csv_text(w)
 }
 
 #[cfg(test)]

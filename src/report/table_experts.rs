@@ -7,7 +7,7 @@ use super::markdown::pipe_table;
 use super::model::{ExpertRatio, ExpertsTable, Stat};
 use super::names::{env_title, method_title};
 use super::render::ReportError;
-use super::table::{fixed, has_value, md_escape};
+use super::table::{csv_text, fixed, has_value, md_escape};
 use super::table2::sci;
 use super::table_boundary::decimals;
 
@@ -106,10 +106,7 @@ pub fn csv(t: &ExpertsTable) -> Result<String, ReportError> {
             ])?;
         }
     }
-    let bytes = w
-        .into_inner()
-        .map_err(|e| ReportError::Csv(csv::Error::from(e.into_error())))?;
-    String::from_utf8(bytes).map_err(|e| ReportError::Invalid(format!("CSV is not UTF-8: {e}")))
+    csv_text(w)
 }
 
 #[cfg(test)]

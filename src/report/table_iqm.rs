@@ -7,7 +7,7 @@ use super::iqm::RESAMPLES;
 use super::markdown::pipe_table;
 use super::model::{Interval, IqmRow};
 use super::render::ReportError;
-use super::table::{fixed, md_escape};
+use super::table::{csv_text, fixed, md_escape};
 use super::table2::sci;
 
 /// What the aggregate rows show in the environment and type columns.
@@ -89,10 +89,7 @@ pub fn csv(rows: &[IqmRow]) -> Result<String, ReportError> {
         line.push(RESAMPLES.to_string());
         w.write_record(&line)?;
     }
-    let bytes = w
-        .into_inner()
-        .map_err(|e| ReportError::Csv(csv::Error::from(e.into_error())))?;
-    String::from_utf8(bytes).map_err(|e| ReportError::Invalid(format!("CSV is not UTF-8: {e}")))
+    csv_text(w)
 }
 
 #[cfg(test)]
