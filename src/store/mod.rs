@@ -40,7 +40,7 @@ pub enum StoreError {
     Corrupt { path: PathBuf, message: String },
     #[error("store {path} is in use by another `mmicrl-bench run` (it holds {lock}); one process runs a store's runs at a time: wait for it, or give this sweep its own --db")]
     Busy { path: PathBuf, lock: PathBuf },
-    #[error("cannot lock the store {path} for running ({lock}): {source}")]
+    #[error("cannot lock the store {path} ({lock}): {source}")]
     Lock {
         path: PathBuf,
         lock: PathBuf,
@@ -203,6 +203,24 @@ impl Store {
                     .connect_with(opts),
             )
             .map_err(|e| classify(path, e))?;
+        // SQLite gives the migrator no lock of its own, so two processes
+        // creating one store would both apply migration 1; a file lock makes
+        // them take turns (the second then finds everything applied).
+        let mut name = path.as_os_str().to_owned();
+        name.push(".migrate-lock");
+        let lock = PathBuf::from(name);
+        let lock_err = |source| StoreError::Lock {
+            path: p.clone(),
+            lock: lock.clone(),
+            source,
+        };
+        let guard = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lock)
+            .map_err(lock_err)?;
+        guard.lock().map_err(lock_err)?;
         rt.block_on(MIGRATOR.run(&pool))
             .map_err(|source| match source {
                 sqlx::migrate::MigrateError::Execute(e) => classify(path, e),
@@ -211,6 +229,7 @@ impl Store {
                     source,
                 },
             })?;
+        drop(guard);
         Ok(Store { rt, pool, path: p })
     }
 
@@ -595,6 +614,29 @@ mod tests {
         assert!(std::fs::read_to_string(&p)
             .unwrap()
             .starts_with("these are my notes"));
+    }
+
+    #[test]
+    fn processes_opening_a_new_store_at_once_all_succeed() {
+        // Two processes creating one store at once (a `run` and a `status`, or
+        // a test polling the store its child is creating) used to race on the
+        // migrations: both saw none applied, and the second failed on
+        // "table already exists". Threads open separate connections, as
+        // processes do.
+        for round in 0..8 {
+            let d = tempfile::tempdir().unwrap();
+            let p = d.path().join(format!("race{round}.db"));
+            let opened: Vec<_> = (0..4)
+                .map(|_| {
+                    let p = p.clone();
+                    std::thread::spawn(move || Store::open(&p).map(|_| ()))
+                })
+                .collect();
+            for h in opened {
+                let r = h.join().unwrap();
+                assert!(r.is_ok(), "round {round}: {}", r.unwrap_err());
+            }
+        }
     }
 
     #[test]
