@@ -81,6 +81,7 @@ pub const MULTI_KEYS: &[&str] = &[
     "expert_budget",
     "nominal_replay",
     "identifier_data",
+    "expert_negatives",
 ];
 
 /// Mean BCE(φ_E, 1) + mean BCE(φ_N, 0) + reg·(mean(1−φ_E) + mean(1−φ_N)), with dL/dφ.

@@ -844,6 +844,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 &nom_traj,
                 &mut replay,
                 mp.nominal_replay,
+                mp.expert_negatives,
                 d,
                 &mut metrics,
             )?;
@@ -885,6 +886,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 &nom_traj,
                 &mut replay,
                 0,
+                0.0,
                 d,
                 &mut metrics,
             )?;
@@ -1025,7 +1027,9 @@ pub fn run_continuous<L: ConstraintLoss>(
 
 /// Trains each code's φ for `c.epochs` full-batch epochs: the expert steps
 /// coded z against the nominal steps of code z (plus `replay` past
-/// iterations' nominal steps).
+/// iterations' nominal steps), and, with `negatives` w > 0, the expert steps
+/// coded otherwise as w·mean BCE(φ_z, 0): what another type's experts do is
+/// taken as infeasible for z (the reference's `use_expert_negative`).
 #[allow(clippy::too_many_arguments)]
 fn train_phis<L: ConstraintLoss>(
     phis: &mut [NativeMlp],
@@ -1041,6 +1045,7 @@ fn train_phis<L: ConstraintLoss>(
     nom_traj: &[usize],
     replay: &mut [Vec<NominalSet>],
     keep_past: usize,
+    negatives: f64,
     d: usize,
     metrics: &mut Vec<(String, f64)>,
 ) -> Result<(), MethodError> {
@@ -1103,10 +1108,22 @@ fn train_phis<L: ConstraintLoss>(
         if eb.n == 0 || nb.n == 0 {
             continue;
         }
+        // The other codes' expert rows, only when they carry weight (so a run
+        // without negatives computes exactly what it did before they existed).
+        let mut ox = Vec::new();
+        if negatives > 0.0 {
+            for t in 0..expert_codes.len() {
+                if expert_codes[t] != z {
+                    ox.extend_from_slice(&expert_x[t * d..(t + 1) * d]);
+                }
+            }
+        }
+        let n_other = ox.len() / d.max(1);
         opt.set_lr(lr);
         let mut all = ex.clone();
         all.extend_from_slice(&nx);
-        let n_all = eb.n + nb.n;
+        all.extend_from_slice(&ox);
+        let n_all = eb.n + nb.n + n_other;
         let phi0 = phi.forward(&nx, nb.n);
         let state = loss.begin(&phi0, &nb);
         let mut last_loss = f64::NAN;
@@ -1114,11 +1131,13 @@ fn train_phis<L: ConstraintLoss>(
         for _ in 0..c.epochs {
             let mut res: Option<f64> = None;
             let (_, g) = phi.forward_then_grad(&all, n_all, |out| {
-                let (pe, pn) = out.split_at(eb.n);
+                let (pe, rest) = out.split_at(eb.n);
+                let (pn, po) = rest.split_at(nb.n);
                 match loss.grad(&state, pe, &eb, pn, &nb, c.reg) {
                     Some((l, ge, gn, _)) => {
-                        res = Some(l);
-                        [ge, gn].concat()
+                        let (ln, go) = negative_bce(po, negatives);
+                        res = Some(l + ln);
+                        [ge, gn, go].concat()
                     }
                     None => vec![0.0; n_all],
                 }
@@ -1147,8 +1166,34 @@ fn train_phis<L: ConstraintLoss>(
             format!("train/phi_nominal/code{z}"),
             super::single::mean(&pn),
         ));
+        if n_other > 0 {
+            let po = phi.forward(&ox, n_other);
+            metrics.push((
+                format!("train/phi_other_experts/code{z}"),
+                super::single::mean(&po),
+            ));
+        }
     }
     Ok(())
+}
+
+/// w·mean −log(1 − φ) over `phi` (other types' expert steps, labelled
+/// infeasible), with dL/dφ = w / ((1 − φ)·n). Empty or w = 0: nothing.
+fn negative_bce(phi: &[f32], w: f64) -> (f64, Vec<f32>) {
+    if phi.is_empty() || w == 0.0 {
+        return (0.0, vec![0.0; phi.len()]);
+    }
+    let n = phi.len() as f64;
+    let mut loss = 0.0;
+    let g = phi
+        .iter()
+        .map(|&p| {
+            let q = 1.0 - p.clamp(super::single::EPS, 1.0 - super::single::EPS) as f64;
+            loss += -w * q.ln() / n;
+            (w / (q * n)) as f32
+        })
+        .collect();
+    (loss, g)
 }
 
 /// φ of each type's code along the root x, from that code's expert rows.
@@ -1650,6 +1695,7 @@ mod tests {
                 &nom_traj,
                 &mut replay,
                 1,
+                0.0,
                 1,
                 &mut Vec::new(),
             )
@@ -1658,6 +1704,92 @@ mod tests {
         let seen = spy.0.into_inner();
         assert_eq!(seen[0], (vec![0, 1, 1, 1], 2));
         assert_eq!(seen[1], (vec![0, 1, 1, 1, 2, 3, 3, 3], 4));
+    }
+
+    #[test]
+    fn negative_bce_by_hand_and_by_finite_differences() {
+        // w = 0.5 on φ = (0.2, 0.5): 0.5·(−ln 0.8 − ln 0.5)/2 = 0.229072…,
+        // dL/dφ = w/((1 − φ)·2) = 0.3125 and 0.5.
+        let (l, g) = negative_bce(&[0.2, 0.5], 0.5);
+        assert!(
+            (l - 0.5 * (-(0.8f64).ln() - (0.5f64).ln()) / 2.0).abs() < 1e-7,
+            "{l}"
+        );
+        assert!(
+            (g[0] - 0.3125).abs() < 1e-6 && (g[1] - 0.5).abs() < 1e-6,
+            "{g:?}"
+        );
+        let h = 1e-3f32;
+        for i in 0..2 {
+            let mut up = [0.2f32, 0.5];
+            let mut down = up;
+            up[i] += h;
+            down[i] -= h;
+            let fd = (negative_bce(&up, 0.5).0 - negative_bce(&down, 0.5).0) / (2.0 * h as f64);
+            assert!((fd - g[i] as f64).abs() < 1e-3, "{i}: {fd} vs {}", g[i]);
+        }
+        assert_eq!(negative_bce(&[0.3], 0.0), (0.0, vec![0.0]));
+    }
+
+    #[test]
+    fn expert_negatives_teach_phi_z_that_the_other_codes_experts_are_infeasible() {
+        // Code 0's experts and nominal steps both sit at x = +1, so objective
+        // (7) tells φ_0 nothing about x = −1, where code 1's experts are.
+        // With negatives, φ_0(−1) must fall below one half; without, it stays
+        // where the initialisation put it.
+        let spec = MlpSpec {
+            input: 1,
+            hidden: vec![],
+            output: 1,
+            hidden_activation: Activation::Relu,
+            output_activation: Activation::Sigmoid,
+        };
+        let c = ConstraintParams {
+            hidden: vec![],
+            lr: 0.05,
+            lr_decay: 1.0,
+            epochs: 200,
+            reg: 0.0,
+        };
+        let phi0_at = |w: f64| {
+            let mut phis = vec![
+                NativeMlp::try_from_params(&spec, &[0.0, 0.0]).unwrap(),
+                NativeMlp::try_from_params(&spec, &[0.0, 0.0]).unwrap(),
+            ];
+            let mut opts = vec![
+                Adam::new(AdamConfig::default()),
+                Adam::new(AdamConfig::default()),
+            ];
+            let mut metrics = Vec::new();
+            train_phis(
+                &mut phis,
+                &mut opts,
+                &c,
+                &crate::methods::multi::Eq7,
+                0,
+                &[1.0, 1.0, -1.0, -1.0],
+                &[0, 0, 1, 1],
+                &[0, 0, 1, 1],
+                &[1.0, 1.0, -1.0, -1.0],
+                &[0, 0, 1, 1],
+                &[0, 0, 1, 1],
+                &mut vec![Vec::new(), Vec::new()],
+                0,
+                w,
+                1,
+                &mut metrics,
+            )
+            .unwrap();
+            let seen = metrics
+                .iter()
+                .any(|(k, _)| k == "train/phi_other_experts/code0");
+            (phis[0].forward(&[-1.0], 1)[0], seen)
+        };
+        let (without, seen_without) = phi0_at(0.0);
+        let (with, seen_with) = phi0_at(1.0);
+        assert!((without - 0.5).abs() < 1e-6, "{without}");
+        assert!(with < 0.2, "φ_0(−1) = {with} with negatives");
+        assert!(!seen_without && seen_with);
     }
 
     #[test]

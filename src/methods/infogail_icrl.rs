@@ -48,6 +48,7 @@ impl Method for InfogailIcrl {
                 mislabel: 0.0,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
+                expert_negatives: 0.0,
                 identifier_data: Default::default(),
                 // Unused: q assigns each step to its argmax code.
                 assignment: Assignment::Argmax,

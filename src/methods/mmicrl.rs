@@ -98,6 +98,7 @@ impl Method for Mmicrl {
                 mislabel: 0.0,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
+                expert_negatives: 0.0,
                 identifier_data: Default::default(),
                 assignment: Assignment::Balanced,
                 density: Some(density_defaults(env)),

@@ -35,6 +35,7 @@ impl Method for MmicrlLd {
                 mislabel: 0.0,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
+                expert_negatives: 0.0,
                 identifier_data: Default::default(),
                 assignment: Assignment::Balanced,
                 density: Some(density_defaults(env)),

@@ -111,10 +111,19 @@ pub struct MultiParams {
     /// Past iterations whose nominal data stay in the φ loss (0 = off).
     #[serde(default)]
     pub nominal_replay: usize,
+    /// MuJoCo: weight w of the other codes' identified experts as negatives
+    /// of φ_z, w·mean BCE(φ_z, 0) (the reference's `use_expert_negative`;
+    /// 0 = off, and then absent from the config so older run ids stand).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub expert_negatives: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub density: Option<DensityParams>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub classifier: Option<ClassifierParams>,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// The forward solver and data handling of the continuous (MuJoCo) loop.
@@ -226,6 +235,7 @@ impl MethodParams {
                 ("forward_rollout", p.forward_rollout.is_some()),
                 ("forward_envs", p.forward_envs.is_some()),
                 ("forward_cost_scaling", p.forward_cost_scaling.is_some()),
+                ("expert_negatives", p.expert_negatives.is_some()),
             ] {
                 if set {
                     return not_here(key, "Gridworld");
@@ -254,6 +264,7 @@ impl MethodParams {
             set!(m.assignment, p.assignment);
             set!(m.constraint_loss, p.constraint_loss);
             set!(m.nominal_replay, p.nominal_replay);
+            set!(m.expert_negatives, p.expert_negatives);
             if let Some(d) = m.density.as_mut() {
                 set!(d.hidden, p.density_hidden);
                 set!(d.blocks, p.density_blocks);
@@ -329,6 +340,9 @@ impl MethodParams {
             }
             if !(0.0..1.0).contains(&m.mislabel) {
                 return bad("`mislabel` must lie in [0, 1)");
+            }
+            if !(m.expert_negatives >= 0.0 && m.expert_negatives.is_finite()) {
+                return bad("`expert_negatives` must be a finite number ≥ 0 (0 = off)");
             }
             if m.n_probings == Some(0) {
                 return bad("`n_probings` must be at least 1");

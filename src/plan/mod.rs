@@ -684,4 +684,49 @@ mod tests {
             "{e}"
         );
     }
+
+    #[test]
+    fn expert_negatives_reach_the_multi_params_and_only_where_they_apply() {
+        let neg = |p: &Plan| {
+            p.runs[0]
+                .config
+                .method
+                .params
+                .multi
+                .clone()
+                .expect("MMICRL has multi-modal params")
+                .expert_negatives
+        };
+        let mm = M.replace("[meicrl]", "[mmicrl]");
+        let base = plan(&mm).unwrap();
+        assert_eq!(neg(&base), 0.0);
+        // Off, the key is absent from the config, so ids from before it stand.
+        assert!(!base.runs[0]
+            .config
+            .canonical_json()
+            .contains("expert_negatives"));
+        let p = plan(&mm.replace("[mmicrl]", "[{method: mmicrl, expert_negatives: 0.5}]")).unwrap();
+        assert_eq!(neg(&p), 0.5);
+        assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
+        for (spec, want) in [
+            (
+                M.replace("[meicrl]", "[{method: meicrl, expert_negatives: 0.5}]"),
+                "expert_negatives",
+            ),
+            (
+                BASE.replace(
+                    "[b2cl, meicrl]",
+                    "[{method: mmicrl, expert_negatives: 0.5}]",
+                ),
+                "`expert_negatives` does not apply to Gridworld",
+            ),
+            (
+                mm.replace("[mmicrl]", "[{method: mmicrl, expert_negatives: -1}]"),
+                "`expert_negatives` must be a finite number ≥ 0",
+            ),
+        ] {
+            let e = plan(&spec).unwrap_err().to_string();
+            assert!(e.contains(want), "{e}");
+        }
+    }
 }

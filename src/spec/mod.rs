@@ -221,6 +221,10 @@ pub struct ParamsPatch {
     /// Multi-modal methods: past iterations of nominal data kept in φ's loss.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nominal_replay: Option<usize>,
+    /// Multi-modal methods on MuJoCo: weight of the other codes' identified
+    /// experts as negatives of each φ_z (0 = off).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub expert_negatives: Option<f64>,
     /// CFDE: hidden layer sizes of each MADE block.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub density_hidden: Option<Vec<usize>>,
@@ -301,6 +305,7 @@ impl ParamsPatch {
             assignment,
             constraint_loss,
             nominal_replay,
+            expert_negatives,
             density_hidden,
             density_blocks,
             density_lr,
