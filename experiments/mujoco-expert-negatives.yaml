@@ -1,9 +1,10 @@
 # The reference's `use_expert_negative` on Half-Cheetah (its MMICRL config
 # uses it there and on Swimmer, with w = 0.5): φ_z also learns that the steps
-# of the experts identified as another type are infeasible for z. Plain
-# `mmicrl` is the same run as mujoco.yaml's, so a store that ran that spec
-# reuses it. Quick profile, the three seeds of mujoco.yaml. Findings in
-# docs/deviations.md.
+# of the experts identified as another type are infeasible for z; with
+# objective (7) (our default) and with the reference's BCE. Plain `mmicrl`
+# and `mmicrl-bce` are the same runs as mujoco.yaml's and
+# mujoco-phi-loss.yaml's, so a store that ran those reuses them. Quick
+# profile, the three seeds of mujoco.yaml. Findings in docs/deviations.md.
 name: mujoco-expert-negatives
 seeds: [123, 321, 456]
 profile: quick
@@ -14,3 +15,5 @@ environments:
 methods:
   - mmicrl
   - {method: mmicrl, label: mmicrl-neg, expert_negatives: 0.5}
+  - {method: mmicrl, label: mmicrl-bce, constraint_loss: bce}
+  - {method: mmicrl, label: mmicrl-bce-neg, constraint_loss: bce, expert_negatives: 0.5}

@@ -1279,6 +1279,8 @@ struct EnvDefaults {
     backward_iters: usize,
     n_probings: usize,
     contrastive_weight: f64,
+    /// `use_expert_negative`'s weight (0 where the config does not use it).
+    expert_negatives: f64,
 }
 
 fn env_defaults(task: &str) -> EnvDefaults {
@@ -1298,6 +1300,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
             backward_iters: 100,
             n_probings: 10,
             contrastive_weight: 0.5,
+            expert_negatives: 0.5,
         },
         "blocked-ant" => EnvDefaults {
             paper: (50, 200_000),
@@ -1314,6 +1317,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
             backward_iters: 100,
             n_probings: 50,
             contrastive_weight: 1.0,
+            expert_negatives: 0.0,
         },
         "blocked-swimmer" => EnvDefaults {
             paper: (100, 50_000),
@@ -1330,6 +1334,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
             backward_iters: 50,
             n_probings: 10,
             contrastive_weight: 0.5,
+            expert_negatives: 0.5,
         },
         _ => EnvDefaults {
             paper: (100, 200_000),
@@ -1346,6 +1351,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
             backward_iters: 100,
             n_probings: 30,
             contrastive_weight: 1.0,
+            expert_negatives: 0.0,
         },
     }
 }
@@ -1412,6 +1418,11 @@ pub fn mujoco_density(env: &MujocoConfig, profile: Profile) -> DensityParams {
             Profile::Quick => 5,
         },
     }
+}
+
+/// The reference's `use_expert_negative` weight for `env` (HC and Swimmer 0.5).
+pub fn mujoco_expert_negatives(env: &MujocoConfig) -> f64 {
+    env_defaults(&env.task).expert_negatives
 }
 
 /// The reference's probing-set size and contrastive weight for `env`.

@@ -45,6 +45,13 @@ pub fn multi_defaults(profile: Profile, env: &EnvConfig, mut multi: MultiParams)
                 c.lr = density.lr;
                 c.epochs = density.epochs;
             }
+            // φ's loss on MuJoCo is the reference's: BCE, with the other
+            // codes' experts as negatives where its config uses them.
+            // Objective (7)'s gradient saturates φ towards 0 on expert and
+            // nominal steps alike here, and Half-Cheetah's type 0 then keeps
+            // a forbidden gait (docs/deviations.md item 46).
+            multi.constraint_loss = ConstraintLossKind::Bce;
+            multi.expert_negatives = continuous::mujoco_expert_negatives(m);
             MethodParams {
                 multi: Some(multi),
                 ..continuous::mujoco_defaults(profile, m)

@@ -697,17 +697,41 @@ mod tests {
                 .expect("MMICRL has multi-modal params")
                 .expert_negatives
         };
+        let loss = |p: &Plan| {
+            p.runs[0]
+                .config
+                .method
+                .params
+                .multi
+                .clone()
+                .unwrap()
+                .constraint_loss
+        };
+        // The reference's configs: BCE on MuJoCo, negatives at 0.5 on
+        // Half-Cheetah and Swimmer, none on Ant and Walker.
         let mm = M.replace("[meicrl]", "[mmicrl]");
         let base = plan(&mm).unwrap();
-        assert_eq!(neg(&base), 0.0);
-        // Off, the key is absent from the config, so ids from before it stand.
-        assert!(!base.runs[0]
+        assert_eq!(neg(&base), 0.5);
+        assert_eq!(loss(&base), crate::methods::multi::ConstraintLossKind::Bce);
+        let ant = plan(&mm.replace("blocked-half-cheetah", "blocked-ant")).unwrap();
+        assert_eq!(neg(&ant), 0.0);
+        assert_eq!(loss(&ant), crate::methods::multi::ConstraintLossKind::Bce);
+        // Off, the key is absent from the config.
+        assert!(!ant.runs[0]
             .config
             .canonical_json()
             .contains("expert_negatives"));
-        let p = plan(&mm.replace("[mmicrl]", "[{method: mmicrl, expert_negatives: 0.5}]")).unwrap();
-        assert_eq!(neg(&p), 0.5);
+        let p = plan(&mm.replace(
+            "[mmicrl]",
+            "[{method: mmicrl, expert_negatives: 0, constraint_loss: me}]",
+        ))
+        .unwrap();
+        assert_eq!(neg(&p), 0.0);
+        assert_eq!(loss(&p), crate::methods::multi::ConstraintLossKind::Me);
         assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
+        // The Gridworld keeps objective (7).
+        let g = plan(&BASE.replace("[b2cl, meicrl]", "[mmicrl]")).unwrap();
+        assert_eq!(loss(&g), crate::methods::multi::ConstraintLossKind::Me);
         for (spec, want) in [
             (
                 M.replace("[meicrl]", "[{method: meicrl, expert_negatives: 0.5}]"),
