@@ -1784,7 +1784,7 @@ mod tests {
                 &[1.0, 1.0, -1.0, -1.0],
                 &[0, 0, 1, 1],
                 &[0, 0, 1, 1],
-                &mut vec![Vec::new(), Vec::new()],
+                &mut [Vec::new(), Vec::new()],
                 0,
                 w,
                 1,
