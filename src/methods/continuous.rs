@@ -1645,6 +1645,17 @@ mod tests {
         assert!((got - want).abs() < 1e-6, "{got} vs {want}");
     }
 
+    /// φ(x) = σ(w·x + b) on one input: the smallest φ the loss tests need.
+    fn logistic_1d() -> MlpSpec {
+        MlpSpec {
+            input: 1,
+            hidden: vec![],
+            output: 1,
+            hidden_activation: Activation::Relu,
+            output_activation: Activation::Sigmoid,
+        }
+    }
+
     /// A φ loss that records the nominal batches it is given and stops.
     struct Spy(std::cell::RefCell<Vec<(Vec<usize>, usize)>>);
 
@@ -1670,13 +1681,7 @@ mod tests {
     fn phi_sees_each_nominal_step_with_its_own_trajectory_replay_included() {
         // Code 0's nominal trajectories have 1 and 3 steps (code 1's 2 steps
         // sit between them); one past iteration is kept.
-        let spec = MlpSpec {
-            input: 1,
-            hidden: vec![],
-            output: 1,
-            hidden_activation: Activation::Relu,
-            output_activation: Activation::Sigmoid,
-        };
+        let spec = logistic_1d();
         let mut phis = vec![NativeMlp::try_new(&spec, 1).unwrap()];
         let mut opts = vec![Adam::new(AdamConfig::default())];
         let c = ConstraintParams {
@@ -1748,13 +1753,7 @@ mod tests {
         // (7) tells φ_0 nothing about x = −1, where code 1's experts are.
         // With negatives, φ_0(−1) must fall below one half; without, it stays
         // where the initialisation put it.
-        let spec = MlpSpec {
-            input: 1,
-            hidden: vec![],
-            output: 1,
-            hidden_activation: Activation::Relu,
-            output_activation: Activation::Sigmoid,
-        };
+        let spec = logistic_1d();
         let c = ConstraintParams {
             hidden: vec![],
             lr: 0.05,

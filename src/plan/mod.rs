@@ -687,7 +687,7 @@ mod tests {
 
     #[test]
     fn expert_negatives_reach_the_multi_params_and_only_where_they_apply() {
-        let neg = |p: &Plan| {
+        let multi = |p: &Plan| {
             p.runs[0]
                 .config
                 .method
@@ -695,18 +695,9 @@ mod tests {
                 .multi
                 .clone()
                 .expect("MMICRL has multi-modal params")
-                .expert_negatives
         };
-        let loss = |p: &Plan| {
-            p.runs[0]
-                .config
-                .method
-                .params
-                .multi
-                .clone()
-                .unwrap()
-                .constraint_loss
-        };
+        let neg = |p: &Plan| multi(p).expert_negatives;
+        let loss = |p: &Plan| multi(p).constraint_loss;
         // The reference's configs: BCE on MuJoCo, negatives at 0.5 on
         // Half-Cheetah and Swimmer, none on Ant and Walker.
         let mm = M.replace("[meicrl]", "[mmicrl]");
