@@ -288,7 +288,7 @@ fn killed_midway_then_resumed_runs_each_once() {
     let before: Vec<_> = s.experiment_runs("kill").unwrap();
     let done_before = before.iter().filter(|r| r.status == "done").count();
     assert!(
-        done_before >= 1 && done_before < 6,
+        (1..6).contains(&done_before),
         "kill did not land midway: {done_before} done"
     );
     drop(s);

@@ -848,6 +848,18 @@ pub fn run_continuous<L: ConstraintLoss>(
                 d,
                 &mut metrics,
             )?;
+            if cp.expert_budget {
+                let budgets = expert_budgets(&phis, &expert_x, &step_codes, d, cp.cost);
+                for (z, b) in budgets.into_iter().enumerate() {
+                    // A code with no identified experts keeps its last budget.
+                    if let Some(b) = b {
+                        agents[z]
+                            .set_budget(b)
+                            .map_err(|e| MethodError::Numerical(e.to_string()))?;
+                    }
+                    metrics.push((format!("solver/budget/code{z}"), agents[z].config().budget));
+                }
+            }
 
             // 5. Augmentation for the next forward phase.
             if design.augment == Some(Augment::Contrastive) {
@@ -1023,6 +1035,34 @@ pub fn run_continuous<L: ConstraintLoss>(
         )?);
     }
     Ok(out)
+}
+
+/// Per code z, the mean per-step learned cost form(φ_z(x)) over the expert
+/// steps coded z (`None` if there are none): the cost level that the
+/// experts, feasible by assumption, incur, as the dual's budget.
+fn expert_budgets(
+    phis: &[NativeMlp],
+    expert_x: &[f32],
+    codes: &[usize],
+    d: usize,
+    form: CostForm,
+) -> Vec<Option<f64>> {
+    phis.iter()
+        .enumerate()
+        .map(|(z, phi)| {
+            let rows: Vec<f32> = codes
+                .iter()
+                .enumerate()
+                .filter(|&(_, &c)| c == z)
+                .flat_map(|(t, _)| expert_x[t * d..(t + 1) * d].iter().copied())
+                .collect();
+            let n = rows.len() / d;
+            (n > 0).then(|| {
+                let out = phi.forward(&rows, n);
+                out.iter().map(|&p| form.cost(p as f64)).sum::<f64>() / n as f64
+            })
+        })
+        .collect()
 }
 
 /// Trains each code's φ for `c.epochs` full-batch epochs: the expert steps
@@ -1403,6 +1443,7 @@ pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {
             ppo,
             cost: CostForm::Log,
             identifier_batch: 256,
+            expert_budget: false,
         }),
     }
 }
@@ -1745,6 +1786,28 @@ mod tests {
             assert!((fd - g[i] as f64).abs() < 1e-3, "{i}: {fd} vs {}", g[i]);
         }
         assert_eq!(negative_bce(&[0.3], 0.0), (0.0, vec![0.0]));
+    }
+
+    #[test]
+    fn expert_budget_is_the_mean_learned_cost_of_each_codes_own_expert_steps() {
+        // φ_0(x) = σ(2x), φ_1(x) = σ(1), φ_2 has no expert steps.
+        let spec = logistic_1d();
+        let phis = vec![
+            NativeMlp::try_from_params(&spec, &[2.0, 0.0]).unwrap(),
+            NativeMlp::try_from_params(&spec, &[0.0, 1.0]).unwrap(),
+            NativeMlp::try_from_params(&spec, &[1.0, 0.0]).unwrap(),
+        ];
+        let sig = |v: f64| 1.0 / (1.0 + (-v).exp());
+        let x = [0.5, -1.0, 1.5];
+        let codes = [0, 1, 0];
+        let b = expert_budgets(&phis, &x, &codes, 1, CostForm::Log);
+        let want0 = (-sig(1.0).ln() - sig(3.0).ln()) / 2.0;
+        let want1 = -sig(1.0).ln();
+        assert!((b[0].unwrap() - want0).abs() < 1e-6, "{b:?} vs {want0}");
+        assert!((b[1].unwrap() - want1).abs() < 1e-6, "{b:?} vs {want1}");
+        assert_eq!(b[2], None);
+        let soft = expert_budgets(&phis, &x, &codes, 1, CostForm::Soft);
+        assert!((soft[0].unwrap() - (2.0 - sig(1.0) - sig(3.0)) / 2.0).abs() < 1e-6);
     }
 
     #[test]

@@ -126,6 +126,10 @@ fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+
 /// The forward solver and data handling of the continuous (MuJoCo) loop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -141,6 +145,12 @@ pub struct ContinuousParams {
     pub cost: CostForm,
     /// Minibatch size of the identifier's training (CFDE or classifier).
     pub identifier_batch: usize,
+    /// Each code's dual budget = the mean per-step learned cost of the expert
+    /// steps identified as that code, recomputed after every φ update (the
+    /// experts are feasible by assumption); `ppo.budget` otherwise. Absent
+    /// from the config when false, so older run ids stand.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub expert_budget: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -218,10 +228,10 @@ impl MethodParams {
             set!(c.ppo.n_steps, p.forward_rollout);
             set!(c.n_envs, p.forward_envs);
             set!(c.ppo.normalise_cost, p.forward_cost_scaling);
+            set!(c.expert_budget, p.expert_budget);
             for (key, set) in [
                 ("temperature", p.temperature.is_some()),
                 ("lagrange_steps", p.lagrange_steps.is_some()),
-                ("expert_budget", p.expert_budget.is_some()),
             ] {
                 if set {
                     return not_here(key, "continuous (MuJoCo)");

@@ -744,4 +744,33 @@ mod tests {
             assert!(e.contains(want), "{e}");
         }
     }
+
+    #[test]
+    fn expert_budget_reaches_the_continuous_params_of_multi_modal_methods() {
+        let cont = |p: &Plan| {
+            p.runs[0]
+                .config
+                .method
+                .params
+                .continuous
+                .clone()
+                .expect("a MuJoCo run has continuous params")
+        };
+        let mm = M.replace("[meicrl]", "[mmicrl]");
+        let base = plan(&mm).unwrap();
+        assert!(!cont(&base).expert_budget);
+        // Off, the key is absent, so run ids from before it existed stand.
+        assert!(!base.runs[0]
+            .config
+            .canonical_json()
+            .contains("expert_budget"));
+        let p = plan(&mm.replace("[mmicrl]", "[{method: mmicrl, expert_budget: true}]")).unwrap();
+        assert!(cont(&p).expert_budget);
+        assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
+        // A single-constraint method does not take it.
+        let e = plan(&M.replace("[meicrl]", "[{method: meicrl, expert_budget: true}]"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("expert_budget"), "{e}");
+    }
 }

@@ -786,6 +786,17 @@ impl PpoLagrangian {
     }
 
     /// One projected dual-ascent step on the mean raw per-step cost of a rollout:
+    /// Moves the dual's budget (a learned-cost method's per-iteration budget).
+    pub fn set_budget(&mut self, budget: f64) -> Result<(), RlError> {
+        if !(budget.is_finite() && budget >= 0.0) {
+            return Err(RlError::InvalidArgument(format!(
+                "a budget must be finite and ≥ 0, got {budget}"
+            )));
+        }
+        self.cfg.budget = budget;
+        Ok(())
+    }
+
     /// ν ← max(0, ν + ν_lr·(mean_cost − budget)). No floor at ν_init.
     pub fn dual_update(&mut self, mean_cost: f64) -> f64 {
         let excess = mean_cost - self.cfg.budget;

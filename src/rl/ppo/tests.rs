@@ -187,6 +187,28 @@ fn dual_rises_above_budget_and_falls_to_exactly_zero_below() {
     assert!((a.dual_update(1.2) - 0.5).abs() < 1e-12);
 }
 
+#[test]
+fn a_moved_budget_drives_the_dual_and_survives_the_state() {
+    let cfg = PpoConfig {
+        nu_init: 1.0,
+        nu_lr: 0.5,
+        budget: 0.0,
+        dual: DualRule::Sgd,
+        ..PpoConfig::default()
+    };
+    let mut a = agent(&cfg, 0);
+    a.set_budget(0.4).unwrap();
+    // Cost 0.6 against the new budget 0.4: ν += 0.5·0.2.
+    assert!((a.dual_update(0.6) - 1.1).abs() < 1e-12);
+    let mut b = PpoLagrangian::from_state(a.state()).unwrap();
+    assert_eq!(b.config().budget, 0.4);
+    assert!((b.dual_update(0.2) - 1.0).abs() < 1e-12);
+    for bad in [-0.1, f64::NAN, f64::INFINITY] {
+        assert!(b.set_budget(bad).is_err(), "{bad} accepted");
+    }
+    assert_eq!(b.config().budget, 0.4);
+}
+
 /// Through `learn`: ν moves by ν_lr·(mean per-step cost − budget) per rollout.
 #[test]
 fn learn_updates_nu_once_per_rollout_from_the_mean_raw_cost() {
