@@ -1,7 +1,8 @@
-# φ's loss on MuJoCo: objective (7) (our default, deviation 20) against the
-# reference MMICRL code's per-step BCE (`constraint_loss: bce`), the three seeds of mujoco.yaml,
-# quick profile. Plain `mmicrl` is the same run as mujoco.yaml's, so a store
-# that ran that spec reuses it. Findings in docs/deviations.md.
+# φ's loss on MuJoCo: the reference MMICRL code's per-step BCE (the MuJoCo
+# default, deviation 46) against objective (7) (`constraint_loss: me`, the
+# Gridworld's default, deviation 20), the three seeds of mujoco.yaml, quick
+# profile. Plain `mmicrl` is the same run as mujoco.yaml's, so a store that ran
+# that spec reuses it. Findings in docs/deviations.md (items 46 and "Findings").
 name: mujoco-phi-loss
 seeds: [123, 321, 456]
 profile: quick
@@ -13,4 +14,4 @@ environments:
   - mujoco: {task: blocked-walker}
 methods:
   - mmicrl
-  - {method: mmicrl, label: mmicrl-bce, constraint_loss: bce}
+  - {method: mmicrl, label: mmicrl-me, constraint_loss: me}
