@@ -1,0 +1,15 @@
+# Blocked Ant's forward budget (docs/deviations.md, "Findings"): the quick
+# profile gives each code 10 iterations × 75k PPO steps (7.5% of the paper's
+# 50 × 200k); here, the reference's 200k steps per iteration with the same 10
+# iterations (2M per code, the quick experts' own budget). MMICRL, quick profile
+# otherwise; plain `mmicrl` is the same run as mujoco.yaml's.
+name: mujoco-ant-budget
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 10
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-ant}
+methods:
+  - mmicrl
+  - {method: mmicrl, label: mmicrl-200k, forward_steps: 200000}
