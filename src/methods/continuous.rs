@@ -1495,6 +1495,7 @@ mod tests {
         let cfg = EnvConfig::Mujoco(MujocoConfig {
             task: "blocked-half-cheetah".into(),
             horizon: 15,
+            contact_forces: true,
         });
         let mut env = cfg.make().unwrap();
         let mut rng = crate::seed::SeedTree::new(3).rng("demos");
@@ -1533,6 +1534,7 @@ mod tests {
         let env = MujocoConfig {
             task: "blocked-half-cheetah".into(),
             horizon: 15,
+            contact_forces: true,
         };
         let m = crate::methods::lookup(name).unwrap();
         let mut params = m.defaults(Profile::Quick, &EnvConfig::Mujoco(env));
@@ -1562,6 +1564,7 @@ mod tests {
         let env = EnvConfig::Mujoco(MujocoConfig {
             task: "blocked-half-cheetah".into(),
             horizon: 15,
+            contact_forces: true,
         });
         let experts = mixture();
         let cancel = AtomicBool::new(false);

@@ -186,6 +186,20 @@ fn resolve_mujoco(
         }
         env.horizon = h.value;
     }
+    if let Some(c) = &m.contact_forces {
+        let has = env.task().map(|t| t.contact_forces()).unwrap_or(false);
+        if !has {
+            return Err(spec.error_at(
+                &c.referenced,
+                format!(
+                    "`contact_forces` applies to blocked-ant only, not {}",
+                    env.task
+                ),
+                "remove `contact_forces`, or use it on `task: blocked-ant`",
+            ));
+        }
+        env.contact_forces = c.value;
+    }
     let experts = if let Some(d) = &m.demos {
         if m.expert_steps.is_some()
             || m.expert_envs.is_some()
@@ -743,6 +757,39 @@ mod tests {
             let e = plan(&spec).unwrap_err().to_string();
             assert!(e.contains(want), "{e}");
         }
+    }
+
+    #[test]
+    fn contact_forces_reach_the_ant_and_its_experts_and_nothing_else() {
+        let env = |p: &Plan| match &p.runs[0].config.env {
+            EnvConfig::Mujoco(m) => m.clone(),
+            other => panic!("not MuJoCo: {other:?}"),
+        };
+        let ant = M.replace("blocked-half-cheetah", "blocked-ant");
+        let base = plan(&ant).unwrap();
+        assert!(env(&base).contact_forces);
+        let p = plan(&ant.replace(
+            "{task: blocked-ant}",
+            "{task: blocked-ant, contact_forces: false}",
+        ))
+        .unwrap();
+        assert!(!env(&p).contact_forces);
+        // Another observation: other runs and other experts.
+        assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
+        assert_ne!(
+            base.runs[0].config.experts.key(),
+            p.runs[0].config.experts.key()
+        );
+        let e = plan(&M.replace(
+            "{task: blocked-half-cheetah}",
+            "{task: blocked-half-cheetah, contact_forces: false}",
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("s.yaml:4:") && e.contains("applies to blocked-ant only"),
+            "{e}"
+        );
     }
 
     #[test]

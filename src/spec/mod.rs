@@ -55,6 +55,9 @@ pub struct MujocoEntry {
     pub task: Spanned<String>,
     /// Episode length (default: the task's, 1000 or 500).
     pub horizon: Option<Spanned<usize>>,
+    /// Ant only: real contact forces in the observation (default true) or the
+    /// reference's zeros (false).
+    pub contact_forces: Option<Spanned<bool>>,
     /// Demonstrations from a D4RL-style `.npz` (path relative to the spec
     /// file) instead of PPO-Lagrangian experts.
     pub demos: Option<Spanned<String>>,

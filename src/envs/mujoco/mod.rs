@@ -93,6 +93,20 @@ pub struct MujocoConfig {
     pub task: String,
     /// Episode length (the task's by default; shorter for tiny test runs).
     pub horizon: usize,
+    /// Ant: the 84 contact-force dims carry MuJoCo's forces (true) or stay 0,
+    /// as in the reference's data (MuJoCo 2.x never filled `cfrc_ext`), which
+    /// also zeroes the contact cost. Absent from the config when true, so
+    /// older run ids and expert keys stand.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub contact_forces: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(v: &bool) -> bool {
+    *v
 }
 
 impl MujocoConfig {
@@ -101,6 +115,7 @@ impl MujocoConfig {
         Ok(MujocoConfig {
             task: t.name().to_string(),
             horizon: t.horizon(),
+            contact_forces: true,
         })
     }
     pub fn task(&self) -> Result<&'static dyn Task, MujocoError> {
@@ -187,6 +202,8 @@ fn model(file: &str) -> Result<Arc<MjModel>, MujocoError> {
 pub struct Blocked {
     task: &'static dyn Task,
     horizon: usize,
+    /// Real contact forces (else zeros in their dims); see [`MujocoConfig`].
+    contact_forces: bool,
     data: MjData<Arc<MjModel>>,
     nq: usize,
     nv: usize,
@@ -221,6 +238,7 @@ impl Blocked {
         let mut env = Blocked {
             task,
             horizon: cfg.horizon,
+            contact_forces: cfg.contact_forces,
             data,
             nq,
             nv,
@@ -255,7 +273,10 @@ impl Blocked {
         self.obs.clear();
         self.obs.extend_from_slice(self.data.qpos());
         self.obs.extend_from_slice(self.data.qvel());
-        if self.task.contact_forces() {
+        if self.task.contact_forces() && !self.contact_forces {
+            // The reference's observation: the dims are there, always 0.
+            self.obs.extend(std::iter::repeat_n(0.0, 6 * self.nbody));
+        } else if self.task.contact_forces() {
             // mj_step leaves cfrc_ext stale; the full RNE pass fills it, so the
             // contact dims are real forces, not the reference's zeros.
             self.data.rne_post_constraint();

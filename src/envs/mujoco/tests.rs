@@ -110,6 +110,34 @@ fn ant_contact_forces_are_real() {
 }
 
 #[test]
+fn ant_contact_forces_can_be_the_references_zeros() {
+    let mut cfg = MujocoConfig::new("blocked-ant").unwrap();
+    cfg.contact_forces = false;
+    let mut zero = Blocked::new(&cfg).unwrap();
+    let mut real = env("blocked-ant");
+    zero.reset(3);
+    real.reset(3);
+    let mut differ = false;
+    for _ in 0..30 {
+        let (a, b) = (zero.step(&act(&zero, 0.3)), real.step(&act(&real, 0.3)));
+        assert_eq!(a.obs.len(), 113);
+        assert!(a.obs[29..].iter().all(|&f| f == 0.0));
+        // Same physics: positions and velocities are bit-identical.
+        assert_eq!(a.obs[..29], b.obs[..29]);
+        // The contact cost is then 0, so the reward is never below the real one's.
+        assert!(a.reward >= b.reward);
+        differ |= a.reward > b.reward;
+    }
+    assert!(differ, "the contact cost never bit");
+    // The default is absent from the config, so older keys stand.
+    let json = serde_json::to_string(&MujocoConfig::new("blocked-ant").unwrap()).unwrap();
+    assert!(!json.contains("contact_forces"), "{json}");
+    assert!(serde_json::to_string(&cfg)
+        .unwrap()
+        .contains("\"contact_forces\":false"));
+}
+
+#[test]
 fn walker_terminates_when_it_falls() {
     let mut e = env("blocked-walker");
     e.reset(0);
