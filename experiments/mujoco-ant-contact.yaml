@@ -1,0 +1,18 @@
+# Blocked Ant with the reference's observation (docs/deviations.md item 26 and
+# "Findings: Blocked Ant"): the 84 contact-force dims held at 0, as in the
+# reference's data (MuJoCo 2.x never filled `cfrc_ext`; reference-facts lists
+# it among the env subtleties to reproduce), which also zeroes the contact
+# cost. New experts are trained for it. Compare with mujoco.yaml's Ant
+# (real contact forces, the default).
+name: mujoco-ant-contact
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 10
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-ant, contact_forces: false}
+methods:
+  - mmicrl
+  - infogail-icrl
+  - meicrl
+  - b2cl
