@@ -54,10 +54,18 @@ impl Group {
         if !has_value(s) {
             return None;
         }
-        let std = if s.std.is_finite() { s.std } else { 0.0 };
+        // One seed has no spread to show: "–", not a misleading 0.
+        let one = s.n < 2 || !s.std.is_finite();
         Some(match self {
-            Group::Reward => (sci(s.mean), sci(std)),
-            Group::Violation => (fixed(s.mean * 100.0, 0), fixed(std * 100.0, 0)),
+            Group::Reward => (sci(s.mean), if one { "–".into() } else { sci(s.std) }),
+            Group::Violation => (
+                fixed(s.mean * 100.0, 0),
+                if one {
+                    "–".into()
+                } else {
+                    fixed(s.std * 100.0, 0)
+                },
+            ),
         })
     }
 
@@ -90,6 +98,17 @@ struct Value {
     mean: String,
     std: String,
     bold: bool,
+}
+
+impl Value {
+    /// The std with its unit; "–" (one seed) takes none.
+    fn std_with(&self, unit: &str) -> String {
+        if self.std == "–" {
+            self.std.clone()
+        } else {
+            format!("{}{unit}", self.std)
+        }
+    }
 }
 
 impl<'a> Layout<'a> {
@@ -203,7 +222,7 @@ pub fn markdown(report: &ContinuousReport) -> String {
                             None => "n/a".to_string(),
                             Some(v) => {
                                 let u = pct(*group);
-                                let t = format!("{}{u} ± {}{u}", v.mean, v.std);
+                                let t = format!("{}{u} ± {}", v.mean, v.std_with(u));
                                 if v.bold {
                                     format!("**{t}**")
                                 } else {
@@ -257,7 +276,11 @@ pub fn latex(report: &ContinuousReport, caption: &str) -> String {
                         .map(|v| match v {
                             None => "n/a".to_string(),
                             Some(v) => {
-                                let t = format!("{}{pct} $\\pm$ {}{pct}", v.mean, v.std);
+                                let t = format!(
+                                    "{}{pct} $\\pm$ {}",
+                                    v.mean,
+                                    v.std_with(pct).replace('–', "--")
+                                );
                                 if v.bold {
                                     format!("\\textbf{{{t}}}")
                                 } else {
@@ -319,6 +342,25 @@ mod tests {
         assert_eq!(sci(-0.0), "0.00E+0");
         assert_eq!(sci(9.999), "1.00E+1");
         assert_eq!("5.03E+1".parse::<f64>().ok(), Some(50.3));
+    }
+
+    #[test]
+    fn a_cell_from_one_seed_shows_no_spread() {
+        let mut r = sample_continuous();
+        // HC's MMICRL, both types, from one seed only.
+        for row in r
+            .rows
+            .iter_mut()
+            .filter(|x| x.method == "mmicrl" && x.env == r.envs[0].label)
+        {
+            row.feasible_reward = Stat::from_values(&[row.feasible_reward.mean]);
+            row.violation_rate = Stat::from_values(&[row.violation_rate.mean]);
+        }
+        let rows: Vec<Vec<String>> = markdown(&r).lines().map(cells).collect();
+        assert_eq!(rows[5][1], "**6.12E+3 ± –** / 3.06E+3 ± –");
+        assert_eq!(rows[9][1], "**0% ± –** / **0% ± –**");
+        // Three seeds keep their std.
+        assert!(rows[3][1].contains("± 1.00E+0"), "{:?}", rows[3]);
     }
 
     #[test]

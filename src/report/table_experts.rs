@@ -21,8 +21,11 @@ fn fraction_cell(s: &Stat) -> String {
     if !has_value(s) {
         return MISSING.to_string();
     }
-    let std = if s.std.is_finite() { s.std } else { 0.0 };
-    format!("{} ± {}", fixed(s.mean, 2), fixed(std, 2))
+    // One seed has no spread to show: "–", not a misleading 0.
+    if s.n < 2 || !s.std.is_finite() {
+        return format!("{} ± –", fixed(s.mean, 2));
+    }
+    format!("{} ± {}", fixed(s.mean, 2), fixed(s.std, 2))
 }
 
 /// "fraction (violation)"; "–" alone where the method has no final evaluation.
@@ -132,7 +135,7 @@ mod tests {
                     violation_rate: 0.1,
                     final_x: Some(-1.15308),
                 }),
-                // One seed: std 0; b2cl has no done run here.
+                // One seed: no std to show; b2cl has no done run here.
                 methods: vec![ratio("mmicrl", &[1.234], &[0.0]), ratio("b2cl", &[], &[])],
             }],
         };
@@ -146,7 +149,7 @@ mod tests {
                 "5.04E+2",
                 "10%",
                 "-1.1531",
-                "1.23 ± 0.00 (0%)",
+                "1.23 ± – (0%)",
                 "–"
             ]
         );

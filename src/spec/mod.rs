@@ -42,6 +42,8 @@ pub struct SpecFile {
 /// One environment entry, tagged by its kind.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
+// A spec holds a handful of these, parsed once: their size does not matter.
+#[allow(clippy::large_enum_variant)]
 pub enum EnvEntry {
     Gridworld(GridworldEntry),
     Mujoco(MujocoEntry),
