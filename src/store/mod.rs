@@ -196,16 +196,12 @@ impl Store {
             .synchronous(SqliteSynchronous::Normal)
             .foreign_keys(true)
             .busy_timeout(std::time::Duration::from_secs(30));
-        let pool = rt
-            .block_on(
-                SqlitePoolOptions::new()
-                    .max_connections(1)
-                    .connect_with(opts),
-            )
-            .map_err(|e| classify(path, e))?;
         // SQLite gives the migrator no lock of its own, so two processes
         // creating one store would both apply migration 1; a file lock makes
-        // them take turns (the second then finds everything applied).
+        // them take turns (the second then finds everything applied). The
+        // connection is made under it too: switching a new file to WAL takes
+        // a lock that SQLite may refuse at once (SQLITE_BUSY, no busy wait)
+        // while another connection is creating the same file.
         let mut name = path.as_os_str().to_owned();
         name.push(".migrate-lock");
         let lock = PathBuf::from(name);
@@ -221,6 +217,13 @@ impl Store {
             .open(&lock)
             .map_err(lock_err)?;
         guard.lock().map_err(lock_err)?;
+        let pool = rt
+            .block_on(
+                SqlitePoolOptions::new()
+                    .max_connections(1)
+                    .connect_with(opts),
+            )
+            .map_err(|e| classify(path, e))?;
         rt.block_on(MIGRATOR.run(&pool))
             .map_err(|source| match source {
                 sqlx::migrate::MigrateError::Execute(e) => classify(path, e),
