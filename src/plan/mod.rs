@@ -635,6 +635,27 @@ mod tests {
 
     const M: &str = "name: m\nseeds: [1]\nenvironments:\n  - mujoco: {task: blocked-half-cheetah}\nmethods: [meicrl]\n";
 
+    /// The continuous (MuJoCo) params of a plan's first run.
+    fn continuous(p: &Plan) -> crate::methods::params::ContinuousParams {
+        p.runs[0]
+            .config
+            .method
+            .params
+            .continuous
+            .clone()
+            .expect("a MuJoCo run has continuous params")
+    }
+
+    /// The error of `M` with `keys` added to its Half-Cheetah entry.
+    fn hc_entry_error(keys: &str) -> String {
+        plan(&M.replace(
+            "{task: blocked-half-cheetah}",
+            &format!("{{task: blocked-half-cheetah, {keys}}}"),
+        ))
+        .unwrap_err()
+        .to_string()
+    }
+
     #[test]
     fn expert_training_keys_reach_the_expert_config() {
         let base = plan(M).unwrap();
@@ -653,12 +674,7 @@ mod tests {
             base.runs[0].config.experts.key(),
             p.runs[0].config.experts.key()
         );
-        let e = plan(&M.replace(
-            "{task: blocked-half-cheetah}",
-            "{task: blocked-half-cheetah, expert_nu_init: -1}",
-        ))
-        .unwrap_err()
-        .to_string();
+        let e = hc_entry_error("expert_nu_init: -1");
         assert!(
             e.contains("s.yaml:4:") && e.contains("`expert_nu_init` must be"),
             "{e}"
@@ -667,16 +683,7 @@ mod tests {
 
     #[test]
     fn forward_keys_reach_the_forward_ppo_and_are_refused_on_the_gridworld() {
-        let ppo = |p: &Plan| {
-            p.runs[0]
-                .config
-                .method
-                .params
-                .continuous
-                .clone()
-                .expect("a MuJoCo run has continuous params")
-                .ppo
-        };
+        let ppo = |p: &Plan| continuous(p).ppo;
         let base = plan(M).unwrap();
         assert!(ppo(&base).normalise_cost);
         let p = plan(&M.replace(
@@ -780,12 +787,7 @@ mod tests {
             base.runs[0].config.experts.key(),
             p.runs[0].config.experts.key()
         );
-        let e = plan(&M.replace(
-            "{task: blocked-half-cheetah}",
-            "{task: blocked-half-cheetah, contact_forces: false}",
-        ))
-        .unwrap_err()
-        .to_string();
+        let e = hc_entry_error("contact_forces: false");
         assert!(
             e.contains("s.yaml:4:") && e.contains("applies to blocked-ant only"),
             "{e}"
@@ -794,25 +796,16 @@ mod tests {
 
     #[test]
     fn expert_budget_reaches_the_continuous_params_of_multi_modal_methods() {
-        let cont = |p: &Plan| {
-            p.runs[0]
-                .config
-                .method
-                .params
-                .continuous
-                .clone()
-                .expect("a MuJoCo run has continuous params")
-        };
         let mm = M.replace("[meicrl]", "[mmicrl]");
         let base = plan(&mm).unwrap();
-        assert!(!cont(&base).expert_budget);
+        assert!(!continuous(&base).expert_budget);
         // Off, the key is absent, so run ids from before it existed stand.
         assert!(!base.runs[0]
             .config
             .canonical_json()
             .contains("expert_budget"));
         let p = plan(&mm.replace("[mmicrl]", "[{method: mmicrl, expert_budget: true}]")).unwrap();
-        assert!(cont(&p).expert_budget);
+        assert!(continuous(&p).expert_budget);
         assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
         // A single-constraint method does not take it.
         let e = plan(&M.replace("[meicrl]", "[{method: meicrl, expert_budget: true}]"))
