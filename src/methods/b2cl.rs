@@ -58,6 +58,7 @@ pub const COMMON_KEYS: &[&str] = &[
     "forward_rollout",
     "forward_envs",
     "forward_cost_scaling",
+    "dual",
     "identifier_batch",
     "iterations",
     "sample_rollouts",

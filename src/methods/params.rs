@@ -229,6 +229,7 @@ impl MethodParams {
             set!(c.n_envs, p.forward_envs);
             set!(c.ppo.normalise_cost, p.forward_cost_scaling);
             set!(c.expert_budget, p.expert_budget);
+            set!(c.ppo.dual, p.dual);
             for (key, set) in [
                 ("temperature", p.temperature.is_some()),
                 ("lagrange_steps", p.lagrange_steps.is_some()),
@@ -246,6 +247,7 @@ impl MethodParams {
                 ("forward_envs", p.forward_envs.is_some()),
                 ("forward_cost_scaling", p.forward_cost_scaling.is_some()),
                 ("expert_negatives", p.expert_negatives.is_some()),
+                ("dual", p.dual.is_some()),
             ] {
                 if set {
                     return not_here(key, "Gridworld");

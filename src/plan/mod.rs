@@ -813,4 +813,24 @@ mod tests {
             .to_string();
         assert!(e.contains("expert_budget"), "{e}");
     }
+
+    #[test]
+    fn the_forward_dual_rule_is_a_method_key_on_mujoco_only() {
+        use crate::rl::ppo::DualRule;
+        let base = plan(M).unwrap();
+        assert_eq!(continuous(&base).ppo.dual, DualRule::Adam);
+        let p = plan(&M.replace("[meicrl]", "[{method: meicrl, dual: sgd}]")).unwrap();
+        assert_eq!(continuous(&p).ppo.dual, DualRule::Sgd);
+        assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
+        // Naming the default is the default: the same run.
+        let same = plan(&M.replace("[meicrl]", "[{method: meicrl, dual: adam}]")).unwrap();
+        assert_eq!(base.runs[0].config.id(), same.runs[0].config.id());
+        let e = plan(&M.replace("[meicrl]", "[{method: meicrl, dual: newton}]"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("s.yaml:5") && e.contains("sgd"), "{e}");
+        let grid = "name: g\nseeds: [1]\nenvironments: [{gridworld: {setting: 1}}]\nmethods: [{method: mmicrl, dual: sgd}]\n";
+        let e = plan(grid).unwrap_err().to_string();
+        assert!(e.contains("`dual` does not apply to Gridworld"), "{e}");
+    }
 }

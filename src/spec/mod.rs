@@ -267,6 +267,10 @@ pub struct ParamsPatch {
     /// by the std of their discounted return (the reference's `norm_cost`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub forward_cost_scaling: Option<bool>,
+    /// MuJoCo: how the forward agents' ν follows the cost, `adam` (the
+    /// reference's) or `sgd` (projected ascent ν ← max(0, ν + ν_lr·excess)).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dual: Option<crate::rl::ppo::DualRule>,
 }
 
 impl ParamsPatch {
@@ -323,7 +327,8 @@ impl ParamsPatch {
             identifier_batch,
             forward_rollout,
             forward_envs,
-            forward_cost_scaling
+            forward_cost_scaling,
+            dual
         )
     }
 }

@@ -1,0 +1,24 @@
+# One rule for the forward agents' dual on all four Blocked environments
+# (docs/deviations.md, "Findings: a dual that can settle"). Under the default
+# (the reference's: Adam on ν, budget 0) the excess −log φ − 0 is never ≤ 0,
+# so the constraint cannot be met and ν rises by about ν_lr per rollout for
+# the whole run. The alternative gives the constraint a budget the experts
+# meet and lets ν fall again:
+#   mmicrl             the default, the same runs as mujoco.yaml's;
+#   mmicrl-settling    each code's budget = the mean per-step −log φ_z of its
+#                      identified experts (recomputed after every φ update),
+#                      and projected ascent ν ← max(0, ν + ν_lr·(cost − budget)),
+#                      whose step shrinks as the cost nears the budget.
+name: mujoco-dual
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 10
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-half-cheetah}
+  - mujoco: {task: blocked-ant}
+  - mujoco: {task: blocked-swimmer}
+  - mujoco: {task: blocked-walker}
+methods:
+  - mmicrl
+  - {method: mmicrl, label: mmicrl-settling, dual: sgd, expert_budget: true}
