@@ -2,7 +2,9 @@
 # profile gives each code 10 iterations × 75k PPO steps (7.5% of the paper's
 # 50 × 200k); here, the reference's 200k steps per iteration with the same 10
 # iterations (2M per code, the quick experts' own budget). MMICRL, quick profile
-# otherwise; plain `mmicrl` is the same run as mujoco.yaml's.
+# otherwise; plain `mmicrl` is the same run as mujoco.yaml's. `mmicrl-200k-settling`
+# adds experiments/mujoco-dual.yaml's settling dual (projected ascent on each
+# code's expert budget), whose ν does not grow with the number of rollouts.
 name: mujoco-ant-budget
 seeds: [123, 321, 456]
 profile: quick
@@ -13,3 +15,4 @@ environments:
 methods:
   - mmicrl
   - {method: mmicrl, label: mmicrl-200k, forward_steps: 200000}
+  - {method: mmicrl, label: mmicrl-200k-settling, forward_steps: 200000, dual: sgd, expert_budget: true}
