@@ -3,7 +3,8 @@
 # (the reference's: Adam on ν, budget 0) the excess −log φ − 0 is never ≤ 0,
 # so the constraint cannot be met and ν rises by about ν_lr per rollout for
 # the whole run. The alternative gives the constraint a budget the experts
-# meet and lets ν fall again:
+# meet and a dual that could fall again (measured in session 9: it does not,
+# because φ's BCE keeps the nominal cost above the experts'):
 #   mmicrl             the default, the same runs as mujoco.yaml's;
 #   mmicrl-settling    each code's budget = the mean per-step −log φ_z of its
 #                      identified experts (recomputed after every φ update),
