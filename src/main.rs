@@ -165,13 +165,26 @@ fn real_main() -> Result<i32> {
                     )?
                 );
             } else {
+                // Columns as wide as their longest entry, so long labels stay aligned.
+                let env_w = rows
+                    .iter()
+                    .map(|(r, _)| r.env.len())
+                    .max()
+                    .unwrap_or(0)
+                    .max(24);
+                let method_w = rows
+                    .iter()
+                    .map(|(r, _)| r.method.len())
+                    .max()
+                    .unwrap_or(0)
+                    .max(16);
                 println!(
-                    "{:<16}  {:<24}  {:<16}  {:>6}  status",
+                    "{:<16}  {:<env_w$}  {:<method_w$}  {:>6}  status",
                     "run id", "environment", "method", "seed"
                 );
                 for (r, s) in &rows {
                     println!(
-                        "{:<16}  {:<24}  {:<16}  {:>6}  {}",
+                        "{:<16}  {:<env_w$}  {:<method_w$}  {:>6}  {}",
                         r.id,
                         r.env,
                         r.method,
