@@ -59,6 +59,7 @@ pub const COMMON_KEYS: &[&str] = &[
     "forward_envs",
     "forward_cost_scaling",
     "dual",
+    "phi_inputs",
     "identifier_batch",
     "iterations",
     "sample_rollouts",

@@ -33,7 +33,7 @@ use super::multi::{
 };
 use super::params::{
     ConstraintParams, ContinuousParams, CostForm, DensityParams, ImportanceParams, MethodParams,
-    MultiParams,
+    MultiParams, PhiInputs,
 };
 use super::single::{json, ConstraintLoss, StepBatch};
 use super::{MethodError, Metric, RunContext, RunOutput};
@@ -64,6 +64,10 @@ pub struct ContinuousDesign {
 pub struct Standardiser {
     pub mean: Vec<f32>,
     pub std: Vec<f32>,
+    /// Dims from this index on enter as 0 (`phi_inputs: state`: φ's view
+    /// without the action). Absent when every dim is kept.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub zeroed_from: Option<usize>,
 }
 
 impl Standardiser {
@@ -87,6 +91,24 @@ impl Standardiser {
                 .iter()
                 .map(|&v| if v > 1e-12 { v.sqrt() as f32 } else { 1.0 })
                 .collect(),
+            zeroed_from: None,
+        }
+    }
+
+    /// The same standardisation with the dims from `k` on set to 0.
+    pub fn zeroing_from(&self, k: usize) -> Standardiser {
+        Standardiser {
+            zeroed_from: Some(k),
+            ..self.clone()
+        }
+    }
+
+    /// Sets the zeroed dims of already standardised rows to 0.
+    pub fn mask(&self, rows: &mut [f32]) {
+        if let Some(k) = self.zeroed_from {
+            for r in rows.chunks_mut(self.dim().max(1)) {
+                r.iter_mut().skip(k).for_each(|v| *v = 0.0);
+            }
         }
     }
 
@@ -101,6 +123,7 @@ impl Standardiser {
                 *v = (*v - m) / s;
             }
         }
+        self.mask(rows);
     }
 
     /// One standardised row from an observation and an action.
@@ -576,6 +599,13 @@ pub fn run_continuous<L: ConstraintLoss>(
     let norm = Standardiser::fit(&expert_raw, d);
     let mut expert_x = expert_raw.clone();
     norm.apply(&mut expert_x);
+    // φ's view of the same rows: every dim, or the observation only.
+    let phi_norm = match cp.phi_inputs {
+        PhiInputs::StateAction => norm.clone(),
+        PhiInputs::State => norm.zeroing_from(obs_dim),
+    };
+    let mut phi_expert_x = expert_x.clone();
+    phi_norm.mask(&mut phi_expert_x);
     let expert_steps = expert_traj.len();
     let step_labels: Vec<usize> = expert_traj.iter().map(|&i| labels[i]).collect();
 
@@ -723,7 +753,7 @@ pub fn run_continuous<L: ConstraintLoss>(
             ctx.check_cancel()?;
             let cost = PhiCost {
                 phi: &phis[z],
-                norm: &norm,
+                norm: &phi_norm,
                 form: cp.cost,
             };
             let shaping = match (design.augment, multi, &model) {
@@ -779,6 +809,8 @@ pub fn run_continuous<L: ConstraintLoss>(
             nom_traj.extend(std::iter::repeat_n(i, r.len()));
         }
         norm.apply(&mut nom_x);
+        let mut phi_nom_x = nom_x.clone();
+        phi_norm.mask(&mut phi_nom_x);
         let n_nom = nom_code.len();
         metrics.push(("train/nominal_steps".into(), n_nom as f64));
 
@@ -836,10 +868,10 @@ pub fn run_continuous<L: ConstraintLoss>(
                 &p.constraint,
                 loss,
                 it,
-                &expert_x,
+                &phi_expert_x,
                 &expert_traj,
                 &step_codes,
-                &nom_x,
+                &phi_nom_x,
                 &nom_code,
                 &nom_traj,
                 &mut replay,
@@ -849,7 +881,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 &mut metrics,
             )?;
             if cp.expert_budget {
-                let budgets = expert_budgets(&phis, &expert_x, &step_codes, d, cp.cost);
+                let budgets = expert_budgets(&phis, &phi_expert_x, &step_codes, d, cp.cost);
                 for (z, b) in budgets.into_iter().enumerate() {
                     // A code with no identified experts keeps its last budget.
                     if let Some(b) = b {
@@ -890,10 +922,10 @@ pub fn run_continuous<L: ConstraintLoss>(
                 &p.constraint,
                 loss,
                 it,
-                &expert_x,
+                &phi_expert_x,
                 &expert_traj,
                 &all,
-                &nom_x,
+                &phi_nom_x,
                 &nom_code,
                 &nom_traj,
                 &mut replay,
@@ -935,7 +967,7 @@ pub fn run_continuous<L: ConstraintLoss>(
         // Constraint boundary: where φ of each type's code crosses 0.5 along x.
         let boundary = boundary(
             &phis,
-            &norm,
+            &phi_norm,
             &expert_raw,
             &tcodes,
             &expert_traj,
@@ -1030,7 +1062,7 @@ pub fn run_continuous<L: ConstraintLoss>(
             &PhiArtifact {
                 spec: phi_spec.clone(),
                 params: phi.params(),
-                standardiser: &norm,
+                standardiser: &phi_norm,
             },
         )?);
     }
@@ -1444,6 +1476,7 @@ pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {
             cost: CostForm::Log,
             identifier_batch: 256,
             expert_budget: false,
+            phi_inputs: PhiInputs::StateAction,
         }),
     }
 }
@@ -1677,6 +1710,7 @@ mod tests {
         let norm = Standardiser {
             mean: vec![1.0, 0.0],
             std: vec![2.0, 1.0],
+            zeroed_from: None,
         };
         let c = PhiCost {
             phi: &phi,
@@ -1687,6 +1721,127 @@ mod tests {
         let got = c.cost(&[3.0], &[5.0], &[], &[], 0);
         let want = (1.0 + (-1.0f64).exp()).ln();
         assert!((got - want).abs() < 1e-6, "{got} vs {want}");
+    }
+
+    #[test]
+    fn a_state_only_phi_gives_the_same_cost_whatever_the_action() {
+        // φ = σ(x_obs + x_act) on the standardised pair: with every dim
+        // (3 − 1)/2 + (5 − 0)/1 = 6, so cost ln(1 + e^−6); on the state only
+        // the action enters as 0: ln(1 + e^−1), for any action.
+        let spec = MlpSpec {
+            input: 2,
+            hidden: vec![],
+            output: 1,
+            hidden_activation: Activation::Relu,
+            output_activation: Activation::Sigmoid,
+        };
+        let phi = NativeMlp::try_from_params(&spec, &[1.0, 1.0, 0.0]).unwrap();
+        let full = Standardiser {
+            mean: vec![1.0, 0.0],
+            std: vec![2.0, 1.0],
+            zeroed_from: None,
+        };
+        let state = full.zeroing_from(1);
+        let cost = |norm: &Standardiser, a: f64| {
+            PhiCost {
+                phi: &phi,
+                norm,
+                form: CostForm::Log,
+            }
+            .cost(&[3.0], &[a], &[], &[], 0)
+        };
+        assert!((cost(&full, 5.0) - (1.0 + (-6.0f64).exp()).ln()).abs() < 1e-6);
+        for a in [-1.0, 0.0, 5.0] {
+            let got = cost(&state, a);
+            assert!(
+                (got - (1.0 + (-1.0f64).exp()).ln()).abs() < 1e-6,
+                "{a}: {got}"
+            );
+        }
+        // Standardised rows are masked the same way.
+        let mut rows = vec![1.0f32, 2.0, 3.0, 4.0];
+        state.mask(&mut rows);
+        assert_eq!(rows, [1.0, 0.0, 3.0, 0.0]);
+        full.mask(&mut rows);
+        assert_eq!(rows, [1.0, 0.0, 3.0, 0.0]);
+    }
+
+    #[test]
+    fn a_state_only_phi_cannot_separate_experts_from_nominal_steps_by_their_actions() {
+        // Experts and nominal steps share their states and differ only in the
+        // action (0 against ±1, a stochastic policy's spread): φ on every dim
+        // learns to separate them, φ on the state only cannot.
+        let spec = MlpSpec {
+            input: 2,
+            hidden: vec![8],
+            output: 1,
+            hidden_activation: Activation::Relu,
+            output_activation: Activation::Sigmoid,
+        };
+        let c = ConstraintParams {
+            hidden: vec![8],
+            lr: 1e-2,
+            lr_decay: 1.0,
+            epochs: 300,
+            reg: 0.0,
+        };
+        let states = [-1.0f32, -0.5, 0.0, 0.5, 1.0];
+        let expert_raw: Vec<f32> = states.iter().flat_map(|&s| [s, 0.0]).collect();
+        let nom_raw: Vec<f32> = states
+            .iter()
+            .enumerate()
+            .flat_map(|(i, &s)| [s, if i % 2 == 0 { 1.0 } else { -1.0 }])
+            .collect();
+        let gap = |inputs: PhiInputs| {
+            let norm = Standardiser {
+                mean: vec![0.0, 0.0],
+                std: vec![1.0, 1.0],
+                zeroed_from: None,
+            };
+            let norm = match inputs {
+                PhiInputs::StateAction => norm,
+                PhiInputs::State => norm.zeroing_from(1),
+            };
+            let (mut ex, mut nx) = (expert_raw.clone(), nom_raw.clone());
+            norm.apply(&mut ex);
+            norm.apply(&mut nx);
+            let mut phis = vec![NativeMlp::try_new(&spec, 7).unwrap()];
+            let mut opts = vec![Adam::new(AdamConfig {
+                lr: c.lr,
+                ..Default::default()
+            })];
+            train_phis(
+                &mut phis,
+                &mut opts,
+                &c,
+                &crate::methods::b2cl::Bce,
+                0,
+                &ex,
+                &[0, 0, 0, 0, 0],
+                &[0; 5],
+                &nx,
+                &[0; 5],
+                &[0, 1, 2, 3, 4],
+                &mut vec![Vec::new()],
+                0,
+                0.0,
+                2,
+                &mut Vec::new(),
+            )
+            .unwrap();
+            let mean = |x: &[f32]| phis[0].forward(x, 5).iter().sum::<f32>() / 5.0;
+            mean(&ex) - mean(&nx)
+        };
+        let full = gap(PhiInputs::StateAction);
+        let state = gap(PhiInputs::State);
+        assert!(
+            full > 0.3,
+            "φ on (s, a) should separate by the action: {full}"
+        );
+        assert!(
+            state.abs() < 1e-6,
+            "φ on s alone sees the same rows: {state}"
+        );
     }
 
     /// φ(x) = σ(w·x + b) on one input: the smallest φ the loss tests need.

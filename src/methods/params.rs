@@ -130,6 +130,26 @@ fn is_false(v: &bool) -> bool {
     !*v
 }
 
+/// What φ sees on MuJoCo.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhiInputs {
+    /// The observation and the clipped action, all dims (the reference's,
+    /// whose MuJoCo configs select every observation and action dim).
+    #[default]
+    StateAction,
+    /// The observation only (the reference's `cn_acs_select_name: []`): the
+    /// action dims enter φ as 0, so φ cannot tell a deterministic expert's
+    /// action from a stochastic policy's exploration noise.
+    State,
+}
+
+impl PhiInputs {
+    pub fn is_state_action(&self) -> bool {
+        *self == PhiInputs::StateAction
+    }
+}
+
 /// The forward solver and data handling of the continuous (MuJoCo) loop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -151,6 +171,9 @@ pub struct ContinuousParams {
     /// from the config when false, so older run ids stand.
     #[serde(default, skip_serializing_if = "is_false")]
     pub expert_budget: bool,
+    /// What φ sees; absent from the config at the default, so older run ids stand.
+    #[serde(default, skip_serializing_if = "PhiInputs::is_state_action")]
+    pub phi_inputs: PhiInputs,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -230,6 +253,7 @@ impl MethodParams {
             set!(c.ppo.normalise_cost, p.forward_cost_scaling);
             set!(c.expert_budget, p.expert_budget);
             set!(c.ppo.dual, p.dual);
+            set!(c.phi_inputs, p.phi_inputs);
             for (key, set) in [
                 ("temperature", p.temperature.is_some()),
                 ("lagrange_steps", p.lagrange_steps.is_some()),
@@ -248,6 +272,7 @@ impl MethodParams {
                 ("forward_cost_scaling", p.forward_cost_scaling.is_some()),
                 ("expert_negatives", p.expert_negatives.is_some()),
                 ("dual", p.dual.is_some()),
+                ("phi_inputs", p.phi_inputs.is_some()),
             ] {
                 if set {
                     return not_here(key, "Gridworld");

@@ -833,4 +833,29 @@ mod tests {
         let e = plan(grid).unwrap_err().to_string();
         assert!(e.contains("`dual` does not apply to Gridworld"), "{e}");
     }
+
+    #[test]
+    fn what_phi_sees_is_a_method_key_on_mujoco_only() {
+        use crate::methods::params::PhiInputs;
+        let base = plan(M).unwrap();
+        assert_eq!(continuous(&base).phi_inputs, PhiInputs::StateAction);
+        // At the default the key is absent, so run ids from before it stand.
+        assert!(!base.runs[0].config.canonical_json().contains("phi_inputs"));
+        let p = plan(&M.replace("[meicrl]", "[{method: meicrl, phi_inputs: state}]")).unwrap();
+        assert_eq!(continuous(&p).phi_inputs, PhiInputs::State);
+        assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
+        let same =
+            plan(&M.replace("[meicrl]", "[{method: meicrl, phi_inputs: state_action}]")).unwrap();
+        assert_eq!(base.runs[0].config.id(), same.runs[0].config.id());
+        let e = plan(&M.replace("[meicrl]", "[{method: meicrl, phi_inputs: actions}]"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("s.yaml:5") && e.contains("state_action"), "{e}");
+        let grid = "name: g\nseeds: [1]\nenvironments: [{gridworld: {setting: 1}}]\nmethods: [{method: mmicrl, phi_inputs: state}]\n";
+        let e = plan(grid).unwrap_err().to_string();
+        assert!(
+            e.contains("`phi_inputs` does not apply to Gridworld"),
+            "{e}"
+        );
+    }
 }

@@ -271,6 +271,9 @@ pub struct ParamsPatch {
     /// reference's) or `sgd` (projected ascent ν ← max(0, ν + ν_lr·excess)).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dual: Option<crate::rl::ppo::DualRule>,
+    /// MuJoCo: what φ sees, `state_action` (the reference's) or `state`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi_inputs: Option<crate::methods::params::PhiInputs>,
 }
 
 impl ParamsPatch {
@@ -328,7 +331,8 @@ impl ParamsPatch {
             forward_rollout,
             forward_envs,
             forward_cost_scaling,
-            dual
+            dual,
+            phi_inputs
         )
     }
 }

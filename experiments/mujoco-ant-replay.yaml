@@ -1,0 +1,19 @@
+# Can a learned cost be met? (docs/deviations.md, "Findings: a dual that can
+# settle"). Under φ's BCE, retrained each iteration on the current policy's
+# nominal steps only, the nominal −log φ_z stays above its experts' by
+# construction, so ν never settles. With every past iteration's nominal steps
+# kept in φ's loss (nominal_replay: 9, the Gridworld's replay rule), the
+# current policy is one part of what φ separates from the experts:
+#   mmicrl-replay            replay, the default dual (Adam, budget 0);
+#   mmicrl-replay-settling   replay with mujoco-dual.yaml's mmicrl-settling
+#                            (dual: sgd, expert_budget: true).
+name: mujoco-ant-replay
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 10
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-ant}
+methods:
+  - {method: mmicrl, label: mmicrl-replay, nominal_replay: 9}
+  - {method: mmicrl, label: mmicrl-replay-settling, nominal_replay: 9, dual: sgd, expert_budget: true}

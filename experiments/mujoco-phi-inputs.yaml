@@ -1,0 +1,26 @@
+# What φ sees (docs/deviations.md, "Findings: φ on the state only"). The
+# experts' demonstrations are deterministic (the policy's mean action) while
+# the nominal steps φ is trained against are sampled with the forward policy's
+# exploration noise (std ≈ 0.8 of an action range of ±1 after 375k Ant steps).
+# On (observation, action) φ can separate the two by the action's noise alone,
+# a cost the forward policy meets only by shrinking its std. On the state only
+# (the reference's `cn_acs_select_name: []`; every true constraint here is on
+# the root x) it must separate them by where the agents go:
+#   mmicrl                  the default (all dims, Adam on ν, budget 0);
+#   mmicrl-state            φ on the observation only;
+#   mmicrl-state-settling   φ on the observation only, with mujoco-dual.yaml's
+#                           settling dual (dual: sgd, expert_budget: true).
+name: mujoco-phi-inputs
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 10
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-half-cheetah}
+  - mujoco: {task: blocked-ant}
+  - mujoco: {task: blocked-swimmer}
+  - mujoco: {task: blocked-walker}
+methods:
+  - mmicrl
+  - {method: mmicrl, label: mmicrl-state, phi_inputs: state}
+  - {method: mmicrl, label: mmicrl-state-settling, phi_inputs: state, dual: sgd, expert_budget: true}
