@@ -1822,7 +1822,7 @@ mod tests {
                 &nx,
                 &[0; 5],
                 &[0, 1, 2, 3, 4],
-                &mut vec![Vec::new()],
+                &mut [Vec::new()],
                 0,
                 0.0,
                 2,
