@@ -7,6 +7,8 @@
 #   mmicrl-replay            replay, the default dual (Adam, budget 0);
 #   mmicrl-replay-settling   replay with mujoco-dual.yaml's mmicrl-settling
 #                            (dual: sgd, expert_budget: true).
+# Measured in session 10 (seed 123 default, seed 456 settling): the cost gap
+# is unchanged and φ separates the larger nominal set better; z0 ends lower.
 name: mujoco-ant-replay
 seeds: [123, 321, 456]
 profile: quick

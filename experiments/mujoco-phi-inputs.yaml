@@ -10,6 +10,9 @@
 #   mmicrl-state            φ on the observation only;
 #   mmicrl-state-settling   φ on the observation only, with mujoco-dual.yaml's
 #                           settling dual (dual: sgd, expert_budget: true).
+# Measured in session 10 (Ant and Swimmer, mmicrl-state-settling): the nominal
+# cost stays above the experts' budget without the action too, so φ separates
+# the states the policy visits; z0 violates more often than with φ(s, a).
 name: mujoco-phi-inputs
 seeds: [123, 321, 456]
 profile: quick
