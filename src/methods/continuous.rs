@@ -1699,19 +1699,9 @@ mod tests {
     #[test]
     fn the_learned_cost_is_minus_log_phi_of_the_standardised_pair() {
         // φ with no hidden layer: σ(w·x + b) with w = (1, 0), b = 0.
-        let spec = MlpSpec {
-            input: 2,
-            hidden: vec![],
-            output: 1,
-            hidden_activation: Activation::Relu,
-            output_activation: Activation::Sigmoid,
-        };
+        let spec = logistic(2);
         let phi = NativeMlp::try_from_params(&spec, &[1.0, 0.0, 0.0]).unwrap();
-        let norm = Standardiser {
-            mean: vec![1.0, 0.0],
-            std: vec![2.0, 1.0],
-            zeroed_from: None,
-        };
+        let norm = obs_and_action_norm();
         let c = PhiCost {
             phi: &phi,
             norm: &norm,
@@ -1728,19 +1718,9 @@ mod tests {
         // φ = σ(x_obs + x_act) on the standardised pair: with every dim
         // (3 − 1)/2 + (5 − 0)/1 = 6, so cost ln(1 + e^−6); on the state only
         // the action enters as 0: ln(1 + e^−1), for any action.
-        let spec = MlpSpec {
-            input: 2,
-            hidden: vec![],
-            output: 1,
-            hidden_activation: Activation::Relu,
-            output_activation: Activation::Sigmoid,
-        };
+        let spec = logistic(2);
         let phi = NativeMlp::try_from_params(&spec, &[1.0, 1.0, 0.0]).unwrap();
-        let full = Standardiser {
-            mean: vec![1.0, 0.0],
-            std: vec![2.0, 1.0],
-            zeroed_from: None,
-        };
+        let full = obs_and_action_norm();
         let state = full.zeroing_from(1);
         let cost = |norm: &Standardiser, a: f64| {
             PhiCost {
@@ -1842,6 +1822,23 @@ mod tests {
             state.abs() < 1e-6,
             "φ on s alone sees the same rows: {state}"
         );
+    }
+
+    /// φ(x) = σ(w·x + b) on `input` inputs, no hidden layer.
+    fn logistic(input: usize) -> MlpSpec {
+        MlpSpec {
+            input,
+            ..logistic_1d()
+        }
+    }
+
+    /// (obs, action) of one dim each: obs standardised as (o − 1)/2, the action as is.
+    fn obs_and_action_norm() -> Standardiser {
+        Standardiser {
+            mean: vec![1.0, 0.0],
+            std: vec![2.0, 1.0],
+            zeroed_from: None,
+        }
     }
 
     /// φ(x) = σ(w·x + b) on one input: the smallest φ the loss tests need.
