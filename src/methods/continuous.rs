@@ -103,6 +103,19 @@ impl Standardiser {
         }
     }
 
+    /// φ's view of already standardised rows: the rows themselves when no
+    /// dim is zeroed (no copy at the default), else a masked copy.
+    pub fn view<'a>(&self, rows: &'a [f32]) -> std::borrow::Cow<'a, [f32]> {
+        match self.zeroed_from {
+            None => std::borrow::Cow::Borrowed(rows),
+            Some(_) => {
+                let mut v = rows.to_vec();
+                self.mask(&mut v);
+                std::borrow::Cow::Owned(v)
+            }
+        }
+    }
+
     /// Sets the zeroed dims of already standardised rows to 0.
     pub fn mask(&self, rows: &mut [f32]) {
         if let Some(k) = self.zeroed_from {
@@ -604,8 +617,7 @@ pub fn run_continuous<L: ConstraintLoss>(
         PhiInputs::StateAction => norm.clone(),
         PhiInputs::State => norm.zeroing_from(obs_dim),
     };
-    let mut phi_expert_x = expert_x.clone();
-    phi_norm.mask(&mut phi_expert_x);
+    let phi_expert_x = phi_norm.view(&expert_x);
     let expert_steps = expert_traj.len();
     let step_labels: Vec<usize> = expert_traj.iter().map(|&i| labels[i]).collect();
 
@@ -809,8 +821,7 @@ pub fn run_continuous<L: ConstraintLoss>(
             nom_traj.extend(std::iter::repeat_n(i, r.len()));
         }
         norm.apply(&mut nom_x);
-        let mut phi_nom_x = nom_x.clone();
-        phi_norm.mask(&mut phi_nom_x);
+        let phi_nom_x = phi_norm.view(&nom_x);
         let n_nom = nom_code.len();
         metrics.push(("train/nominal_steps".into(), n_nom as f64));
 
@@ -1738,6 +1749,10 @@ mod tests {
                 "{a}: {got}"
             );
         }
+        // φ's view of standardised rows: borrowed when every dim is kept.
+        let rows = [1.0f32, 2.0, 3.0, 4.0];
+        assert!(matches!(full.view(&rows), std::borrow::Cow::Borrowed(_)));
+        assert_eq!(&*state.view(&rows), [1.0, 0.0, 3.0, 0.0]);
         // Standardised rows are masked the same way.
         let mut rows = vec![1.0f32, 2.0, 3.0, 4.0];
         state.mask(&mut rows);
