@@ -153,10 +153,22 @@ fn real_main() -> Result<i32> {
                 .filter(|r| plan::filter::any_matches(&fs, r))
                 .map(|r| (r, exec::status_of(states.get(&r.id), &commit)))
                 .collect();
+            // Hashing this binary costs a read of it: only when a checkpoint is kept.
+            let binary = if states.values().any(|s| s.checkpoint.is_some()) {
+                exec::binary_identity()
+            } else {
+                String::new()
+            };
+            let note = |r: &plan::PlannedRun| exec::checkpoint_note(states.get(&r.id), &binary);
             if json {
                 let runs: Vec<_> = rows
                     .iter()
-                    .map(|(r, s)| serde_json::json!({"id": r.id, "env": r.env, "method": r.method, "seed": r.seed, "status": s.as_str(), "config": r.config}))
+                    .map(|(r, s)| {
+                        let checkpoint = note(r).map(
+                            |(iteration, resumes)| serde_json::json!({"iteration": iteration, "resumes": resumes}),
+                        );
+                        serde_json::json!({"id": r.id, "env": r.env, "method": r.method, "seed": r.seed, "status": s.as_str(), "checkpoint": checkpoint, "config": r.config})
+                    })
                     .collect();
                 println!(
                     "{}",
@@ -183,8 +195,15 @@ fn real_main() -> Result<i32> {
                     "run id", "environment", "method", "seed"
                 );
                 for (r, s) in &rows {
+                    let ck = match note(r) {
+                        Some((i, true)) => format!(" (checkpoint after iteration {i}: resumes)"),
+                        Some((i, false)) => format!(
+                            " (checkpoint after iteration {i}, by another build: starts again)"
+                        ),
+                        None => String::new(),
+                    };
                     println!(
-                        "{:<16}  {:<env_w$}  {:<method_w$}  {:>6}  {}",
+                        "{:<16}  {:<env_w$}  {:<method_w$}  {:>6}  {}{ck}",
                         r.id,
                         r.env,
                         r.method,

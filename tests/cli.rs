@@ -877,6 +877,22 @@ fn a_killed_mujoco_run_continues_from_its_checkpoint_with_identical_results() {
     }
     child.kill().unwrap();
     child.wait().unwrap();
+    // `plan` says what the next `run` will do with the kept checkpoint.
+    let o = run(&["--db", db.to_str().unwrap(), "plan", spec.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(t.contains("running (checkpoint after iteration "), "{t}");
+    assert!(t.contains(": resumes)"), "{t}");
+    let o = run(&[
+        "--db",
+        db.to_str().unwrap(),
+        "plan",
+        spec.to_str().unwrap(),
+        "--json",
+    ]);
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let ck = &j["runs"][0]["checkpoint"];
+    assert_eq!(ck["resumes"], serde_json::json!(true), "{j}");
+    assert!(ck["iteration"].as_i64().unwrap() >= 1, "{j}");
     let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");

@@ -64,6 +64,14 @@ pub fn status_of(state: Option<&RunState>, commit: &str) -> Status {
     }
 }
 
+/// What `run` will do with a run's kept checkpoint: continue from it when
+/// this very binary wrote it, else start the run again (see [`execute`]).
+/// `None` when no checkpoint is kept.
+pub fn checkpoint_note(state: Option<&RunState>, binary: &str) -> Option<(i64, bool)> {
+    let (iteration, by) = state?.checkpoint.as_ref()?;
+    Some((*iteration, by == binary))
+}
+
 #[derive(Debug, Clone)]
 pub struct ExecOptions {
     pub jobs: usize,

@@ -63,6 +63,8 @@ pub struct RunState {
     pub error: Option<String>,
     pub attempts: i64,
     pub wall_seconds: Option<f64>,
+    /// The run's last checkpoint, if one is kept: (iteration, binary).
+    pub checkpoint: Option<(i64, String)>,
 }
 
 /// Provenance recorded when a run starts.
@@ -293,7 +295,8 @@ impl Store {
         self.rt
             .block_on(async {
                 let rows = sqlx::query(
-                    "SELECT run_id, status, git_commit, error, attempts, wall_seconds FROM runs",
+                    "SELECT r.run_id, r.status, r.git_commit, r.error, r.attempts, r.wall_seconds, \
+                     c.iteration, c.binary FROM runs r LEFT JOIN checkpoints c ON c.run_id = r.run_id",
                 )
                 .fetch_all(&self.pool)
                 .await?;
@@ -308,6 +311,9 @@ impl Store {
                                     error: r.get(3),
                                     attempts: r.get(4),
                                     wall_seconds: r.get(5),
+                                    checkpoint: r
+                                        .get::<Option<i64>, _>(6)
+                                        .zip(r.get::<Option<String>, _>(7)),
                                 },
                             )
                         })
