@@ -8,7 +8,8 @@
 name: mujoco-paper
 seeds: [123, 321, 456]
 profile: paper
-expert_rollouts: 10          # HC's reference value (5 + 5)
+# expert_rollouts: each environment's reference count (HC 10, Ant, Swimmer and
+# Walker 50, split evenly over the two types; docs/deviations.md item 48)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-half-cheetah}

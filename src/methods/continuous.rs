@@ -1439,6 +1439,13 @@ fn env_defaults(task: &str) -> EnvDefaults {
     }
 }
 
+/// How many expert trajectories the learners get on `task` unless the spec
+/// says otherwise: the reference config's `expert_rollouts` (HC 10, Ant,
+/// Swimmer and Walker 50), the same count as its `sample_rollouts`.
+pub fn reference_expert_rollouts(task: &str) -> usize {
+    env_defaults(task).rollouts
+}
+
 /// The parameters every method starts from on a MuJoCo environment; each
 /// method then adds its own part (`multi`, `importance`).
 pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {

@@ -73,6 +73,8 @@ pub struct Plan {
     pub runs: Vec<PlannedRun>,
 }
 
+/// The Gridworld default (the reference's 20 per setting); MuJoCo takes its
+/// reference config's count (see `expert_rollouts_for` in [`expand`]).
 const DEFAULT_EXPERT_ROLLOUTS: usize = 20;
 const DEFAULT_EVAL_EPISODES: usize = 10;
 const DEFAULT_EXPERT_SEED: u64 = 123;
@@ -294,11 +296,15 @@ fn resolve_mujoco(
 /// Resolves a spec into its plan. Errors point into the spec file.
 pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
     let f = &spec.file;
-    let expert_rollouts = f
-        .expert_rollouts
-        .as_ref()
-        .map(|s| s.value)
-        .unwrap_or(DEFAULT_EXPERT_ROLLOUTS);
+    // The spec's count for every environment, else each environment's own
+    // default: the reference config's on MuJoCo (HC 10, the others 50).
+    let expert_rollouts_for = |env: &EnvConfig| match (&f.expert_rollouts, env) {
+        (Some(s), _) => s.value,
+        (None, EnvConfig::Gridworld(_)) => DEFAULT_EXPERT_ROLLOUTS,
+        (None, EnvConfig::Mujoco(m)) => {
+            crate::methods::continuous::reference_expert_rollouts(&m.task)
+        }
+    };
     let eval_episodes = f
         .eval_episodes
         .as_ref()
@@ -437,7 +443,7 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
                     },
                     seed,
                     experts: experts.clone(),
-                    expert_rollouts,
+                    expert_rollouts: expert_rollouts_for(env),
                     eval: EvalConfig {
                         episodes_per_type: eval_episodes,
                         deterministic: true,
@@ -857,5 +863,34 @@ mod tests {
             e.contains("`phi_inputs` does not apply to Gridworld"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn expert_rollouts_default_to_each_environments_reference_count() {
+        let four = "name: m\nseeds: [1]\nenvironments:\n  - gridworld: {setting: 1}\n  - mujoco: {task: blocked-half-cheetah}\n  - mujoco: {task: blocked-ant}\n  - mujoco: {task: blocked-swimmer}\n  - mujoco: {task: blocked-walker}\nmethods: [meicrl]\n";
+        let counts = |p: &Plan| -> Vec<(String, usize)> {
+            p.runs
+                .iter()
+                .map(|r| (r.env.clone(), r.config.expert_rollouts))
+                .collect()
+        };
+        let want = |n: [usize; 5]| -> Vec<(String, usize)> {
+            [
+                "gridworld-setting1",
+                "blocked-half-cheetah",
+                "blocked-ant",
+                "blocked-swimmer",
+                "blocked-walker",
+            ]
+            .iter()
+            .zip(n)
+            .map(|(e, n)| (e.to_string(), n))
+            .collect()
+        };
+        // The reference configs: 20 on the Gridworld, HC 10, the others 50.
+        assert_eq!(counts(&plan(four).unwrap()), want([20, 10, 50, 50, 50]));
+        // A spec-level count is every environment's.
+        let ten = plan(&four.replace("seeds: [1]", "seeds: [1]\nexpert_rollouts: 10")).unwrap();
+        assert_eq!(counts(&ten), want([10; 5]));
     }
 }

@@ -1,0 +1,18 @@
+# How many expert trajectories the learners get on Blocked Ant. Every MuJoCo
+# spec so far gave every environment Half-Cheetah's reference value, 10 (5 per
+# agent type); the reference's Ant config (`train_MMICRL_AntWall.yaml`) uses 50
+# expert rollouts (25 per type), as its Swimmer and Walker configs do
+# (reference-facts §5). With 5 trajectories per type, φ_z is fitted to 2500
+# expert steps in 121 dims and can tell any other policy's states from them.
+# MMICRL, quick profile, the default dual and the settling dual of
+# experiments/mujoco-dual.yaml, 3 seeds.
+name: mujoco-ant-experts
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 50          # the reference's Ant value (25 + 25)
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-ant}
+methods:
+  - {method: mmicrl, label: mmicrl-50}
+  - {method: mmicrl, label: mmicrl-50-settling, dual: sgd, expert_budget: true}
