@@ -217,7 +217,7 @@ impl DemoSet {
                 .map(|(t, h)| format!("type {t}: {h}"))
                 .collect();
             return Err(unbalanced(format!(
-                "type {t} has only {} of the {per} needed ({})",
+                "type {t} has only {} of the {per} needed ({}); a spec's `expert_rollouts` sets how many are taken",
                 have[t],
                 counts.join(", ")
             )));
@@ -311,7 +311,8 @@ mod tests {
         assert!(e.contains("expected a positive multiple of 2"), "{e}");
         let e = s.take_balanced(8).unwrap_err().to_string();
         assert!(
-            e.contains("type 0 has only 3 of the 4 needed (type 0: 3, type 1: 3)"),
+            e.contains("type 0 has only 3 of the 4 needed (type 0: 3, type 1: 3)")
+                && e.contains("`expert_rollouts`"),
             "{e}"
         );
         assert!(s.take_balanced(0).is_err());
