@@ -533,11 +533,12 @@ fn mmicrl_identifies_both_agent_types_and_mislabels_exactly_a_fifth() {
     // density must split the unlabeled mixture by type (accuracy 1 after
     // matching codes to types) by the last iteration. The robustness variant
     // starts from the true labels with exactly 20% (4 of 20) flipped.
+    // InfoGAIL-ICRL's `known_types` run never uses its own identification.
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("m.db");
     let spec = write_spec(
         d.path(),
-        "name: ident\nseeds: [123, 321]\nexpert_rollouts: 20\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 1}\nmethods:\n  - {method: mmicrl, iterations: 3, density_epochs: 60}\n  - {method: mmicrl, label: mislabel, iterations: 1, density_epochs: 10, mislabel: 0.2}\n",
+        "name: ident\nseeds: [123, 321]\nexpert_rollouts: 20\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 1}\nmethods:\n  - {method: mmicrl, iterations: 3, density_epochs: 60}\n  - {method: mmicrl, label: mislabel, iterations: 1, density_epochs: 10, mislabel: 0.2}\n  - {method: infogail-icrl, label: known, iterations: 2, classifier_epochs: 1, known_types: true}\n",
     );
     let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
@@ -556,6 +557,18 @@ fn mmicrl_identifies_both_agent_types_and_mislabels_exactly_a_fifth() {
         .map(|m| m.value)
         .collect();
     assert_eq!(flipped, vec![0.8, 0.8], "{acc:?}");
+    // The `known_types` diagnostic: a one-epoch classifier, yet every step of
+    // every round carries its true type.
+    for name in ["recovery/ident_accuracy", "recovery/ident_step_accuracy"] {
+        let known: Vec<f64> = s
+            .metrics("ident", name)
+            .unwrap()
+            .iter()
+            .filter(|m| m.method == "known")
+            .map(|m| m.value)
+            .collect();
+        assert_eq!(known, vec![1.0; 4], "{name}");
+    }
 }
 
 #[test]

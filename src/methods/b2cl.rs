@@ -84,6 +84,7 @@ pub const MULTI_KEYS: &[&str] = &[
     "nominal_replay",
     "identifier_data",
     "expert_negatives",
+    "known_types",
 ];
 
 /// Mean BCE(φ_E, 1) + mean BCE(φ_N, 0) + reg·(mean(1−φ_E) + mean(1−φ_N)), with dL/dφ.

@@ -10,7 +10,8 @@
 //!    on the nominal pairs and their codes, then splits the experts: each
 //!    trajectory to a code by its summed log-density (balanced capacities), or
 //!    each step by argmax q; the robustness test's round 1 uses the true labels
-//!    with a fraction mislabelled;
+//!    with a fraction mislabelled, and the `known_types` diagnostic the true
+//!    labels in every round;
 //! 4. φ_z trains per code on the experts identified as z against the nominal
 //!    pairs of code z, with the method's loss (objective (7), MEICRL's
 //!    importance-weighted form, or BCE);
@@ -847,7 +848,9 @@ pub fn run_continuous<L: ConstraintLoss>(
                 l,
             ));
             let scores = m.scores(&expert_x, expert_steps);
-            let step_codes: Vec<usize> = if it == 0 && mp.mislabel > 0.0 {
+            let step_codes: Vec<usize> = if mp.known_types {
+                expert_traj.iter().map(|&i| labels[i]).collect()
+            } else if it == 0 && mp.mislabel > 0.0 {
                 let l = mislabelled(&labels, n_types, mp.mislabel, &mut label_rng);
                 expert_traj.iter().map(|&i| l[i]).collect()
             } else {
@@ -1667,6 +1670,35 @@ mod tests {
             assert_eq!(resumed.artifacts, whole.artifacts, "{name}");
             assert!(whole.metrics.iter().any(|x| x.iteration == 1), "{name}");
         }
+    }
+
+    #[test]
+    fn known_types_give_every_round_the_true_labels() {
+        let ident = |known: bool| -> Vec<f64> {
+            let mut m = method("mmicrl", 3);
+            m.params.multi.as_mut().unwrap().known_types = known;
+            let (out, _) = run(&m, None, None);
+            let out = out.unwrap();
+            let acc = |name: &str| -> Vec<f64> {
+                out.metrics
+                    .iter()
+                    .filter(|x| x.name == name)
+                    .map(|x| x.value)
+                    .collect()
+            };
+            let steps = acc("recovery/ident_step_accuracy");
+            assert_eq!(steps.len(), 3);
+            if known {
+                assert_eq!(steps, [1.0; 3]);
+            }
+            acc("recovery/ident_accuracy")
+        };
+        assert_eq!(ident(true), [1.0; 3]);
+        // The random-action demonstrations of the two types are alike, so the
+        // density (two epochs) does not recover the types by itself: the flag
+        // is what makes the identification exact.
+        let learned = ident(false);
+        assert!(learned.iter().any(|&a| a < 1.0), "{learned:?}");
     }
 
     #[test]

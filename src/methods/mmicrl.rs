@@ -103,6 +103,7 @@ impl Method for Mmicrl {
                 n_probings: Some(n_probings),
                 contrastive_form: ContrastiveForm::Sum,
                 mislabel: 0.0,
+                known_types: false,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
                 expert_negatives: 0.0,

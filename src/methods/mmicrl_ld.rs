@@ -33,6 +33,7 @@ impl Method for MmicrlLd {
                 n_probings: None,
                 contrastive_form: Default::default(),
                 mislabel: 0.0,
+                known_types: false,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
                 expert_negatives: 0.0,

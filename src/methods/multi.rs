@@ -8,7 +8,8 @@
 //! 3. identify the expert data: each trajectory to argmax_z Σ_t log p_ψ(s_t,a_t|z)
 //!    (full log-density, Jacobians included), or each step to argmax_z q(z|s,a);
 //!    in the robustness test, round 1 instead uses the true labels with a
-//!    fraction mislabelled at random;
+//!    fraction mislabelled at random, and the diagnostic `known_types` uses the
+//!    true labels in every round;
 //! 4. train φ_z per code with the gradient of objective (7): expert pairs of D_z
 //!    against nominal pairs of π(·|z);
 //! 5. build the policy's reward per code: r + α₁·L_ce(s,a; V) with probing sets
@@ -18,7 +19,8 @@
 //!    dual ascent on ν_z) under its learned cost 1 − φ_z;
 //! 7. evaluate each true type with the code matched to it (best one-to-one
 //!    matching of the current identification against the hidden labels, which
-//!    the method itself never reads except for the robustness test's round 1).
+//!    the method itself never reads except for the robustness test's round 1
+//!    and the `known_types` diagnostic).
 
 use super::b2cl::Bce;
 use super::single::{
@@ -847,7 +849,9 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         // 3. Identification of the expert data (per step; a trajectory-level
         // identifier gives all steps of a trajectory the same code).
         let expert_scores = model.scores(&expert_x, expert_steps);
-        let step_codes: Vec<usize> = if it == 0 && mp.mislabel > 0.0 {
+        let step_codes: Vec<usize> = if mp.known_types {
+            expert_traj.iter().map(|&i| labels[i]).collect()
+        } else if it == 0 && mp.mislabel > 0.0 {
             let l = mislabelled(&labels, n_types, mp.mislabel, &mut label_rng);
             expert_traj.iter().map(|&i| l[i]).collect()
         } else {

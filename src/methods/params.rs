@@ -104,6 +104,12 @@ pub struct MultiParams {
     pub identifier_data: super::multi::IdentifierData,
     /// Fraction of expert trajectories given a wrong label in round 1 (0 = off).
     pub mislabel: f64,
+    /// Diagnostic: every round's codes are the demonstrations' true types,
+    /// not the identifier's (the reference's `semi_check` mode; with a
+    /// contrastive weight of 0, its `sanity_check`). It separates the
+    /// forward problem from identification. Absent when off, so run ids stand.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub known_types: bool,
     /// How the density's trajectory log-likelihoods assign codes.
     pub assignment: super::multi::Assignment,
     /// The per-type constraint loss.
@@ -298,6 +304,7 @@ impl MethodParams {
             set!(m.contrastive_form, p.contrastive_form);
             set!(m.identifier_data, p.identifier_data);
             set!(m.mislabel, p.mislabel);
+            set!(m.known_types, p.known_types);
             set!(m.assignment, p.assignment);
             set!(m.constraint_loss, p.constraint_loss);
             set!(m.nominal_replay, p.nominal_replay);
@@ -377,6 +384,9 @@ impl MethodParams {
             }
             if !(0.0..1.0).contains(&m.mislabel) {
                 return bad("`mislabel` must lie in [0, 1)");
+            }
+            if m.known_types && m.mislabel > 0.0 {
+                return bad("`known_types` and `mislabel` exclude each other: the first gives every round the true types, the second perturbs round 1's");
             }
             if !(m.expert_negatives >= 0.0 && m.expert_negatives.is_finite()) {
                 return bad("`expert_negatives` must be a finite number ≥ 0 (0 = off)");

@@ -773,6 +773,42 @@ mod tests {
     }
 
     #[test]
+    fn known_types_reach_the_multi_modal_methods_and_change_the_run_id() {
+        let mm = M.replace("[meicrl]", "[mmicrl]");
+        let base = plan(&mm).unwrap();
+        // Off, the key is absent from the config, so older run ids stand.
+        assert!(!base.runs[0].config.canonical_json().contains("known_types"));
+        for name in ["mmicrl", "mmicrl-ld", "infogail-icrl"] {
+            let p = plan(&M.replace(
+                "[meicrl]",
+                &format!("[{{method: {name}, known_types: true}}]"),
+            ))
+            .unwrap();
+            let m = p.runs[0].config.method.params.multi.as_ref().unwrap();
+            assert!(m.known_types, "{name}");
+            assert!(p.runs[0].config.canonical_json().contains("known_types"));
+        }
+        let known = plan(&mm.replace("[mmicrl]", "[{method: mmicrl, known_types: true}]")).unwrap();
+        assert_ne!(base.runs[0].config.id(), known.runs[0].config.id());
+        for (spec, want) in [
+            (
+                M.replace("[meicrl]", "[{method: meicrl, known_types: true}]"),
+                "known_types",
+            ),
+            (
+                mm.replace(
+                    "[mmicrl]",
+                    "[{method: mmicrl, known_types: true, mislabel: 0.2}]",
+                ),
+                "`known_types` and `mislabel` exclude each other",
+            ),
+        ] {
+            let e = plan(&spec).unwrap_err().to_string();
+            assert!(e.contains(want), "{e}");
+        }
+    }
+
+    #[test]
     fn contact_forces_reach_the_ant_and_its_experts_and_nothing_else() {
         let env = |p: &Plan| match &p.runs[0].config.env {
             EnvConfig::Mujoco(m) => m.clone(),

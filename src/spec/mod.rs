@@ -217,6 +217,9 @@ pub struct ParamsPatch {
     /// Robustness test: fraction of expert trajectories mislabelled in the first round.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mislabel: Option<f64>,
+    /// Multi-modal methods, diagnostic: the true types as every round's codes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub known_types: Option<bool>,
     /// MMICRL / MMICRL-LD: `balanced` (uniform prior as capacities) or `argmax`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub assignment: Option<crate::methods::multi::Assignment>,
@@ -314,6 +317,7 @@ impl ParamsPatch {
             contrastive_form,
             identifier_data,
             mislabel,
+            known_types,
             assignment,
             constraint_loss,
             nominal_replay,

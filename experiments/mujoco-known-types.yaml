@@ -1,0 +1,19 @@
+# Identification or the forward problem? MMICRL on Blocked Ant identifies its
+# experts at about chance (ident accuracy ~0.6) with 5 or 25 trajectories per
+# type, while on Half-Cheetah it identifies them exactly and meets the bar.
+# `known_types: true` hands every round the demonstrations' true types (the
+# reference's `semi_check` mode), so whatever still fails is the forward
+# problem under the learned costs, not the identification.
+# The baseline's label is mujoco-ant-experts.yaml's, so a store that holds
+# those runs shares them. MMICRL, quick profile, the reference's 50 expert
+# trajectories (the default since docs/deviations.md item 48), 3 seeds.
+name: mujoco-known-types
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 50          # the reference's Ant value (25 + 25)
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-ant}
+methods:
+  - {method: mmicrl, label: mmicrl-50}
+  - {method: mmicrl, label: mmicrl-50-known, known_types: true}
