@@ -1,0 +1,19 @@
+# Blocked Ant with experts trained on the reference's budget. The quick
+# profile's Ant experts train 2M steps per type at the reference's lr of 3e-5
+# and end 2-4 units from the origin (final root x +3.6 / −2.9, returns 1676 /
+# 973), where the reference's, on 50 × 200k = 10M steps, reach x ≈ +42…74 and
+# −39…−66 with returns of 15k-20k (reference-facts §3-4). The two types' states
+# then overlap for most of an episode, and MMICRL's identification of them
+# stays near chance (about 0.6; on Half-Cheetah, whose experts part by
+# hundreds of units, it is 1.0). Here the experts get the paper's 10M steps
+# per type, the learners the quick profile, as in experiments/mujoco.yaml.
+name: mujoco-ant-paper-experts
+seeds: [123, 321, 456]
+profile: quick
+eval_episodes: 10
+environments:
+  # expert_steps: the reference's 50 × 200k per type.
+  - mujoco: {task: blocked-ant, expert_steps: 10000000}
+methods:
+  - mmicrl
+  - {method: mmicrl, label: mmicrl-known, known_types: true}
