@@ -724,6 +724,17 @@ fn a_missing_demonstrations_file_is_a_located_error() {
 /// Writes `n` short demonstrations per agent type of `task` as a D4RL-style
 /// .npz: random actions in the real environment, labelled by type in turn.
 fn random_demos(dir: &Path, task: &str, per_type: usize, horizon: usize) -> PathBuf {
+    random_demos_with(dir, task, per_type, horizon, true)
+}
+
+/// [`random_demos`], with or without the `agent_type` array.
+fn random_demos_with(
+    dir: &Path,
+    task: &str,
+    per_type: usize,
+    horizon: usize,
+    labelled: bool,
+) -> PathBuf {
     use mmicrl_bench::envs::mujoco::MujocoConfig;
     use mmicrl_bench::envs::{Action, ActionSpace, EnvConfig};
     use mmicrl_bench::experts::demos::{DemoSet, DemoTrajectory};
@@ -767,7 +778,7 @@ fn random_demos(dir: &Path, task: &str, per_type: usize, horizon: usize) -> Path
         obs_dim: env.obs_dim(),
         act_dim: low.len(),
         trajectories,
-        labels: Some(labels),
+        labels: labelled.then_some(labels),
         source: format!("random {task}"),
     };
     let p = dir.join(format!("{task}.npz"));
@@ -848,6 +859,56 @@ fn every_method_runs_an_outer_iteration_on_every_mujoco_environment() {
             .all(|m| (m.value - 5.0 / 6.0).abs() < 1e-9),
         "{acc:?}"
     );
+}
+
+#[test]
+fn unlabelled_demonstrations_run_and_report_without_an_identification_accuracy() {
+    // An .npz without `agent_type`: the learners never needed labels, and
+    // evaluation matches codes to types by the true constraints. A diagnostic
+    // that reads labels fails with the reason, and the sweep goes on.
+    let d = tempfile::tempdir().unwrap();
+    let npz = random_demos_with(d.path(), "blocked-half-cheetah", 3, 20, false);
+    let tiny = "iterations: 1, forward_steps: 40, forward_rollout: 20, forward_envs: 2, sample_rollouts: 4, epochs: 2, density_epochs: 1";
+    let spec = write_spec(
+        d.path(),
+        &format!(
+            "name: unl\nseeds: [5]\nexpert_rollouts: 6\neval_episodes: 2\nenvironments:\n  - mujoco: {{task: blocked-half-cheetah, horizon: 20, demos: {}}}\nmethods:\n  - {{method: mmicrl, {tiny}}}\n  - {{method: mmicrl, label: known, known_types: true, {tiny}}}\n",
+            npz.display()
+        ),
+    );
+    let (db, spec_s) = (d.path().join("u.db"), spec.to_str().unwrap());
+    let db_s = db.to_str().unwrap();
+    let o = run(&["--db", db_s, "run", spec_s]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(t.contains("1 done now") && t.contains("1 failed"), "{t}");
+    let s = Store::open(&db).unwrap();
+    let runs = s.experiment_runs("unl").unwrap();
+    let st = s.run_states().unwrap();
+    let by = |m: &str| runs.iter().find(|r| r.method == m).unwrap();
+    assert!(st[&by("known").run_id]
+        .error
+        .as_deref()
+        .unwrap_or("")
+        .contains("need demonstrations with agent_type labels"));
+    let m = s.run_metrics(&by("mmicrl").run_id).unwrap();
+    assert!(!m.iter().any(|(_, n, _)| n.starts_with("recovery/ident")));
+    for k in 0..2 {
+        let key = format!("eval/violation_rate/type{k}");
+        assert!(m.iter().any(|(_, n, _)| *n == key), "no {key}");
+    }
+    let out_dir = d.path().join("report");
+    let o = run(&[
+        "--db",
+        db_s,
+        "report",
+        spec_s,
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let table = std::fs::read_to_string(out_dir.join("table2.md")).unwrap();
+    assert!(table.contains("MMICRL"), "{table}");
 }
 
 #[test]

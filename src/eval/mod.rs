@@ -213,6 +213,36 @@ pub fn best_matching(codes: &[usize], labels: &[usize], n_types: usize) -> (Vec<
     (perm, acc)
 }
 
+/// The matching of learned codes to true types where no labels are known
+/// (imported demonstrations without `agent_type`): `judged[c][k]` summarises
+/// code c's evaluation episodes under type k's true constraint. The
+/// permutation with the lowest violation rate summed over the types wins,
+/// then the highest summed feasible reward; ties go to the first permutation
+/// in lexicographic order. Returns the code acting for each type.
+pub fn matching_by_constraints(judged: &[Vec<Summary>], n_types: usize) -> Vec<usize> {
+    let mut best: Option<(f64, f64, Vec<usize>)> = None;
+    for perm in permutations(n_types) {
+        let viol: f64 = perm
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| judged[c][k].violation_rate)
+            .sum();
+        let feas: f64 = perm
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| judged[c][k].feasible_reward)
+            .sum();
+        let better = match &best {
+            None => true,
+            Some((v, f, _)) => viol < *v || (viol == *v && feas > *f),
+        };
+        if better {
+            best = Some((viol, feas, perm));
+        }
+    }
+    best.map(|(_, _, p)| p).unwrap_or_default()
+}
+
 /// Intersection over union of two cell masks (1 when both are empty).
 pub fn iou(a: &[bool], b: &[bool]) -> f64 {
     let inter = a.iter().zip(b).filter(|(&x, &y)| x && y).count();
@@ -227,6 +257,36 @@ pub fn iou(a: &[bool], b: &[bool]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn without_labels_codes_go_to_the_types_whose_constraints_they_keep() {
+        let sum = |violation_rate: f64, feasible_reward: f64| Summary {
+            violation_rate,
+            feasible_reward,
+            reward: feasible_reward,
+            reach_rate: 0.0,
+            episodes: 10,
+        };
+        // Code 0 keeps type 1's constraint and breaks type 0's; code 1 the reverse.
+        let judged = vec![
+            vec![sum(1.0, 5.0), sum(0.0, 90.0)],
+            vec![sum(0.1, 80.0), sum(0.9, 3.0)],
+        ];
+        assert_eq!(matching_by_constraints(&judged, 2), vec![1, 0]);
+        // Equal violations: the feasible reward decides.
+        let judged = vec![
+            vec![sum(0.0, 50.0), sum(0.0, 10.0)],
+            vec![sum(0.0, 40.0), sum(0.0, 30.0)],
+        ];
+        // [0, 1]: 50 + 30 = 80 against [1, 0]: 40 + 10 = 50.
+        assert_eq!(matching_by_constraints(&judged, 2), vec![0, 1]);
+        // Fewer violations beat more reward.
+        let judged = vec![
+            vec![sum(0.5, 500.0), sum(0.0, 10.0)],
+            vec![sum(0.0, 40.0), sum(0.2, 300.0)],
+        ];
+        assert_eq!(matching_by_constraints(&judged, 2), vec![1, 0]);
+    }
 
     #[test]
     fn best_matching_undoes_a_label_permutation() {

@@ -265,7 +265,7 @@ pub fn run_one(
         ExpertData::Grid(d) => Mixture::select(d, config.expert_rollouts, &mut rng)
             .map_err(|e| MethodError::Other(e.to_string()))?,
         ExpertData::Demos { set, .. } => {
-            Mixture::select_demos(set, config.expert_rollouts, &mut rng)
+            Mixture::select_demos(set, config.expert_rollouts, config.env.n_types(), &mut rng)
                 .map_err(|e| MethodError::Other(e.to_string()))?
         }
     };

@@ -74,6 +74,12 @@ pub enum DemoError {
         n_types: usize,
         why: String,
     },
+    #[error("cannot take {asked} trajectories from demonstrations '{origin}': it holds only {have}; a spec's `expert_rollouts` sets how many are taken")]
+    TooFew {
+        origin: String,
+        asked: usize,
+        have: usize,
+    },
     #[error("demonstrations '{origin}' have obs_dim {obs_dim} and act_dim {act_dim}, but the environment expects obs_dim {want_obs} and act_dim {want_act}")]
     Dims {
         origin: String,
@@ -241,6 +247,26 @@ impl DemoSet {
         })
     }
 
+    /// The first `n` trajectories in the set's order, for a set without
+    /// labels (the reference's `load_expert_data` takes the first
+    /// `expert_rollouts` files in the same way).
+    pub fn take_first(&self, n: usize) -> Result<DemoSet, DemoError> {
+        if n == 0 || n > self.len() {
+            return Err(DemoError::TooFew {
+                origin: self.source.clone(),
+                asked: n,
+                have: self.len(),
+            });
+        }
+        Ok(DemoSet {
+            obs_dim: self.obs_dim,
+            act_dim: self.act_dim,
+            trajectories: self.trajectories[..n].to_vec(),
+            labels: self.labels.as_ref().map(|l| l[..n].to_vec()),
+            source: self.source.clone(),
+        })
+    }
+
     /// Encodes the set as an uncompressed D4RL-layout `.npz` (see
     /// [`npz::demos_to_npz`]), after [`validate`](Self::validate): what is
     /// stored can always be read back, exactly, by [`from_bytes`](Self::from_bytes).
@@ -325,6 +351,23 @@ mod tests {
             s.take_balanced(2),
             Err(DemoError::NoLabels { .. })
         ));
+    }
+
+    #[test]
+    fn take_first_keeps_the_sets_order_and_counts() {
+        let mut s = set(&[1, 1, 0, 1, 0, 0]);
+        s.labels = None;
+        let f = s.take_first(4).unwrap();
+        let firsts: Vec<f32> = f.trajectories.iter().map(|t| t.obs[0]).collect();
+        assert_eq!(firsts, [0.0, 10.0, 20.0, 30.0]);
+        assert_eq!(f.labels, None);
+        f.validate().unwrap();
+        let e = s.take_first(7).unwrap_err().to_string();
+        assert!(
+            e.contains("cannot take 7 trajectories") && e.contains("holds only 6"),
+            "{e}"
+        );
+        assert!(s.take_first(0).is_err());
     }
 
     #[test]

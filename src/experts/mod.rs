@@ -346,7 +346,8 @@ pub struct Mixture {
     pub trajectories: Vec<Trajectory>,
     /// Continuous demonstrations (empty on the Gridworld).
     pub demos: Vec<demos::DemoTrajectory>,
-    hidden_labels: Vec<usize>,
+    /// `None` for imported demonstrations without `agent_type`.
+    hidden_labels: Option<Vec<usize>>,
     pub n_types: usize,
 }
 
@@ -385,22 +386,42 @@ impl Mixture {
         Ok(Mixture {
             trajectories,
             demos: Vec::new(),
-            hidden_labels,
+            hidden_labels: Some(hidden_labels),
             n_types: ds.n_types,
         })
     }
 
     /// The continuous counterpart of [`Mixture::select`]: `rollouts`
     /// demonstrations, the same number of each agent type (the first ones of
-    /// each type in the set's order), shuffled with `rng`. The set needs its
-    /// `agent_type` labels: evaluation matches learned codes to true types.
+    /// each type in the set's order), shuffled with `rng`. A set without
+    /// `agent_type` labels gives its first `rollouts` trajectories, and the
+    /// environment's `n_types`: the learners never read labels, and
+    /// evaluation then matches codes to types by the true constraints.
     pub fn select_demos(
         set: &demos::DemoSet,
         rollouts: usize,
+        n_types: usize,
         rng: &mut Rng,
     ) -> Result<Mixture, demos::DemoError> {
+        if set.labels.is_none() {
+            let mut demos = set.take_first(rollouts)?.trajectories;
+            demos.shuffle(rng);
+            return Ok(Mixture {
+                trajectories: Vec::new(),
+                demos,
+                hidden_labels: None,
+                n_types,
+            });
+        }
         let picked = set.take_balanced(rollouts)?;
-        let n_types = picked.n_types().unwrap_or(0);
+        if let Some(k) = set.n_types().filter(|&k| k != n_types) {
+            return Err(demos::DemoError::Invalid {
+                origin: set.source.clone(),
+                problem: format!(
+                    "its agent_type labels name {k} agent types, the environment has {n_types}"
+                ),
+            });
+        }
         let labels = picked.labels.clone().unwrap_or_default();
         let mut both: Vec<(demos::DemoTrajectory, usize)> =
             picked.trajectories.into_iter().zip(labels).collect();
@@ -409,14 +430,15 @@ impl Mixture {
         Ok(Mixture {
             trajectories: Vec::new(),
             demos,
-            hidden_labels,
+            hidden_labels: Some(hidden_labels),
             n_types,
         })
     }
 
-    /// The true labels: for evaluation (matching learned codes to types) only.
-    pub fn labels_for_evaluation(&self) -> &[usize] {
-        &self.hidden_labels
+    /// The true labels, for evaluation (matching learned codes to types)
+    /// only; `None` for imported demonstrations without labels.
+    pub fn labels_for_evaluation(&self) -> Option<&[usize]> {
+        self.hidden_labels.as_deref()
     }
 }
 
@@ -490,6 +512,7 @@ mod tests {
         assert_eq!(m.trajectories.len(), 20);
         assert_eq!(
             m.labels_for_evaluation()
+                .unwrap()
                 .iter()
                 .filter(|&&l| l == 0)
                 .count(),

@@ -443,7 +443,9 @@ struct BoundaryArtifact {
 #[derive(Debug, Serialize)]
 struct IdentificationArtifact {
     codes: Vec<Vec<usize>>,
-    labels: Vec<usize>,
+    /// The true labels; absent for imported demonstrations without them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    labels: Option<Vec<usize>>,
 }
 
 #[derive(Debug, Serialize)]
@@ -594,7 +596,20 @@ pub fn run_continuous<L: ConstraintLoss>(
             "no continuous demonstrations in the expert mixture".into(),
         ));
     }
-    let labels = ctx.experts.labels_for_evaluation().to_vec();
+    // `None` for imported demonstrations without `agent_type`: then no
+    // identification accuracy, and evaluation matches codes to types by the
+    // true constraints instead.
+    let labels: Option<Vec<usize>> = ctx.experts.labels_for_evaluation().map(<[usize]>::to_vec);
+    if labels.is_none() {
+        if let Some(mp) = multi {
+            if mp.known_types || mp.mislabel > 0.0 {
+                return Err(MethodError::Other(
+                    "`known_types` and `mislabel` need demonstrations with agent_type labels"
+                        .into(),
+                ));
+            }
+        }
+    }
     let mut expert_raw: Vec<f32> = Vec::new();
     let mut expert_traj: Vec<usize> = Vec::new();
     for (i, t) in demos.iter().enumerate() {
@@ -620,7 +635,9 @@ pub fn run_continuous<L: ConstraintLoss>(
     };
     let phi_expert_x = phi_norm.view(&expert_x);
     let expert_steps = expert_traj.len();
-    let step_labels: Vec<usize> = expert_traj.iter().map(|&i| labels[i]).collect();
+    let step_labels: Option<Vec<usize>> = labels
+        .as_ref()
+        .map(|l| expert_traj.iter().map(|&i| l[i]).collect());
 
     // Forward agents, one per code, each with its own seed; they persist.
     let ppo: PpoConfig = cp.ppo.clone();
@@ -848,31 +865,34 @@ pub fn run_continuous<L: ConstraintLoss>(
                 l,
             ));
             let scores = m.scores(&expert_x, expert_steps);
-            let step_codes: Vec<usize> = if mp.known_types {
-                expert_traj.iter().map(|&i| labels[i]).collect()
-            } else if it == 0 && mp.mislabel > 0.0 {
-                let l = mislabelled(&labels, n_types, mp.mislabel, &mut label_rng);
-                expert_traj.iter().map(|&i| l[i]).collect()
-            } else {
-                identify(
+            // Both diagnostics were refused above for a set without labels.
+            let step_codes: Vec<usize> = match &labels {
+                Some(labels) if mp.known_types => expert_traj.iter().map(|&i| labels[i]).collect(),
+                Some(labels) if it == 0 && mp.mislabel > 0.0 => {
+                    let l = mislabelled(labels, n_types, mp.mislabel, &mut label_rng);
+                    expert_traj.iter().map(|&i| l[i]).collect()
+                }
+                _ => identify(
                     design.identifier.unwrap_or(Identifier::Density),
                     mp.assignment,
                     &scores,
                     &expert_traj,
                     demos.len(),
                     n_codes,
-                )
+                ),
             };
             let mut per_traj: Vec<Vec<usize>> = vec![Vec::new(); demos.len()];
             for (t, &i) in expert_traj.iter().enumerate() {
                 per_traj[i].push(step_codes[t]);
             }
             tcodes = traj_codes(&per_traj, n_codes);
-            let (perm, acc) = eval::best_matching(&tcodes, &labels, n_types);
-            let (_, step_acc) = eval::best_matching(&step_codes, &step_labels, n_types);
-            agent_for_type = perm;
-            metrics.push(("recovery/ident_accuracy".into(), acc));
-            metrics.push(("recovery/ident_step_accuracy".into(), step_acc));
+            if let (Some(labels), Some(step_labels)) = (&labels, &step_labels) {
+                let (perm, acc) = eval::best_matching(&tcodes, labels, n_types);
+                let (_, step_acc) = eval::best_matching(&step_codes, step_labels, n_types);
+                agent_for_type = perm;
+                metrics.push(("recovery/ident_accuracy".into(), acc));
+                metrics.push(("recovery/ident_step_accuracy".into(), step_acc));
+            }
             ident_history.push(tcodes.clone());
             prev_codes.clone_from(&tcodes);
             // φ trains on the per-step codes (a step-level identifier's own).
@@ -953,17 +973,56 @@ pub fn run_continuous<L: ConstraintLoss>(
         // 6. Evaluation: each true type with its matched code.
         let mut episodes = Vec::new();
         last_eval.clear();
-        for (k, &c) in agent_for_type.iter().enumerate() {
-            for _ in 0..ctx.eval_episodes {
-                let r = record_episode(
-                    &agents[c],
-                    eval_env.as_mut(),
-                    c,
-                    ctx.eval_deterministic,
-                    &mut eval_rng,
-                )?;
-                episodes.push(r.judge(k, n_types, c));
-                last_eval.push((k, r));
+        if labels.is_none() && n_codes > 1 {
+            // No labels: each code's episodes once, judged under every type's
+            // true constraint, and the matching that keeps them best.
+            let mut by_code: Vec<Vec<EpisodeRecord>> = Vec::with_capacity(n_codes);
+            for (c, agent) in agents.iter().enumerate() {
+                let mut rs = Vec::with_capacity(ctx.eval_episodes);
+                for _ in 0..ctx.eval_episodes {
+                    rs.push(record_episode(
+                        agent,
+                        eval_env.as_mut(),
+                        c,
+                        ctx.eval_deterministic,
+                        &mut eval_rng,
+                    )?);
+                }
+                by_code.push(rs);
+            }
+            let judged: Vec<Vec<eval::Summary>> = by_code
+                .iter()
+                .enumerate()
+                .map(|(c, rs)| {
+                    (0..n_types)
+                        .map(|k| {
+                            let e: Vec<eval::Episode> =
+                                rs.iter().map(|r| r.judge(k, n_types, c)).collect();
+                            eval::summarize(&e, n_types)[k]
+                        })
+                        .collect()
+                })
+                .collect();
+            agent_for_type = eval::matching_by_constraints(&judged, n_types);
+            for (k, &c) in agent_for_type.iter().enumerate() {
+                for r in &by_code[c] {
+                    episodes.push(r.judge(k, n_types, c));
+                    last_eval.push((k, r.clone()));
+                }
+            }
+        } else {
+            for (k, &c) in agent_for_type.iter().enumerate() {
+                for _ in 0..ctx.eval_episodes {
+                    let r = record_episode(
+                        &agents[c],
+                        eval_env.as_mut(),
+                        c,
+                        ctx.eval_deterministic,
+                        &mut eval_rng,
+                    )?;
+                    episodes.push(r.judge(k, n_types, c));
+                    last_eval.push((k, r));
+                }
             }
         }
         let sums = eval::summarize(&episodes, n_types);
@@ -1546,6 +1605,11 @@ mod tests {
 
     /// Six 15-step random-action demonstrations of Half-Cheetah, three per type.
     fn mixture() -> Mixture {
+        mixture_with(true)
+    }
+
+    /// [`mixture`], with or without its `agent_type` labels.
+    fn mixture_with(labelled: bool) -> Mixture {
         let cfg = EnvConfig::Mujoco(MujocoConfig {
             task: "blocked-half-cheetah".into(),
             horizon: 15,
@@ -1578,10 +1642,10 @@ mod tests {
             obs_dim: 18,
             act_dim: 6,
             trajectories,
-            labels: Some(vec![0, 1, 0, 1, 0, 1]),
+            labels: labelled.then(|| vec![0, 1, 0, 1, 0, 1]),
             source: "test".into(),
         };
-        Mixture::select_demos(&set, 6, &mut SeedTree::new(1).rng("mixture")).unwrap()
+        Mixture::select_demos(&set, 6, 2, &mut SeedTree::new(1).rng("mixture")).unwrap()
     }
 
     fn method(name: &str, iterations: u32) -> MethodConfig {
@@ -1615,12 +1679,20 @@ mod tests {
 
     /// Runs `m`; `stop_after` sets the cancel flag once that iteration is done.
     fn run(m: &MethodConfig, resume: Option<&[u8]>, stop_after: Option<u32>) -> Outcome {
+        run_on(m, &mixture(), resume, stop_after)
+    }
+
+    fn run_on(
+        m: &MethodConfig,
+        experts: &Mixture,
+        resume: Option<&[u8]>,
+        stop_after: Option<u32>,
+    ) -> Outcome {
         let env = EnvConfig::Mujoco(MujocoConfig {
             task: "blocked-half-cheetah".into(),
             horizon: 15,
             contact_forces: true,
         });
-        let experts = mixture();
         let cancel = AtomicBool::new(false);
         let saved = Mutex::new(Vec::new());
         let progress = |i: u32, _: u32| {
@@ -1633,7 +1705,7 @@ mod tests {
             env: &env,
             method: m,
             seeds: SeedTree::new(11).child("method"),
-            experts: &experts,
+            experts,
             eval_episodes: 2,
             eval_deterministic: true,
             progress: &progress,
@@ -1699,6 +1771,69 @@ mod tests {
         // is what makes the identification exact.
         let learned = ident(false);
         assert!(learned.iter().any(|&a| a < 1.0), "{learned:?}");
+    }
+
+    #[test]
+    fn unlabelled_demonstrations_match_codes_to_types_by_the_true_constraints() {
+        let unlabelled = mixture_with(false);
+        assert_eq!(unlabelled.labels_for_evaluation(), None);
+        for name in ["mmicrl", "meicrl"] {
+            let (out, _) = run_on(&method(name, 2), &unlabelled, None, None);
+            let out = out.unwrap();
+            // No identification accuracy without labels, but both types evaluated.
+            assert!(
+                !out.metrics
+                    .iter()
+                    .any(|x| x.name.starts_with("recovery/ident")),
+                "{name}"
+            );
+            for k in 0..2 {
+                let n = format!("eval/violation_rate/type{k}");
+                assert_eq!(
+                    out.metrics.iter().filter(|x| x.name == n).count(),
+                    2,
+                    "{name}"
+                );
+                assert_eq!(
+                    out.evaluations
+                        .iter()
+                        .filter(|(_, e)| e.agent_type == k)
+                        .count(),
+                    2,
+                    "{name}"
+                );
+            }
+            // Each type's evaluated episodes are its matched code's, judged by
+            // its own constraint, and the codes differ between the types.
+            let agents: Vec<usize> = (0..2)
+                .map(|k| {
+                    out.evaluations
+                        .iter()
+                        .find(|(_, e)| e.agent_type == k)
+                        .unwrap()
+                        .1
+                        .agent
+                })
+                .collect();
+            if name == "mmicrl" {
+                assert_ne!(agents[0], agents[1]);
+            } else {
+                assert_eq!(agents, [0, 0]);
+            }
+            // Identical on a rerun.
+            let (again, _) = run_on(&method(name, 2), &unlabelled, None, None);
+            assert_eq!(again.unwrap().metrics, out.metrics, "{name}");
+        }
+        let mut m = method("mmicrl", 1);
+        m.params.multi.as_mut().unwrap().known_types = true;
+        let e = run_on(&m, &unlabelled, None, None)
+            .0
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("need demonstrations with agent_type labels"),
+            "{e}"
+        );
     }
 
     #[test]

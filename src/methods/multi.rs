@@ -638,7 +638,12 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         )));
     }
     let tables = grid_tables(map);
-    let labels = ctx.experts.labels_for_evaluation().to_vec();
+    // Gridworld experts are always generated, so always labelled.
+    let labels = ctx
+        .experts
+        .labels_for_evaluation()
+        .ok_or_else(|| MethodError::Other("Gridworld experts without labels".into()))?
+        .to_vec();
     let experts: Vec<&Trajectory> = ctx.experts.trajectories.iter().collect();
     let expert_x = step_features(map, &experts);
     let expert_steps: usize = experts.iter().map(|t| t.len()).sum();
