@@ -7,6 +7,9 @@
 # stays near chance (about 0.6; on Half-Cheetah, whose experts part by
 # hundreds of units, it is 1.0). Here the experts get the paper's 10M steps
 # per type, the learners the quick profile, as in experiments/mujoco.yaml.
+# Not measured yet: in session 12 the two experts reached 0.5M steps per type
+# after 27 CPU-minutes (25 min of wall beside three other runs, 2 cores), so
+# the 10M take about 9 CPU-hours here, more than a session.
 name: mujoco-ant-paper-experts
 seeds: [123, 321, 456]
 profile: quick
