@@ -865,33 +865,35 @@ fn every_method_runs_an_outer_iteration_on_every_mujoco_environment() {
 fn unlabelled_demonstrations_run_and_report_without_an_identification_accuracy() {
     // An .npz without `agent_type`: the learners never needed labels, and
     // evaluation matches codes to types by the true constraints. A diagnostic
-    // that reads labels fails with the reason, and the sweep goes on.
+    // that reads labels is refused when the spec is planned.
     let d = tempfile::tempdir().unwrap();
     let npz = random_demos_with(d.path(), "blocked-half-cheetah", 3, 20, false);
     let tiny = "iterations: 1, forward_steps: 40, forward_rollout: 20, forward_envs: 2, sample_rollouts: 4, epochs: 2, density_epochs: 1";
     let spec = write_spec(
         d.path(),
         &format!(
-            "name: unl\nseeds: [5]\nexpert_rollouts: 6\neval_episodes: 2\nenvironments:\n  - mujoco: {{task: blocked-half-cheetah, horizon: 20, demos: {}}}\nmethods:\n  - {{method: mmicrl, {tiny}}}\n  - {{method: mmicrl, label: known, known_types: true, {tiny}}}\n",
+            "name: unl\nseeds: [5]\nexpert_rollouts: 6\neval_episodes: 2\nenvironments:\n  - mujoco: {{task: blocked-half-cheetah, horizon: 20, demos: {}}}\nmethods:\n  - {{method: mmicrl, {tiny}}}\n",
             npz.display()
         ),
     );
     let (db, spec_s) = (d.path().join("u.db"), spec.to_str().unwrap());
     let db_s = db.to_str().unwrap();
+    let known = std::fs::read_to_string(&spec)
+        .unwrap()
+        .replace("{method: mmicrl,", "{method: mmicrl, known_types: true,");
+    let e = bad(&known);
+    assert!(
+        e.contains(":8:")
+            && e.contains("`known_types` needs the true agent types")
+            && e.contains("have no `agent_type` array"),
+        "{e}"
+    );
     let o = run(&["--db", db_s, "run", spec_s]);
     let t = text(&o);
-    assert_eq!(o.status.code(), Some(1), "{t}");
-    assert!(t.contains("1 done now") && t.contains("1 failed"), "{t}");
+    assert!(o.status.success(), "{t}");
     let s = Store::open(&db).unwrap();
     let runs = s.experiment_runs("unl").unwrap();
-    let st = s.run_states().unwrap();
-    let by = |m: &str| runs.iter().find(|r| r.method == m).unwrap();
-    assert!(st[&by("known").run_id]
-        .error
-        .as_deref()
-        .unwrap_or("")
-        .contains("need demonstrations with agent_type labels"));
-    let m = s.run_metrics(&by("mmicrl").run_id).unwrap();
+    let m = s.run_metrics(&runs[0].run_id).unwrap();
     assert!(!m.iter().any(|(_, n, _)| n.starts_with("recovery/ident")));
     for k in 0..2 {
         let key = format!("eval/violation_rate/type{k}");

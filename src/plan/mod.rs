@@ -165,12 +165,13 @@ fn resolve_gridworld(
     Ok(map)
 }
 
-/// A MuJoCo entry: its environment and where its experts come from.
+/// A MuJoCo entry: its environment, where its experts come from, and the
+/// imported file when that has no `agent_type` labels.
 fn resolve_mujoco(
     spec: &Spec,
     m: &MujocoEntry,
     expert_seed: u64,
-) -> Result<(EnvConfig, ExpertConfig), SpecError> {
+) -> Result<(EnvConfig, ExpertConfig, Option<String>), SpecError> {
     let mut env = MujocoConfig::new(&m.task.value).map_err(|e| {
         spec.error_at(
             &m.task.referenced,
@@ -202,6 +203,7 @@ fn resolve_mujoco(
         }
         env.contact_forces = c.value;
     }
+    let mut unlabelled = None;
     let experts = if let Some(d) = &m.demos {
         if m.expert_steps.is_some()
             || m.expert_envs.is_some()
@@ -226,6 +228,13 @@ fn resolve_mujoco(
             )
         })?;
         use sha2::Digest as _;
+        // A file that does not parse is reported when a run reads it.
+        let has_labels = crate::experts::npz::read_zip(&bytes)
+            .map(|es| es.iter().any(|(n, _)| n == "agent_type.npy"))
+            .unwrap_or(true);
+        if !has_labels {
+            unlabelled = Some(d.value.clone());
+        }
         ExpertConfig::Imported(ImportedExpert {
             env: env.clone(),
             import: path.display().to_string(),
@@ -290,7 +299,7 @@ fn resolve_mujoco(
         }
         ExpertConfig::Learned(l)
     };
-    Ok((EnvConfig::Mujoco(env), experts))
+    Ok((EnvConfig::Mujoco(env), experts, unlabelled))
 }
 
 /// Resolves a spec into its plan. Errors point into the spec file.
@@ -321,11 +330,11 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
     let mut names = std::collections::BTreeSet::new();
     let expert_seed = f.expert_seed.unwrap_or(DEFAULT_EXPERT_SEED);
     for e in &f.environments.value {
-        let (env, experts) = match &e.value {
+        let (env, experts, unlabelled) = match &e.value {
             EnvEntry::Gridworld(g) => {
                 let env = EnvConfig::Gridworld(resolve_gridworld(spec, &e.referenced, g)?);
                 let x = ExpertConfig::for_env(env.clone(), expert_seed);
-                (env, x)
+                (env, x, None)
             }
             EnvEntry::Mujoco(m) => resolve_mujoco(spec, m, expert_seed)?,
         };
@@ -353,7 +362,7 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
                 ));
             }
         }
-        envs.push((env, experts));
+        envs.push((env, experts, unlabelled));
     }
     for (name, o) in &f.overrides {
         let Some(m) = methods::lookup(name) else {
@@ -394,7 +403,7 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
         }
         variants.push((me, m, label));
     }
-    for (env, experts) in &envs {
+    for (env, experts, unlabelled) in &envs {
         for (me, m, label) in &variants {
             let mut params = m.defaults(f.profile, env);
             let located = |loc: &serde_saphyr::Location, e: methods::params::ParamError| {
@@ -419,6 +428,24 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
                     "see the README's parameter table",
                 )
             })?;
+            // The two diagnostics read the true types, which such a file lacks.
+            if let (Some(file), Some(mp)) = (unlabelled, &params.multi) {
+                for (key, set) in [
+                    ("known_types", mp.known_types),
+                    ("mislabel", mp.mislabel > 0.0),
+                ] {
+                    if set {
+                        return Err(spec.error_at(
+                            &me.referenced,
+                            format!(
+                                "method `{label}` on `{}`: `{key}` needs the true agent types, and demonstrations {file} have no `agent_type` array",
+                                env.label()
+                            ),
+                            "demonstrations with an agent_type array, or the method without the key",
+                        ));
+                    }
+                }
+            }
             // The multi-modal loop samples nominal trajectories alternating
             // codes, so every agent type needs at least one.
             if params.multi.is_some() && params.sample_rollouts < env.n_types() {
