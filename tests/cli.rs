@@ -103,14 +103,7 @@ fn plan_run_rerun_report() {
     assert!(text(&o).contains("8 runs: 8 done"), "{}", text(&o));
 
     let out_dir = d.path().join("report");
-    let o = run(&[
-        "--db",
-        db_s,
-        "report",
-        spec_s,
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
+    let o = report_to(&db, &spec, &out_dir);
     assert!(o.status.success(), "{}", text(&o));
     for f in [
         "table.md",
@@ -358,6 +351,18 @@ fn a_failing_run_is_recorded_and_the_sweep_goes_on() {
     );
 }
 
+/// `report SPEC --out OUT` on the store `db`.
+fn report_to(db: &Path, spec: &Path, out: &Path) -> Output {
+    run(&[
+        "--db",
+        db.to_str().unwrap(),
+        "report",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
 fn bad(spec_body: &str) -> String {
     let d = tempfile::tempdir().unwrap();
     let p = write_spec(d.path(), spec_body);
@@ -471,14 +476,7 @@ fn report_table_snapshot() {
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let out = d.path().join("rep");
-    let o = run(&[
-        "--db",
-        db.to_str().unwrap(),
-        "report",
-        spec.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = report_to(&db, &spec, &out);
     assert!(o.status.success(), "{}", text(&o));
     insta::assert_snapshot!(
         "tiny_corridor_table",
@@ -900,14 +898,7 @@ fn unlabelled_demonstrations_run_and_report_without_an_identification_accuracy()
         assert!(m.iter().any(|(_, n, _)| *n == key), "no {key}");
     }
     let out_dir = d.path().join("report");
-    let o = run(&[
-        "--db",
-        db_s,
-        "report",
-        spec_s,
-        "--out",
-        out_dir.to_str().unwrap(),
-    ]);
+    let o = report_to(&db, &spec, &out_dir);
     assert!(o.status.success(), "{}", text(&o));
     let table = std::fs::read_to_string(out_dir.join("table2.md")).unwrap();
     assert!(table.contains("MMICRL"), "{table}");

@@ -531,6 +531,12 @@ mod tests {
         expand(&Spec::parse(Path::new("s.yaml"), t.to_string())?)
     }
 
+    /// `spec` does not plan, with `want` in the message.
+    fn refused(spec: &str, want: &str) {
+        let e = plan(spec).unwrap_err().to_string();
+        assert!(e.contains(want), "{e}");
+    }
+
     const BASE: &str = "name: t\nseeds: [1, 2]\nenvironments:\n  - gridworld: {setting: 1}\n  - gridworld: {setting: 4}\nmethods: [b2cl, meicrl]\n";
 
     #[test]
@@ -794,8 +800,7 @@ mod tests {
                 "`expert_negatives` must be a finite number ≥ 0",
             ),
         ] {
-            let e = plan(&spec).unwrap_err().to_string();
-            assert!(e.contains(want), "{e}");
+            refused(&spec, want);
         }
     }
 
@@ -817,22 +822,16 @@ mod tests {
         }
         let known = plan(&mm.replace("[mmicrl]", "[{method: mmicrl, known_types: true}]")).unwrap();
         assert_ne!(base.runs[0].config.id(), known.runs[0].config.id());
-        for (spec, want) in [
-            (
-                M.replace("[meicrl]", "[{method: meicrl, known_types: true}]"),
-                "known_types",
-            ),
-            (
-                mm.replace(
-                    "[mmicrl]",
-                    "[{method: mmicrl, known_types: true, mislabel: 0.2}]",
-                ),
-                "`known_types` and `mislabel` exclude each other",
-            ),
-        ] {
-            let e = plan(&spec).unwrap_err().to_string();
-            assert!(e.contains(want), "{e}");
-        }
+        // MEICRL has no codes to hand the types to.
+        refused(
+            &M.replace("[meicrl]", "[{method: meicrl, known_types: true}]"),
+            "known_types",
+        );
+        let both = "[{method: mmicrl, known_types: true, mislabel: 0.2}]";
+        refused(
+            &mm.replace("[mmicrl]", both),
+            "`known_types` and `mislabel` exclude each other",
+        );
     }
 
     #[test]
