@@ -4,10 +4,12 @@
 # expert rollouts (25 per type), as its Swimmer and Walker configs do
 # (reference-facts §5). The hypothesis: with 5 trajectories per type, φ_z is
 # fitted to 2500 expert steps in 121 dims and can tell any other policy's
-# states from them. Measured in session 11 (3 of 6 runs): with 25 per type φ
-# separates less (nominal cost 0.55-0.66 against 0.76-1.11), but the cost still
-# stays above the settling budget and all three runs end lower (z0 −0.02 to
-# 0.16 of its expert; docs/deviations.md, "fifty expert trajectories on Ant").
+# states from them. Measured in sessions 11-12: with 25 per type φ separates
+# less (nominal cost 0.55-0.66 against 0.76-1.11), but the cost still stays
+# above the settling budget, and the runs end lower: mean z0 / z1 of the
+# experts' returns −0.04 / 0.01 (default) and 0.29 / 0.51 (settling), against
+# 0.36 / 0.86 and 0.56 / 0.79 with 5 per type (docs/deviations.md, "fifty
+# expert trajectories on Ant").
 # MMICRL, quick profile, the default dual and the settling dual of
 # experiments/mujoco-dual.yaml, 3 seeds.
 name: mujoco-ant-experts
