@@ -522,6 +522,41 @@ mod tests {
     }
 
     #[test]
+    fn demonstrations_whose_labels_name_another_number_of_types_are_refused() {
+        let traj = |v: f32| demos::DemoTrajectory {
+            obs: vec![v; 2],
+            actions: vec![v],
+            rewards: vec![0.0],
+            terminated: false,
+        };
+        let set = |labels: Option<Vec<usize>>| demos::DemoSet {
+            obs_dim: 2,
+            act_dim: 1,
+            trajectories: (0..6).map(|i| traj(i as f32)).collect(),
+            labels,
+            source: "test".into(),
+        };
+        let mut rng = SeedTree::new(1).rng("m");
+        let three = set(Some(vec![0, 1, 2, 0, 1, 2]));
+        let e = Mixture::select_demos(&three, 6, 2, &mut rng).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("its agent_type labels name 3 agent types, the environment has 2"),
+            "{e}"
+        );
+        let two =
+            Mixture::select_demos(&set(Some(vec![0, 1, 0, 1, 0, 1])), 4, 2, &mut rng).unwrap();
+        assert_eq!((two.demos.len(), two.n_types), (4, 2));
+        // Without labels: the environment's count, and the first trajectories.
+        let none = Mixture::select_demos(&set(None), 4, 2, &mut rng).unwrap();
+        assert_eq!((none.demos.len(), none.n_types), (4, 2));
+        let mut firsts: Vec<f32> = none.demos.iter().map(|t| t.obs[0]).collect();
+        firsts.sort_by(f32::total_cmp);
+        assert_eq!(firsts, [0.0, 1.0, 2.0, 3.0]);
+        assert_eq!(none.labels_for_evaluation(), None);
+    }
+
+    #[test]
     fn generation_is_deterministic() {
         assert_eq!(dataset(2), dataset(2));
     }
