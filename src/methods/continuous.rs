@@ -777,6 +777,9 @@ pub fn run_continuous<L: ConstraintLoss>(
     for it in start..p.iterations {
         let iter = it + 1;
         let mut metrics: Vec<(String, f64)> = Vec::new();
+        // Wall time per phase, logged only (never stored: results stay a
+        // pure function of config and seed).
+        let mut clock = PhaseClock::start();
 
         // 1. Forward: PPO-Lagrangian per code under its learned cost.
         for z in 0..n_codes {
@@ -820,6 +823,7 @@ pub fn run_continuous<L: ConstraintLoss>(
             metrics.push((format!("solver/mean_cost/code{z}"), stats.mean_rollout_cost));
         }
         metrics.push(("train/env_steps".into(), env_steps_total as f64));
+        clock.lap("forward");
 
         // 2. Nominal episodes, codes alternating, stochastic actions.
         let mut nominal: Vec<(usize, EpisodeRecord)> = Vec::with_capacity(p.sample_rollouts);
@@ -842,6 +846,7 @@ pub fn run_continuous<L: ConstraintLoss>(
         let phi_nom_x = phi_norm.view(&nom_x);
         let n_nom = nom_code.len();
         metrics.push(("train/nominal_steps".into(), n_nom as f64));
+        clock.lap("nominal");
 
         // 3. Identifier training and identification.
         if let (Some(m), Some(mp)) = (model.as_mut(), multi) {
@@ -864,6 +869,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 },
                 l,
             ));
+            clock.lap("identifier");
             let scores = m.scores(&expert_x, expert_steps);
             // Both diagnostics were refused above for a set without labels.
             let step_codes: Vec<usize> = match &labels {
@@ -895,6 +901,7 @@ pub fn run_continuous<L: ConstraintLoss>(
             }
             ident_history.push(tcodes.clone());
             prev_codes.clone_from(&tcodes);
+            clock.lap("identify");
             // φ trains on the per-step codes (a step-level identifier's own).
             train_phis(
                 &mut phis,
@@ -927,6 +934,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 }
             }
 
+            clock.lap("phi");
             // 5. Augmentation for the next forward phase.
             if design.augment == Some(Augment::Contrastive) {
                 let nom_scores = m.scores(&nom_x, n_nom);
@@ -947,6 +955,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 }
             }
             have_augment = true;
+            clock.lap("augment");
         } else {
             // One constraint for the whole mixture.
             let all = vec![0usize; expert_steps];
@@ -968,6 +977,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 d,
                 &mut metrics,
             )?;
+            clock.lap("phi");
         }
 
         // 6. Evaluation: each true type with its matched code.
@@ -1025,6 +1035,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 }
             }
         }
+        clock.lap("eval");
         let sums = eval::summarize(&episodes, n_types);
         for (k, s) in sums.iter().enumerate() {
             metrics.push((format!("eval/violation_rate/type{k}"), s.violation_rate));
@@ -1102,6 +1113,8 @@ pub fn run_continuous<L: ConstraintLoss>(
                 .map_err(|e| MethodError::Other(format!("checkpoint: {e}")))?;
             (ctx.checkpoint)(iter, bytes);
         }
+        clock.lap("boundary+checkpoint");
+        tracing::debug!("{} iteration {iter}: {}", ctx.method.name, clock.summary());
         (ctx.progress)(iter, p.iterations);
     }
 
@@ -1140,6 +1153,36 @@ pub fn run_continuous<L: ConstraintLoss>(
         )?);
     }
     Ok(out)
+}
+
+/// Seconds spent in each phase of one outer iteration, for the debug log.
+struct PhaseClock {
+    last: std::time::Instant,
+    laps: Vec<(&'static str, f64)>,
+}
+
+impl PhaseClock {
+    fn start() -> Self {
+        PhaseClock {
+            last: std::time::Instant::now(),
+            laps: Vec::new(),
+        }
+    }
+
+    fn lap(&mut self, phase: &'static str) {
+        let now = std::time::Instant::now();
+        self.laps
+            .push((phase, now.duration_since(self.last).as_secs_f64()));
+        self.last = now;
+    }
+
+    fn summary(&self) -> String {
+        self.laps
+            .iter()
+            .map(|(p, s)| format!("{p} {s:.1}s"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
 }
 
 /// Per code z, the mean per-step learned cost form(φ_z(x)) over the expert
