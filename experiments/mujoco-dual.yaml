@@ -5,7 +5,11 @@
 # the whole run. The alternative gives the constraint a budget the experts
 # meet and a dual that could fall again (measured in session 9: it does not,
 # because φ's BCE keeps the nominal cost above the experts'):
-#   mmicrl             the default, the same runs as mujoco.yaml's;
+#   mmicrl             the default; the same runs as mujoco.yaml's on Half-Cheetah
+#                      only (10 demonstrations is the reference's count there;
+#                      mujoco.yaml gives the others 50 since docs/deviations.md
+#                      item 48, and mujoco-walker.yaml and
+#                      mujoco-ant-experts.yaml measure both arms with 50);
 #   mmicrl-settling    each code's budget = the mean per-step −log φ_z of its
 #                      identified experts (recomputed after every φ update),
 #                      and projected ascent ν ← max(0, ν + ν_lr·(cost − budget)),

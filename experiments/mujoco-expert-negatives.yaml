@@ -1,9 +1,10 @@
 # The reference's `use_expert_negative` on Half-Cheetah (its MMICRL config
 # uses it there and on Swimmer, with w = 0.5): φ_z also learns that the steps
 # of the experts identified as another type are infeasible for z; with
-# objective (7) (our default) and with the reference's BCE. Plain `mmicrl`
-# and `mmicrl-bce` are the same runs as mujoco.yaml's and
-# mujoco-phi-loss.yaml's, so a store that ran those reuses them. Quick
+# objective (7) and with the reference's BCE. Written when objective (7) was
+# the default; since docs/deviations.md item 46 the MuJoCo default is BCE
+# with w = 0.5 on Half-Cheetah, so plain `mmicrl` now computes what
+# `mmicrl-bce-neg` asks for (and is mujoco.yaml's run, the same id). Quick
 # profile, the three seeds of mujoco.yaml. Findings in docs/deviations.md.
 name: mujoco-expert-negatives
 seeds: [123, 321, 456]
