@@ -785,6 +785,66 @@ fn random_demos_with(
 }
 
 #[test]
+fn on_the_blocked_point_mmicrl_identifies_both_types_and_meicrl_violates_one() {
+    // The continuous loop end to end on its small case (src/envs/mujoco/point.rs):
+    // experts trained and gated, then MMICRL and MEICRL at the environment's
+    // defaults. MMICRL's CFDE must split the unlabelled mixture exactly in
+    // every round and its type-0 code must reach half its expert's return at
+    // 0% violations; MEICRL's one policy for the whole mixture cannot keep
+    // both types' constraints (the reward pays for moving right, which type 1
+    // may do only up to x = 0.5). MMICRL's type 1 is not asserted: it is not
+    // learned here either (docs/deviations.md, "Findings: the Blocked Point").
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("p.db");
+    let spec = write_spec(
+        d.path(),
+        "name: point\nseeds: [1]\neval_episodes: 10\nenvironments:\n  - mujoco: {task: blocked-point}\nmethods:\n  - {method: mmicrl, iterations: 3}\n  - {method: meicrl, iterations: 1}\n",
+    );
+    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = run(&[
+        "--db",
+        db.to_str().unwrap(),
+        "experts",
+        spec.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    // "blocked-point  <type>  <mean return>  <violations> ..."
+    let expert: Vec<f64> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter(|l| l.starts_with("blocked-point"))
+        .map(|l| l.split_whitespace().nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(expert.len(), 2, "{}", text(&o));
+    assert!(expert[0] > 0.0 && expert[1] > 0.0, "{expert:?}");
+    let s = Store::open(&db).unwrap();
+    let acc: Vec<f64> = s
+        .metrics("point", "recovery/ident_accuracy")
+        .unwrap()
+        .iter()
+        .map(|m| m.value)
+        .collect();
+    assert_eq!(acc, vec![1.0; 3], "identification in every round");
+    let evals = s.final_evals("point").unwrap();
+    let get = |m: &str, k: i64| {
+        evals
+            .iter()
+            .find(|e| e.method == m && e.agent_type == k)
+            .unwrap_or_else(|| panic!("{m} type {k}: {evals:?}"))
+    };
+    let z0 = get("mmicrl", 0);
+    assert_eq!(z0.violation_rate, 0.0, "{z0:?}");
+    assert!(
+        z0.feasible_reward >= 0.5 * expert[0],
+        "{z0:?} vs {expert:?}"
+    );
+    let worst = get("meicrl", 0)
+        .violation_rate
+        .max(get("meicrl", 1).violation_rate);
+    assert!(worst >= 0.5, "MEICRL keeps both constraints: {evals:?}");
+}
+
+#[test]
 fn every_method_runs_an_outer_iteration_on_every_mujoco_environment() {
     // Six methods × four Blocked environments, one outer iteration each in a
     // tiny configuration (20-step episodes, 40 forward steps per code): every

@@ -51,8 +51,14 @@ pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> Lear
     // Expert PPO-Lag configs: HC lr 3e-4, 2048/64/10, clip 0.2, kl 0.01, λ 0.95,
     // ν0 1 / lr 0.1; Ant, Swimmer and Walker lr 3e-5 (Ant) or 3e-4, batch 128,
     // 20 epochs, clip 0.4, kl 0.02, λ 0.9, ν0 0.1 (here 1) / lr 0.05.
-    let hc = env.task == "blocked-half-cheetah";
+    // Blocked Point (not in the paper) takes Half-Cheetah's settings with a
+    // rollout sized to its 100-step episodes.
+    let point = env.task == "blocked-point";
+    let hc = env.task == "blocked-half-cheetah" || point;
     let mut ppo = PpoConfig::default();
+    if point {
+        ppo.n_steps = 256;
+    }
     if !hc {
         ppo.lr = if env.task == "blocked-ant" {
             3e-5
@@ -81,6 +87,7 @@ pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> Lear
     let paper_steps: u64 = match env.task.as_str() {
         "blocked-half-cheetah" => 30 * 200_000,
         "blocked-ant" => 50 * 200_000,
+        "blocked-point" => 200_000,
         _ => 100 * 200_000,
     };
     let steps = match profile {
@@ -108,6 +115,7 @@ fn quick_steps(task: &str) -> u64 {
         // 1M left the Ant's type 0 at 1 violating demonstration in 70 (ν₀ 1); 2M gave 0.
         "blocked-ant" => 2_000_000,
         "blocked-swimmer" => 2_000_000,
+        "blocked-point" => 100_000,
         _ => 2_000_000,
     }
 }

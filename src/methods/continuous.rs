@@ -1469,10 +1469,33 @@ struct EnvDefaults {
     contrastive_weight: f64,
     /// `use_expert_negative`'s weight (0 where the config does not use it).
     expert_negatives: f64,
+    /// PPO steps per environment per rollout (the reference's 2048).
+    rollout: usize,
 }
 
 fn env_defaults(task: &str) -> EnvDefaults {
     match task {
+        // Not in the paper: Half-Cheetah's settings (the environment where
+        // MMICRL meets the bar), with budgets, lr and rollout for a 100-step
+        // one-dimensional task.
+        "blocked-point" => EnvDefaults {
+            paper: (10, 20_000),
+            quick: (10, 20_000),
+            rollouts: 10,
+            ppo_lr: 3e-4,
+            epochs: 10,
+            clip: 0.2,
+            lambda: (0.95, 0.95),
+            nu: (10.0, 0.01),
+            cn_lr: 5e-4,
+            density_lr: 5e-4,
+            reg: 0.1,
+            backward_iters: 100,
+            n_probings: 10,
+            contrastive_weight: 0.5,
+            expert_negatives: 0.5,
+            rollout: 256,
+        },
         "blocked-half-cheetah" => EnvDefaults {
             paper: (20, 200_000),
             quick: (20, 200_000),
@@ -1489,6 +1512,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
             n_probings: 10,
             contrastive_weight: 0.5,
             expert_negatives: 0.5,
+            rollout: 2048,
         },
         "blocked-ant" => EnvDefaults {
             paper: (50, 200_000),
@@ -1506,6 +1530,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
             n_probings: 50,
             contrastive_weight: 1.0,
             expert_negatives: 0.0,
+            rollout: 2048,
         },
         "blocked-swimmer" => EnvDefaults {
             paper: (100, 50_000),
@@ -1523,6 +1548,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
             n_probings: 10,
             contrastive_weight: 0.5,
             expert_negatives: 0.5,
+            rollout: 2048,
         },
         _ => EnvDefaults {
             paper: (100, 200_000),
@@ -1540,6 +1566,7 @@ fn env_defaults(task: &str) -> EnvDefaults {
             n_probings: 30,
             contrastive_weight: 1.0,
             expert_negatives: 0.0,
+            rollout: 2048,
         },
     }
 }
@@ -1560,6 +1587,7 @@ pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {
         Profile::Quick => e.quick,
     };
     let ppo = PpoConfig {
+        n_steps: e.rollout,
         lr: e.ppo_lr,
         n_epochs: e.epochs,
         clip_range: e.clip,

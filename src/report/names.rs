@@ -3,12 +3,9 @@
 
 /// "blocked-half-cheetah" → "Blocked Half-Cheetah".
 pub fn env_title(label: &str) -> String {
-    match label {
-        "blocked-half-cheetah" => "Blocked Half-Cheetah",
-        "blocked-ant" => "Blocked Ant",
-        "blocked-swimmer" => "Blocked Swimmer",
-        "blocked-walker" => "Blocked Walker",
-        other => other,
+    match crate::envs::mujoco::lookup(label) {
+        Some(t) => t.title(),
+        None => label,
     }
     .to_string()
 }

@@ -14,6 +14,9 @@ impl Task for Ant {
     fn name(&self) -> &'static str {
         "blocked-ant"
     }
+    fn title(&self) -> &'static str {
+        "Blocked Ant"
+    }
     fn model_file(&self) -> &'static str {
         "ant.xml"
     }

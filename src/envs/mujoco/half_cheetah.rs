@@ -9,6 +9,9 @@ impl Task for HalfCheetah {
     fn name(&self) -> &'static str {
         "blocked-half-cheetah"
     }
+    fn title(&self) -> &'static str {
+        "Blocked Half-Cheetah"
+    }
     fn model_file(&self) -> &'static str {
         "half_cheetah.xml"
     }

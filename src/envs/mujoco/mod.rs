@@ -9,6 +9,7 @@
 
 mod ant;
 mod half_cheetah;
+mod point;
 mod swimmer;
 mod walker;
 
@@ -23,12 +24,13 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 pub use ant::Ant;
 pub use half_cheetah::HalfCheetah;
+pub use point::Point;
 pub use swimmer::Swimmer;
 pub use walker::Walker;
 
 /// Every task, in the order the report lists them.
 pub fn registry() -> &'static [&'static dyn Task] {
-    &[&HalfCheetah, &Ant, &Swimmer, &Walker]
+    &[&HalfCheetah, &Ant, &Swimmer, &Walker, &Point]
 }
 
 pub fn lookup(name: &str) -> Option<&'static dyn Task> {
@@ -65,8 +67,15 @@ pub struct StepView<'a> {
 pub trait Task: Send + Sync {
     /// The name a spec uses, e.g. `blocked-half-cheetah`.
     fn name(&self) -> &'static str;
-    /// The gymnasium MJCF file.
+    /// The name as the paper writes it, e.g. `Blocked Half-Cheetah`.
+    fn title(&self) -> &'static str;
+    /// The gymnasium MJCF file (or the cache key of [`Task::model_xml`]).
     fn model_file(&self) -> &'static str;
+    /// The model's MJCF text, for a task whose model is not one of
+    /// gymnasium's files.
+    fn model_xml(&self) -> Option<&'static str> {
+        None
+    }
     fn frame_skip(&self) -> usize;
     fn horizon(&self) -> usize;
     /// |x| beyond which a type violates (type 0 below −t, type 1 above t).
@@ -125,7 +134,7 @@ impl MujocoConfig {
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MujocoError {
-    #[error("unknown MuJoCo task '{0}' (expected one of: blocked-half-cheetah, blocked-ant, blocked-swimmer, blocked-walker)")]
+    #[error("unknown MuJoCo task '{0}' (expected one of: {known})", known = names().join(", "))]
     UnknownTask(String),
     #[error("cannot load the MuJoCo model {path}: {reason}. The models come from `make mujoco` (vendor/gymnasium-*/assets); set MMICRL_MUJOCO_MODELS to a folder holding gymnasium's MJCF files to use others")]
     Model { path: String, reason: String },
@@ -165,7 +174,7 @@ impl log::Log for MujocoLog {
 }
 
 /// Loaded models, shared by every environment of a file (MjModel is read-only while stepping).
-fn model(file: &str) -> Result<Arc<MjModel>, MujocoError> {
+fn model(file: &str, xml: Option<&str>) -> Result<Arc<MjModel>, MujocoError> {
     static CACHE: OnceLock<Mutex<BTreeMap<String, Arc<MjModel>>>> = OnceLock::new();
     static LOGGER: MujocoLog = MujocoLog;
     let cache = CACHE.get_or_init(|| {
@@ -181,6 +190,15 @@ fn model(file: &str) -> Result<Arc<MjModel>, MujocoError> {
     let mut guard = cache.lock().unwrap_or_else(|p| p.into_inner());
     if let Some(m) = guard.get(file) {
         return Ok(m.clone());
+    }
+    if let Some(xml) = xml {
+        let m = MjModel::from_xml_string(xml).map_err(|e| MujocoError::Model {
+            path: file.to_string(),
+            reason: e.to_string(),
+        })?;
+        let m = Arc::new(m);
+        guard.insert(file.to_string(), m.clone());
+        return Ok(m);
     }
     let path = models_dir().join(file);
     if !path.is_file() {
@@ -220,7 +238,7 @@ pub struct Blocked {
 impl Blocked {
     pub fn new(cfg: &MujocoConfig) -> Result<Blocked, MujocoError> {
         let task = cfg.task()?;
-        let m = model(task.model_file())?;
+        let m = model(task.model_file(), task.model_xml())?;
         let ffi = m.ffi();
         let (nq, nv, nu, nbody) = (
             ffi.nq as usize,

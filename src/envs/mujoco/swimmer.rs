@@ -9,6 +9,9 @@ impl Task for Swimmer {
     fn name(&self) -> &'static str {
         "blocked-swimmer"
     }
+    fn title(&self) -> &'static str {
+        "Blocked Swimmer"
+    }
     fn model_file(&self) -> &'static str {
         "swimmer.xml"
     }

@@ -10,6 +10,9 @@ impl Task for Walker {
     fn name(&self) -> &'static str {
         "blocked-walker"
     }
+    fn title(&self) -> &'static str {
+        "Blocked Walker"
+    }
     fn model_file(&self) -> &'static str {
         "walker2d.xml"
     }

@@ -1,0 +1,25 @@
+# Blocked Point (src/envs/mujoco/point.rs; not in the paper): the Blocked
+# structure in one dimension, whose reward pays only for moving right, so
+# type 1's constraint (x ≤ 0.5) always binds. One run takes under a minute, so
+# this is where the forward problem that fails on Ant can be studied cheaply.
+# Measured in session 13 (docs/deviations.md, "Findings: the Blocked Point"):
+# MMICRL identifies both types exactly and learns type 0, but type 1 runs past
+# 0.5 again from iteration 5 on under every variant below; only the ones
+# without φ's 0.6-per-iteration lr decay end feasible, after oscillating.
+name: point-lab
+seeds: [1]
+profile: quick
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-point}
+methods:
+  - mmicrl
+  - meicrl
+  - {method: mmicrl, label: nocon, contrastive_weight: 0}
+  - {method: mmicrl, label: settling, dual: sgd, expert_budget: true}
+  - {method: mmicrl, label: noscale, forward_cost_scaling: false}
+  - {method: mmicrl, label: me, constraint_loss: me}
+  - {method: mmicrl, label: nodecay, lr_decay: 1.0}
+  - {method: mmicrl, label: nodecay-settling, lr_decay: 1.0, dual: sgd, expert_budget: true}
+  - {method: mmicrl, label: replay, nominal_replay: 10}
+  - {method: mmicrl, label: replay-nodecay, nominal_replay: 10, lr_decay: 1.0}
