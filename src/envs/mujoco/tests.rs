@@ -192,3 +192,46 @@ fn swimmer_starts_at_rest_so_standing_still_never_violates() {
         }
     }
 }
+
+#[test]
+fn point_pays_rightward_motion_and_its_mass_reaches_the_motors_terminal_speed() {
+    let mut e = env("blocked-point");
+    let obs = e.reset(4);
+    assert_eq!(obs[0], 0.0, "x starts at 0");
+    assert!(obs[1].abs() <= 0.1, "start velocity {}", obs[1]);
+    // Full force right for 3 s: m·v̇ = 1 − v (damping 1), so v → 1 m/s.
+    let mut total = 0.0;
+    for _ in 0..60 {
+        let x0 = e.x();
+        let s = e.step(&act(&e, 1.0));
+        let expect = (e.x() - x0) / 0.05 - 0.01;
+        assert!(
+            (s.reward - expect).abs() < 1e-12,
+            "{} vs {expect}",
+            s.reward
+        );
+        total += s.reward;
+    }
+    // x(t) = t − (1 − v₀)(1 − e⁻ᵗ); Euler at 0.01 s is within a few cm.
+    let (v0, t) = (obs[1], 3.0f64);
+    let want_x = t - (1.0 - v0) * (1.0 - (-t).exp());
+    let want_v = 1.0 - (1.0 - v0) * (-t).exp();
+    assert!((e.x() - want_x).abs() < 0.05, "x {} vs {want_x}", e.x());
+    assert!(
+        (e.obs()[1] - want_v).abs() < 0.01,
+        "v {} vs {want_v}",
+        e.obs()[1]
+    );
+    assert!(
+        (total - (e.x() / 0.05 - 0.6)).abs() < 1e-9,
+        "return {total}"
+    );
+    // Moving left costs reward: the same step to the left is paid negatively.
+    let x0 = e.x();
+    let s = e.step(&act(&e, -1.0));
+    assert!((s.reward - ((e.x() - x0) / 0.05 - 0.01)).abs() < 1e-12);
+    // Past 0.5 the type-1 constraint is violated, type 0's is not.
+    assert_eq!(e.costs(0.6), vec![0.0, 1.0]);
+    assert_eq!(e.costs(-0.6), vec![1.0, 0.0]);
+    assert_eq!(e.costs(0.5), vec![0.0, 0.0]);
+}
