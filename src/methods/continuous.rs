@@ -1481,20 +1481,9 @@ fn env_defaults(task: &str) -> EnvDefaults {
         "blocked-point" => EnvDefaults {
             paper: (10, 20_000),
             quick: (10, 20_000),
-            rollouts: 10,
             ppo_lr: 3e-4,
-            epochs: 10,
-            clip: 0.2,
-            lambda: (0.95, 0.95),
-            nu: (10.0, 0.01),
-            cn_lr: 5e-4,
-            density_lr: 5e-4,
-            reg: 0.1,
-            backward_iters: 100,
-            n_probings: 10,
-            contrastive_weight: 0.5,
-            expert_negatives: 0.5,
             rollout: 256,
+            ..env_defaults("blocked-half-cheetah")
         },
         "blocked-half-cheetah" => EnvDefaults {
             paper: (20, 200_000),
