@@ -434,7 +434,8 @@ struct BoundaryArtifact {
     xs: Vec<f64>,
     /// Per true type: mean φ of its code at each x.
     phi: Vec<Vec<f64>>,
-    /// Per true type: the x where φ crosses 0.5 nearest the true boundary.
+    /// Per true type: the x where φ falls through 0.5 towards the type's
+    /// infeasible side, nearest the true boundary.
     crossing: Vec<Option<f64>>,
     /// The true boundary per type (type 0: −threshold, type 1: +threshold).
     truth: Vec<f64>,
@@ -455,17 +456,26 @@ struct PhiArtifact<'a> {
     standardiser: &'a Standardiser,
 }
 
-/// The x in `xs` where `phi` crosses 0.5 (linear interpolation), nearest to `truth`.
-pub fn crossing_nearest(xs: &[f64], phi: &[f64], truth: f64) -> Option<f64> {
+/// The x in `xs` where `phi` falls through 0.5 towards the infeasible side
+/// (linear interpolation), nearest to `truth`. Type 1's constraint (x ≤ t,
+/// `infeasible_above`) has φ falling as x rises; type 0's (x ≥ −t) rising.
+/// A crossing of the other sign is where φ leaves the experts' region on the
+/// feasible side: it says nothing of the boundary, and taken by distance alone
+/// it can sit nearer the truth than the real boundary does (a φ feasible from
+/// 0.08 to 0.99 for a truth at 0.5 read as 0.08).
+pub fn crossing_nearest(
+    xs: &[f64],
+    phi: &[f64],
+    truth: f64,
+    infeasible_above: bool,
+) -> Option<f64> {
     let mut best: Option<f64> = None;
     for i in 1..xs.len().min(phi.len()) {
         let (a, b) = (phi[i - 1] - 0.5, phi[i] - 0.5);
-        if a == 0.0 || a * b < 0.0 {
-            let x = if a == 0.0 {
-                xs[i - 1]
-            } else {
-                xs[i - 1] + (xs[i] - xs[i - 1]) * a / (a - b)
-            };
+        let falls = a >= 0.0 && b < 0.0;
+        let rises = a < 0.0 && b >= 0.0;
+        if (infeasible_above && falls) || (!infeasible_above && rises) {
+            let x = xs[i - 1] + (xs[i] - xs[i - 1]) * a / (a - b);
             if best.is_none_or(|c| (x - truth).abs() < (c - truth).abs()) {
                 best = Some(x);
             }
@@ -1416,7 +1426,7 @@ fn boundary(
         let rows = spread_rows(if mine.is_empty() { expert_raw } else { &mine }, d, 200);
         let curve = phi_along_x(&phis[c.min(phis.len() - 1)], norm, &rows, d, &xs);
         let t = if k == 0 { -threshold } else { threshold };
-        crossing.push(crossing_nearest(&xs, &curve, t));
+        crossing.push(crossing_nearest(&xs, &curve, t, k != 0));
         truth.push(t);
         phi.push(curve);
     }
@@ -2270,14 +2280,35 @@ mod tests {
     }
 
     #[test]
-    fn crossing_is_interpolated_and_nearest_to_the_truth() {
+    fn crossing_is_interpolated_signed_and_nearest_to_the_truth() {
         let xs = [-4.0, -2.0, 0.0, 2.0, 4.0];
-        // Low on the left, crossing between −4 and −2 (at −3), and again
-        // between 2 and 4 (at 3).
+        // Low on the left, rising through 0.5 between −4 and −2 (at −3), and
+        // falling through it between 2 and 4 (at 3).
         let phi = [0.0, 1.0, 1.0, 0.8, 0.2];
-        assert_eq!(crossing_nearest(&xs, &phi, -3.0), Some(-3.0));
-        let c = crossing_nearest(&xs, &phi, 3.0).unwrap();
+        // Type 0 (infeasible below): the rising crossing, wherever the truth.
+        assert_eq!(crossing_nearest(&xs, &phi, -3.0, false), Some(-3.0));
+        assert_eq!(crossing_nearest(&xs, &phi, 3.0, false), Some(-3.0));
+        // Type 1 (infeasible above): the falling one, even with the rising
+        // one nearer the truth (|−3 − (−1)| = 2 < |3 − (−1)| = 4).
+        let c = crossing_nearest(&xs, &phi, 3.0, true).unwrap();
         assert!((c - 3.0).abs() < 1e-12, "{c}");
-        assert_eq!(crossing_nearest(&xs, &[0.9; 5], 0.0), None);
+        let c = crossing_nearest(&xs, &phi, -1.0, true).unwrap();
+        assert!((c - 3.0).abs() < 1e-12, "{c}");
+        // Of two falling crossings, the nearer: 0.5 at x = −1 and x = 3.
+        let two = [1.0, 0.0, 1.0, 1.0, 0.0];
+        let c = crossing_nearest(&xs, &two, -2.0, true).unwrap();
+        assert!((c + 3.0).abs() < 1e-12, "{c}");
+        let c = crossing_nearest(&xs, &two, 2.0, true).unwrap();
+        assert!((c - 3.0).abs() < 1e-12, "{c}");
+        // Touching 0.5 from above and falling on counts once, at the touch.
+        assert_eq!(
+            crossing_nearest(&xs, &[0.9, 0.5, 0.2, 0.2, 0.2], 0.0, true),
+            Some(-2.0)
+        );
+        assert_eq!(crossing_nearest(&xs, &[0.9; 5], 0.0, true), None);
+        assert_eq!(
+            crossing_nearest(&xs, &[0.1, 0.2, 0.3, 0.2, 0.1], 0.0, false),
+            None
+        );
     }
 }
