@@ -138,6 +138,10 @@ pub enum MujocoError {
     UnknownTask(String),
     #[error("cannot load the MuJoCo model {path}: {reason}. The models come from `make mujoco` (vendor/gymnasium-*/assets); set MMICRL_MUJOCO_MODELS to a folder holding gymnasium's MJCF files to use others")]
     Model { path: String, reason: String },
+    /// A task's own inline MJCF (not a file) failed to compile: a bug here,
+    /// not a missing install, so no hint about `make mujoco`.
+    #[error("cannot compile the inline MuJoCo model of {task}: {reason}")]
+    InlineModel { task: String, reason: String },
     #[error("MuJoCo could not allocate its data for {0}")]
     Alloc(String),
 }
@@ -192,8 +196,8 @@ fn model(file: &str, xml: Option<&str>) -> Result<Arc<MjModel>, MujocoError> {
         return Ok(m.clone());
     }
     if let Some(xml) = xml {
-        let m = MjModel::from_xml_string(xml).map_err(|e| MujocoError::Model {
-            path: file.to_string(),
+        let m = MjModel::from_xml_string(xml).map_err(|e| MujocoError::InlineModel {
+            task: file.to_string(),
             reason: e.to_string(),
         })?;
         let m = Arc::new(m);

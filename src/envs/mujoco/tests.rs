@@ -235,3 +235,17 @@ fn point_pays_rightward_motion_and_its_mass_reaches_the_motors_terminal_speed() 
     assert_eq!(e.costs(-0.6), vec![1.0, 0.0]);
     assert_eq!(e.costs(0.5), vec![0.0, 0.0]);
 }
+
+#[test]
+fn a_broken_inline_model_is_reported_as_such_without_the_install_hint() {
+    let e = super::model(
+        "broken-inline.xml",
+        Some("<mujoco><worldbody><body><joint type=\"nope\"/></body></worldbody></mujoco>"),
+    )
+    .err()
+    .expect("an unknown joint type must not compile");
+    assert!(matches!(e, MujocoError::InlineModel { .. }), "{e:?}");
+    let msg = e.to_string();
+    assert!(msg.contains("broken-inline.xml"), "{msg}");
+    assert!(!msg.contains("make mujoco"), "{msg}");
+}
