@@ -101,7 +101,7 @@ impl ConstraintLoss for Bce {
         phi_n: &[f32],
         _n: &StepBatch,
         reg: f64,
-    ) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<Metric>)> {
+    ) -> Option<super::single::LossGrad> {
         let (ne, nn) = (phi_e.len().max(1) as f64, phi_n.len().max(1) as f64);
         let mut loss = 0.0;
         let ge = phi_e

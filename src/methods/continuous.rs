@@ -2127,7 +2127,7 @@ mod tests {
             _: &[f32],
             _: &StepBatch,
             _: f64,
-        ) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<Metric>)> {
+        ) -> Option<crate::methods::single::LossGrad> {
             None
         }
     }

@@ -73,7 +73,7 @@ impl ConstraintLoss for MeLoss {
         phi_n: &[f32],
         n: &StepBatch,
         reg: f64,
-    ) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<Metric>)> {
+    ) -> Option<super::single::LossGrad> {
         let new = traj_log_phi(phi_n, n);
         let logw: Vec<f64> = new
             .iter()

@@ -67,6 +67,10 @@ pub fn phi_map(net: &Mlp, map: &GridMap) -> Vec<f64> {
         .collect()
 }
 
+/// One evaluation of a constraint loss: (loss, dL/dφ on the expert steps,
+/// dL/dφ on the nominal steps, metrics).
+pub type LossGrad = (f64, Vec<f32>, Vec<f32>, Vec<Metric>);
+
 /// A method's constraint loss: given φ on the expert and nominal steps, the loss
 /// value and dL/dφ for each step. Epoch-level state (importance weights) goes in `state`.
 pub trait ConstraintLoss {
@@ -81,7 +85,7 @@ pub trait ConstraintLoss {
         phi_n: &[f32],
         n: &StepBatch,
         reg: f64,
-    ) -> Option<(f64, Vec<f32>, Vec<f32>, Vec<Metric>)>;
+    ) -> Option<LossGrad>;
 }
 
 /// The stored map of what a run learned.

@@ -90,9 +90,12 @@ pub struct GridworldEntry {
     pub goal: Option<Spanned<[usize; 2]>>,
     /// One list of [row, col] cells per agent type.
     #[serde(rename = "unsafe")]
-    pub unsafe_cells: Option<Spanned<Vec<Vec<Spanned<[usize; 2]>>>>>,
+    pub unsafe_cells: Option<Spanned<CellLists>>,
     pub horizon: Option<Spanned<usize>>,
 }
+
+/// Per agent type, its list of [row, col] cells, each with its place in the file.
+pub type CellLists = Vec<Vec<Spanned<[usize; 2]>>>;
 
 /// A method: a bare name (`b2cl`) or a map naming the method and its parameters,
 /// which makes a variant (`{method: meicrl, label: meicrl-lr, lr: 0.01}`).

@@ -242,8 +242,7 @@ fn a_broken_inline_model_is_reported_as_such_without_the_install_hint() {
         "broken-inline.xml",
         Some("<mujoco><worldbody><body><joint type=\"nope\"/></body></worldbody></mujoco>"),
     )
-    .err()
-    .expect("an unknown joint type must not compile");
+    .expect_err("an unknown joint type must not compile");
     assert!(matches!(e, MujocoError::InlineModel { .. }), "{e:?}");
     let msg = e.to_string();
     assert!(msg.contains("broken-inline.xml"), "{msg}");
