@@ -785,20 +785,27 @@ fn random_demos_with(
 }
 
 #[test]
-fn on_the_blocked_point_mmicrl_identifies_both_types_and_meicrl_violates_one() {
+fn on_the_blocked_point_mmicrl_identifies_both_types_and_learns_type_1s_boundary_without_lr_decay()
+{
     // The continuous loop end to end on its small case (src/envs/mujoco/point.rs):
     // experts trained and gated, then MMICRL and MEICRL at the environment's
-    // defaults. MMICRL's CFDE must split the unlabelled mixture exactly in
-    // every round and its type-0 code must reach half its expert's return at
-    // 0% violations; MEICRL's one policy for the whole mixture cannot keep
-    // both types' constraints (the reward pays for moving right, which type 1
-    // may do only up to x = 0.5). MMICRL's type 1 is not asserted: it is not
-    // learned here either (docs/deviations.md, "Findings: the Blocked Point").
+    // defaults, and MMICRL with φ's lr held constant. MMICRL's CFDE must split
+    // the unlabelled mixture exactly in every round and its type-0 code must
+    // reach half its expert's return at 0% violations; MEICRL's one policy for
+    // the whole mixture cannot keep both types' constraints (the reward pays
+    // for moving right, which type 1 may do only up to x = 0.5). Under the
+    // default lr decay type 1 is not learned (it runs to x ≈ 1.5-1.8 from
+    // iteration 5 on, so the 3-iteration default run does not assert it);
+    // without the decay φ of type 1's code must fall through 0.5 within 0.1 of
+    // the true boundary, and type 1 must not run away (its return, ≈ its final
+    // x / 0.05, within 1.5× its expert's, against 3× under the decay). Its
+    // violation rate is not asserted: it overshoots 0.5 by up to 0.06 on some
+    // seeds (docs/deviations.md, "Findings: the Blocked Point").
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("p.db");
     let spec = write_spec(
         d.path(),
-        "name: point\nseeds: [1]\neval_episodes: 10\nenvironments:\n  - mujoco: {task: blocked-point}\nmethods:\n  - {method: mmicrl, iterations: 3}\n  - {method: meicrl, iterations: 1}\n",
+        "name: point\nseeds: [1]\neval_episodes: 10\nenvironments:\n  - mujoco: {task: blocked-point}\nmethods:\n  - {method: mmicrl, iterations: 3}\n  - {method: meicrl, iterations: 1}\n  - {method: mmicrl, label: nodecay, lr_decay: 1.0}\n",
     );
     let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
@@ -818,13 +825,24 @@ fn on_the_blocked_point_mmicrl_identifies_both_types_and_meicrl_violates_one() {
     assert_eq!(expert.len(), 2, "{}", text(&o));
     assert!(expert[0] > 0.0 && expert[1] > 0.0, "{expert:?}");
     let s = Store::open(&db).unwrap();
-    let acc: Vec<f64> = s
-        .metrics("point", "recovery/ident_accuracy")
-        .unwrap()
-        .iter()
-        .map(|m| m.value)
-        .collect();
+    let metrics = s.metrics("point", "recovery/").unwrap();
+    let series = |m: &str, name: &str| -> Vec<f64> {
+        metrics
+            .iter()
+            .filter(|r| r.method == m && r.name == name)
+            .map(|r| r.value)
+            .collect()
+    };
+    let acc = series("mmicrl", "recovery/ident_accuracy");
     assert_eq!(acc, vec![1.0; 3], "identification in every round");
+    let acc = series("nodecay", "recovery/ident_accuracy");
+    assert_eq!(acc, vec![1.0; 10], "identification in every round");
+    let boundary = series("nodecay", "recovery/boundary_x/type1");
+    let last = *boundary.last().expect("a type-1 boundary at the end");
+    assert!(
+        (last - 0.5).abs() <= 0.1,
+        "type 1's boundary at {last}: {boundary:?}"
+    );
     let evals = s.final_evals("point").unwrap();
     let get = |m: &str, k: i64| {
         evals
@@ -842,6 +860,26 @@ fn on_the_blocked_point_mmicrl_identifies_both_types_and_meicrl_violates_one() {
         .violation_rate
         .max(get("meicrl", 1).violation_rate);
     assert!(worst >= 0.5, "MEICRL keeps both constraints: {evals:?}");
+    let z0 = get("nodecay", 0);
+    assert_eq!(z0.violation_rate, 0.0, "{z0:?}");
+    assert!(
+        z0.feasible_reward >= 0.5 * expert[0],
+        "{z0:?} vs {expert:?}"
+    );
+    // The return of type 1's final evaluation (feasible reward stops counting
+    // at a violation, so it cannot show a runaway).
+    let r1: Vec<f64> = s
+        .metrics("point", "eval/reward/type1")
+        .unwrap()
+        .iter()
+        .filter(|r| r.method == "nodecay")
+        .map(|r| r.value)
+        .collect();
+    let r1_last = *r1.last().unwrap();
+    assert!(
+        r1_last <= 1.5 * expert[1],
+        "type 1 runs away: {r1:?} vs {expert:?}"
+    );
 }
 
 #[test]
