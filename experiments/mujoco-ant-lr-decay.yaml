@@ -19,3 +19,7 @@ environments:
 methods:
   - {method: mmicrl, label: mmicrl-50}
   - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0}
+  # Both diagnostics at once: the true types (mujoco-known-types.yaml) and no
+  # decay. Without the decay z1 is learned but z0, whose code holds many of
+  # type 1's experts (identification ~0.6), runs backwards across −3.
+  - {method: mmicrl, label: mmicrl-50-known-nodecay, known_types: true, lr_decay: 1.0}
