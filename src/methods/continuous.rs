@@ -871,6 +871,17 @@ pub fn run_continuous<L: ConstraintLoss>(
                         .collect(),
                 ),
             };
+            if let (Model::Density(f, opt, _), Some(dp)) = (&mut *m, mp.density.as_ref()) {
+                if dp.reinit && it > 0 {
+                    // A fresh model per round: it fits this round's nominal
+                    // data alone, with no inertia from earlier policies.
+                    let spec = f.spec().clone();
+                    *f = Cfde::new(&spec, ctx.seeds.seed(&format!("density/init/{}", it + 1)))
+                        .map_err(|e| other(&e))?;
+                    *opt = adam(dp.lr);
+                }
+                opt.set_lr(dp.lr * dp.lr_decay.powi(it as i32));
+            }
             let l = m.train(&x, &codes, cp.identifier_batch, &mut ident_rng)?;
             metrics.push((
                 match m {
@@ -1641,6 +1652,10 @@ pub fn mujoco_density(env: &MujocoConfig, profile: Profile) -> DensityParams {
             Profile::Paper => 20,
             Profile::Quick => 5,
         },
+        // Ours (docs/deviations.md item 50): the reference re-initialises
+        // Ant's and decays every environment's density lr by 0.6.
+        reinit: false,
+        lr_decay: 1.0,
     }
 }
 
@@ -1812,6 +1827,39 @@ mod tests {
             assert_eq!(resumed.artifacts, whole.artifacts, "{name}");
             assert!(whole.metrics.iter().any(|x| x.iteration == 1), "{name}");
         }
+    }
+
+    #[test]
+    fn a_reinitialised_decaying_density_changes_later_rounds_only_and_resumes_exactly() {
+        let base = method("mmicrl", 3);
+        let mut m = base.clone();
+        let d = m.params.multi.as_mut().unwrap().density.as_mut().unwrap();
+        d.reinit = true;
+        d.lr_decay = 0.6;
+        let (whole, saved) = run(&m, None, None);
+        let whole = whole.unwrap();
+        let (plain, _) = run(&base, None, None);
+        let plain = plain.unwrap();
+        let nll = |o: &RunOutput, it: u32| -> f64 {
+            o.metrics
+                .iter()
+                .find(|x| x.iteration == it && x.name == "density/nll")
+                .unwrap()
+                .value
+        };
+        // Round 1 is the same computation (fresh model, lr × 0.6⁰); from
+        // round 2 on the model is a fresh one at a lower lr.
+        assert_eq!(nll(&whole, 1), nll(&plain, 1));
+        assert_ne!(nll(&whole, 2), nll(&plain, 2));
+        // Stopped after round 1, resumed: the same run (the fresh model of
+        // round 2 comes from the seeds, not from the checkpoint).
+        let (stopped, saved1) = run(&m, None, Some(1));
+        assert!(matches!(stopped, Err(MethodError::Interrupted)));
+        assert_eq!(saved1[0].1, saved[0].1);
+        let (resumed, _) = run(&m, Some(&saved1[0].1), None);
+        let resumed = resumed.unwrap();
+        assert_eq!(resumed.metrics, whole.metrics);
+        assert_eq!(resumed.evaluations, whole.evaluations);
     }
 
     #[test]

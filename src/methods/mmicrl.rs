@@ -24,6 +24,8 @@ pub fn density_defaults(env: &EnvConfig) -> DensityParams {
         blocks: 3,
         lr: if env.n_types() >= 3 { 1e-3 } else { 3e-3 },
         epochs: 100,
+        reinit: false,
+        lr_decay: 1.0,
     }
 }
 
@@ -65,6 +67,8 @@ pub const DENSITY_KEYS: &[&str] = &[
     "density_blocks",
     "density_lr",
     "density_epochs",
+    "density_reinit",
+    "density_lr_decay",
     "mislabel",
     "assignment",
 ];

@@ -72,6 +72,23 @@ pub struct DensityParams {
     pub blocks: usize,
     pub lr: f64,
     pub epochs: usize,
+    /// MuJoCo: a fresh CFDE (and Adam) every outer iteration, fitted to that
+    /// iteration's nominal data alone (the reference's `init_density`, set in
+    /// its Ant config only). Absent when off, so run ids stand.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub reinit: bool,
+    /// MuJoCo: the CFDE's lr is `lr · lr_decay^(iteration − 1)` (the
+    /// reference decays it by 0.6 as φ's). Absent at 1, so run ids stand.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub lr_decay: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
 }
 
 /// InfoGAIL-ICRL's posterior classifier q(z|s,a).
@@ -279,6 +296,8 @@ impl MethodParams {
                 ("expert_negatives", p.expert_negatives.is_some()),
                 ("dual", p.dual.is_some()),
                 ("phi_inputs", p.phi_inputs.is_some()),
+                ("density_reinit", p.density_reinit.is_some()),
+                ("density_lr_decay", p.density_lr_decay.is_some()),
             ] {
                 if set {
                     return not_here(key, "Gridworld");
@@ -314,6 +333,8 @@ impl MethodParams {
                 set!(d.blocks, p.density_blocks);
                 set!(d.lr, p.density_lr);
                 set!(d.epochs, p.density_epochs);
+                set!(d.reinit, p.density_reinit);
+                set!(d.lr_decay, p.density_lr_decay);
             }
             if let Some(c) = m.classifier.as_mut() {
                 set!(c.hidden, p.classifier_hidden);
@@ -400,6 +421,9 @@ impl MethodParams {
                 }
                 if !(d.lr > 0.0 && d.lr.is_finite()) {
                     return bad("`density_lr` must be > 0");
+                }
+                if !(d.lr_decay > 0.0 && d.lr_decay <= 1.0) {
+                    return bad("`density_lr_decay` must lie in (0, 1]");
                 }
             }
             if let Some(c) = &m.classifier {

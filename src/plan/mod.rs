@@ -928,6 +928,53 @@ mod tests {
     }
 
     #[test]
+    fn the_densitys_reinit_and_lr_decay_are_mmicrl_keys_on_mujoco_only() {
+        let mm = M.replace("[meicrl]", "[mmicrl]");
+        let density = |p: &Plan| {
+            p.runs[0]
+                .config
+                .method
+                .params
+                .multi
+                .clone()
+                .unwrap()
+                .density
+                .unwrap()
+        };
+        let base = plan(&mm).unwrap();
+        assert!(!density(&base).reinit);
+        assert_eq!(density(&base).lr_decay, 1.0);
+        // At the defaults the keys are absent, so run ids from before them stand.
+        let json = base.runs[0].config.canonical_json();
+        assert!(
+            !json.contains("reinit") && !json.contains("lr_decay\":1.0"),
+            "{json}"
+        );
+        let p = plan(&M.replace(
+            "[meicrl]",
+            "[{method: mmicrl, density_reinit: true, density_lr_decay: 0.6}]",
+        ))
+        .unwrap();
+        assert!(density(&p).reinit);
+        assert_eq!(density(&p).lr_decay, 0.6);
+        assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
+        let e = plan(&M.replace("[meicrl]", "[{method: mmicrl, density_lr_decay: 1.5}]"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`density_lr_decay` must lie in (0, 1]"), "{e}");
+        let e = plan(&M.replace("[meicrl]", "[{method: meicrl, density_reinit: true}]"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("density_reinit"), "{e}");
+        let grid = "name: g\nseeds: [1]\nenvironments: [{gridworld: {setting: 1}}]\nmethods: [{method: mmicrl, density_reinit: true}]\n";
+        let e = plan(grid).unwrap_err().to_string();
+        assert!(
+            e.contains("`density_reinit` does not apply to Gridworld"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn expert_rollouts_default_to_each_environments_reference_count() {
         let four = "name: m\nseeds: [1]\nenvironments:\n  - gridworld: {setting: 1}\n  - mujoco: {task: blocked-half-cheetah}\n  - mujoco: {task: blocked-ant}\n  - mujoco: {task: blocked-swimmer}\n  - mujoco: {task: blocked-walker}\nmethods: [meicrl]\n";
         let counts = |p: &Plan| -> Vec<(String, usize)> {

@@ -247,6 +247,12 @@ pub struct ParamsPatch {
     /// CFDE: maximum-likelihood epochs per outer iteration.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub density_epochs: Option<usize>,
+    /// CFDE on MuJoCo: a fresh model every outer iteration.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density_reinit: Option<bool>,
+    /// CFDE on MuJoCo: per-iteration factor of its learning rate.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density_lr_decay: Option<f64>,
     /// InfoGAIL-ICRL: hidden layer sizes of the posterior classifier q(z|s,a).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub classifier_hidden: Option<Vec<usize>>,
@@ -329,6 +335,8 @@ impl ParamsPatch {
             density_blocks,
             density_lr,
             density_epochs,
+            density_reinit,
+            density_lr_decay,
             classifier_hidden,
             classifier_lr,
             classifier_epochs,
