@@ -5,10 +5,11 @@
 # only the runs without the decay ended feasible for type 1, the type whose
 # constraint binds. The baseline's label is mujoco-ant-experts.yaml's (the
 # same runs). MMICRL, quick profile, the reference's 50 expert trajectories.
-# Measured in session 13, seed 123 only (docs/deviations.md, "Ant without
-# φ's lr decay"): final 0.59 / 1.21 of the experts' returns at 30% / 0%
-# violations (default: −0.02 / −0.38 at 0% / 0%); φ then separates the
-# policies' steps almost completely and the learned cost rises to 5-6 per step.
+# Measured in sessions 13-14 (docs/deviations.md, "Ant without φ's lr
+# decay"): without the decay the final returns rise to a mean of 0.71 / 1.05
+# of the experts' (default −0.04 / 0.01), but on every seed one type violates
+# (30-50% of its episodes): both codes run the same way, since the
+# identification stays near chance.
 name: mujoco-ant-lr-decay
 seeds: [123, 321, 456]
 profile: quick
