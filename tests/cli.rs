@@ -707,6 +707,86 @@ fn experts_are_trained_gated_stored_reused_and_exported() {
 }
 
 #[test]
+fn a_killed_experts_phase_keeps_the_datasets_it_finished() {
+    // A Gridworld's experts (an exact solve, instant) beside the Blocked
+    // Point's at the paper profile (400k PPO-Lagrangian steps, a minute or
+    // more): each dataset goes into the store as it is made, so the
+    // Gridworld's is stored within seconds, and killing the phase then
+    // leaves it stored and the point's not. (Storing them all at the end, as
+    // before, would log nothing until the point's were done.)
+    use std::io::{BufRead, BufReader};
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("k.db");
+    let spec = write_spec(
+        d.path(),
+        "name: kill\nseeds: [1]\nprofile: paper\nenvironments:\n  - gridworld: {setting: 1}\n  - mujoco: {task: blocked-point}\nmethods: [meicrl]\n",
+    );
+    let mut child = bin()
+        .args([
+            "--db",
+            db.to_str().unwrap(),
+            "experts",
+            spec.to_str().unwrap(),
+            "--jobs",
+            "2",
+        ])
+        .env("MMICRL_LOG", "info")
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let mut seen = Vec::new();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    let mut stored = false;
+    while let Some(left) = deadline.checked_duration_since(std::time::Instant::now()) {
+        let Ok(line) = rx.recv_timeout(left) else {
+            break;
+        };
+        seen.push(line.clone());
+        if line.contains("expert ") && line.contains(": return") {
+            assert!(
+                !line.contains("blocked-point"),
+                "the point finished first: {seen:?}"
+            );
+            stored = true;
+            break;
+        }
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(stored, "no dataset stored within 10 s: {seen:?}");
+    // The Gridworld's dataset is in the store, the point's (killed) is not.
+    let plan = mmicrl_bench::plan::expand(&mmicrl_bench::spec::Spec::load(&spec).unwrap()).unwrap();
+    let s = Store::open(&db).unwrap();
+    let mut found = Vec::new();
+    for r in &plan.runs {
+        let key = r.config.experts.key();
+        found.push((
+            r.config.experts.env().label().to_string(),
+            s.keyed_artifact(&key).unwrap().is_some(),
+        ));
+    }
+    found.sort();
+    assert_eq!(
+        found,
+        vec![
+            ("blocked-point".to_string(), false),
+            ("gridworld-setting1".to_string(), true)
+        ],
+        "{seen:?}"
+    );
+}
+
+#[test]
 fn a_missing_demonstrations_file_is_a_located_error() {
     let e = bad("name: x\nseeds: [1]\nenvironments:\n  - mujoco: {task: blocked-swimmer, demos: nowhere.npz}\nmethods: [b2cl]\n");
     assert!(e.contains(":4:") && e.contains("nowhere.npz"), "{e}");

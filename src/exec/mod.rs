@@ -197,55 +197,71 @@ pub fn ensure_experts(
     )
     .unwrap_or_else(|_| ProgressStyle::default_bar())
     .progress_chars("=> ");
-    let made: Vec<(
+    // Each dataset goes into the store as soon as it is made (this thread is
+    // the one writer), so an interrupted experts phase keeps the finished ones.
+    type Made = (
         String,
         ExpertConfig,
         Result<ExpertData, experts::ExpertError>,
-    )> = pool.install(|| {
-        use rayon::prelude::*;
-        missing
-            .into_par_iter()
-            .map(|(k, c)| {
-                let bar = mp.add(ProgressBar::new(1));
-                bar.set_style(style.clone());
-                bar.set_prefix("experts");
-                bar.set_message(c.env().label().to_string());
-                // Types train in parallel: the bar shows their sum.
-                let per_type = std::sync::Mutex::new(BTreeMap::<usize, (u64, u64)>::new());
-                let d = experts::generate_any(&c, &|k, done, total| {
-                    if let Ok(mut m) = per_type.lock() {
-                        m.insert(k, (done, total));
-                        bar.set_length(m.values().map(|v| v.1).sum());
-                        bar.set_position(m.values().map(|v| v.0).sum());
-                    }
+    );
+    let (tx, rx) = mpsc::channel::<Made>();
+    let mut first_err: Option<ExecError> = None;
+    std::thread::scope(|scope| {
+        scope.spawn(|| {
+            pool.install(|| {
+                use rayon::prelude::*;
+                missing.into_par_iter().for_each_with(tx, |tx, (k, c)| {
+                    let bar = mp.add(ProgressBar::new(1));
+                    bar.set_style(style.clone());
+                    bar.set_prefix("experts");
+                    bar.set_message(c.env().label().to_string());
+                    // Types train in parallel: the bar shows their sum.
+                    let per_type = std::sync::Mutex::new(BTreeMap::<usize, (u64, u64)>::new());
+                    let d = experts::generate_any(&c, &|k, done, total| {
+                        if let Ok(mut m) = per_type.lock() {
+                            m.insert(k, (done, total));
+                            bar.set_length(m.values().map(|v| v.1).sum());
+                            bar.set_position(m.values().map(|v| v.0).sum());
+                        }
+                    });
+                    bar.finish_and_clear();
+                    // The receiver lives until every sender is gone.
+                    let _ = tx.send((k, c, d));
                 });
-                bar.finish_and_clear();
-                (k, c, d)
             })
-            .collect()
-    });
-    for (key, cfg, d) in made {
-        match d {
-            Ok(d) => {
-                store_experts(store, &cfg, &d)?;
-                for q in d.quality() {
-                    tracing::info!(
-                        "expert {} type {}: return {:.3}, violations {:.0}%, reach {:.0}%",
-                        cfg.env().label(),
-                        q.agent_type,
-                        q.mean_return,
-                        100.0 * q.violation_rate,
-                        100.0 * q.reach_rate
-                    );
-                }
-                out.generated += 1;
-                out.datasets.insert(key, Arc::new(d));
+        });
+        for (key, cfg, d) in rx {
+            if first_err.is_some() {
+                continue;
             }
-            Err(e) => {
-                tracing::error!("experts of {}: {e}", cfg.env().label());
-                out.errors.insert(key, e.to_string());
+            match d {
+                Ok(d) => {
+                    if let Err(e) = store_experts(store, &cfg, &d) {
+                        first_err = Some(e);
+                        continue;
+                    }
+                    for q in d.quality() {
+                        tracing::info!(
+                            "expert {} type {}: return {:.3}, violations {:.0}%, reach {:.0}%",
+                            cfg.env().label(),
+                            q.agent_type,
+                            q.mean_return,
+                            100.0 * q.violation_rate,
+                            100.0 * q.reach_rate
+                        );
+                    }
+                    out.generated += 1;
+                    out.datasets.insert(key, Arc::new(d));
+                }
+                Err(e) => {
+                    tracing::error!("experts of {}: {e}", cfg.env().label());
+                    out.errors.insert(key, e.to_string());
+                }
             }
         }
+    });
+    if let Some(e) = first_err {
+        return Err(e);
     }
     Ok(out)
 }
