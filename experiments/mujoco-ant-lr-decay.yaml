@@ -21,6 +21,7 @@ methods:
   - {method: mmicrl, label: mmicrl-50}
   - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0}
   # Both diagnostics at once: the true types (mujoco-known-types.yaml) and no
-  # decay. Without the decay z1 is learned but z0, whose code holds many of
-  # type 1's experts (identification ~0.6), runs backwards across −3.
+  # decay. Without the decay alone both codes run one way (identification
+  # ~0.6); with the true types as well, seed 123 ends at 2.71 / 1.28 of the
+  # experts' returns at 0% / 0% (session 14; seeds 321 and 456 not run).
   - {method: mmicrl, label: mmicrl-50-known-nodecay, known_types: true, lr_decay: 1.0}
