@@ -745,17 +745,19 @@ mod tests {
         );
     }
 
+    /// The first run's multi-modal params (MMICRL's and its kin's).
+    fn multi(p: &Plan) -> crate::methods::params::MultiParams {
+        p.runs[0]
+            .config
+            .method
+            .params
+            .multi
+            .clone()
+            .expect("a multi-modal method has multi-modal params")
+    }
+
     #[test]
     fn expert_negatives_reach_the_multi_params_and_only_where_they_apply() {
-        let multi = |p: &Plan| {
-            p.runs[0]
-                .config
-                .method
-                .params
-                .multi
-                .clone()
-                .expect("MMICRL has multi-modal params")
-        };
         let neg = |p: &Plan| multi(p).expert_negatives;
         let loss = |p: &Plan| multi(p).constraint_loss;
         // The reference's configs: BCE on MuJoCo, negatives at 0.5 on
@@ -930,17 +932,7 @@ mod tests {
     #[test]
     fn the_densitys_reinit_and_lr_decay_are_mmicrl_keys_on_mujoco_only() {
         let mm = M.replace("[meicrl]", "[mmicrl]");
-        let density = |p: &Plan| {
-            p.runs[0]
-                .config
-                .method
-                .params
-                .multi
-                .clone()
-                .unwrap()
-                .density
-                .unwrap()
-        };
+        let density = |p: &Plan| multi(p).density.expect("MMICRL has a CFDE");
         let base = plan(&mm).unwrap();
         assert!(!density(&base).reinit);
         assert_eq!(density(&base).lr_decay, 1.0);
