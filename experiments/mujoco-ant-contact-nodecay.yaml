@@ -1,0 +1,21 @@
+# Blocked Ant with the reference's observation (the 84 contact-force dims at
+# 0, as MuJoCo 2.x left them; docs/deviations.md item 26) and without φ's lr
+# decay. On Ant the identification is what MMICRL lacks once φ is free to
+# learn ("Findings: Ant with the true types and without the decay"). With the
+# real contact forces, 5% of the expert observation entries are sparse force
+# spikes spread over 54 dims, which the CFDE has to model and which say
+# nothing about the type; with them at 0 (session 8, φ's decay on) seed 123
+# identified every trajectory in 5 of iterations 2-7, against 0.6 throughout.
+# So this is the two together: the reference's observation, and no decay.
+# MMICRL, quick profile, the reference's 50 expert trajectories. The
+# experts are this environment's own (the observation differs).
+name: mujoco-ant-contact-nodecay
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 50          # the reference's Ant value (25 + 25)
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-ant, contact_forces: false}
+methods:
+  - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50}
