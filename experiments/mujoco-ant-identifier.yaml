@@ -21,3 +21,6 @@ environments:
 methods:
   - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0}
   - {method: mmicrl, label: mmicrl-50-em-nodecay, identifier_data: with_experts, lr_decay: 1.0}
+# Measured in session 15 (docs/deviations.md, "what Ant's identification has
+# to work with"; seeds 123 and 321, stopped after 5 of 10 iterations): the
+# hard EM identifies 0.52-0.64 in every round, no better than without it.
