@@ -8,9 +8,9 @@
 # identified every trajectory in 5 of iterations 2-7, against 0.6 throughout.
 # So this is the two together: the reference's observation, and no decay.
 # Measured in session 15 (docs/deviations.md, "what Ant's identification has
-# to work with"; seeds 123 and 321): identification 0.88 at the end (0.52-0.72
+# to work with"; three seeds): identification 0.88 at the end (0.52-0.72
 # with the real forces), but from iteration 5 on neither agent moves away from
-# the origin: −0.07 / 0.25 and −0.05 / 0.17 of the experts' returns, 0%
+# the origin: −0.07 / 0.25, −0.05 / 0.17 and 0.01 / 0.19 of the experts' returns, 0%
 # violations.
 # MMICRL, quick profile, the reference's 50 expert trajectories. The
 # experts are this environment's own (the observation differs).

@@ -23,5 +23,6 @@ methods:
   # Both diagnostics at once: the true types (mujoco-known-types.yaml) and no
   # decay. Without the decay alone both codes run one way (identification
   # ~0.6); with the true types as well, seed 123 ends at 2.71 / 1.28 of the
-  # experts' returns at 0% / 0% (session 14; seeds 321 and 456 not run).
+  # experts' returns at 0% / 0% (session 14); seeds 321 and 456 too, at 2.26 / 1.40
+  # and 2.12 / 0.82, 0% / 0% (session 15).
   - {method: mmicrl, label: mmicrl-50-known-nodecay, known_types: true, lr_decay: 1.0}
