@@ -85,6 +85,7 @@ pub const MULTI_KEYS: &[&str] = &[
     "identifier_data",
     "expert_negatives",
     "known_types",
+    "identifier_inputs",
 ];
 
 /// Mean BCE(φ_E, 1) + mean BCE(φ_N, 0) + reg·(mean(1−φ_E) + mean(1−φ_N)), with dL/dφ.

@@ -33,8 +33,8 @@ use super::multi::{
     softmax_xent, traj_codes, Augment, Identifier, IdentifierData,
 };
 use super::params::{
-    ConstraintParams, ContinuousParams, CostForm, DensityParams, ImportanceParams, MethodParams,
-    MultiParams, PhiInputs,
+    ConstraintParams, ContinuousParams, CostForm, DensityParams, IdentifierInputs,
+    ImportanceParams, MethodParams, MultiParams, PhiInputs,
 };
 use super::single::{json, ConstraintLoss, StepBatch};
 use super::{MethodError, Metric, RunContext, RunOutput};
@@ -69,6 +69,11 @@ pub struct Standardiser {
     /// without the action). Absent when every dim is kept.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub zeroed_from: Option<usize>,
+    /// Dims `[a, b)` enter as 0 too (`identifier_inputs:
+    /// without_contact_forces`: the identifier's view without Ant's contact
+    /// forces). Absent when none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zeroed_span: Option<(usize, usize)>,
 }
 
 impl Standardiser {
@@ -93,6 +98,7 @@ impl Standardiser {
                 .map(|&v| if v > 1e-12 { v.sqrt() as f32 } else { 1.0 })
                 .collect(),
             zeroed_from: None,
+            zeroed_span: None,
         }
     }
 
@@ -104,12 +110,20 @@ impl Standardiser {
         }
     }
 
-    /// φ's view of already standardised rows: the rows themselves when no
-    /// dim is zeroed (no copy at the default), else a masked copy.
+    /// The same standardisation with the dims `[a, b)` set to 0.
+    pub fn zeroing_span(&self, a: usize, b: usize) -> Standardiser {
+        Standardiser {
+            zeroed_span: Some((a, b)),
+            ..self.clone()
+        }
+    }
+
+    /// A model's view of already standardised rows: the rows themselves when
+    /// no dim is zeroed (no copy at the default), else a masked copy.
     pub fn view<'a>(&self, rows: &'a [f32]) -> std::borrow::Cow<'a, [f32]> {
-        match self.zeroed_from {
-            None => std::borrow::Cow::Borrowed(rows),
-            Some(_) => {
+        match (self.zeroed_from, self.zeroed_span) {
+            (None, None) => std::borrow::Cow::Borrowed(rows),
+            _ => {
                 let mut v = rows.to_vec();
                 self.mask(&mut v);
                 std::borrow::Cow::Owned(v)
@@ -122,6 +136,12 @@ impl Standardiser {
         if let Some(k) = self.zeroed_from {
             for r in rows.chunks_mut(self.dim().max(1)) {
                 r.iter_mut().skip(k).for_each(|v| *v = 0.0);
+            }
+        }
+        if let Some((a, b)) = self.zeroed_span {
+            for r in rows.chunks_mut(self.dim().max(1)) {
+                let n = r.len();
+                r[a.min(n)..b.min(n)].fill(0.0);
             }
         }
     }
@@ -644,6 +664,25 @@ pub fn run_continuous<L: ConstraintLoss>(
         PhiInputs::State => norm.zeroing_from(obs_dim),
     };
     let phi_expert_x = phi_norm.view(&expert_x);
+    // The identifier's view: every dim, or Ant's without its contact forces.
+    let ident_norm = match cp.identifier_inputs {
+        IdentifierInputs::All => norm.clone(),
+        IdentifierInputs::WithoutContactForces => {
+            let start = mcfg
+                .task()
+                .map_err(|e| other(&e))?
+                .contact_start()
+                .filter(|_| mcfg.contact_forces)
+                .ok_or_else(|| {
+                    MethodError::Other(format!(
+                        "`identifier_inputs: without_contact_forces` needs an environment with real contact forces, not {}",
+                        ctx.env.label()
+                    ))
+                })?;
+            norm.zeroing_span(start, obs_dim)
+        }
+    };
+    let ident_expert_x = ident_norm.view(&expert_x);
     let expert_steps = expert_traj.len();
     let step_labels: Option<Vec<usize>> = labels
         .as_ref()
@@ -806,7 +845,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                     kind: ShapingKind::Contrastive(&probing, mp.contrastive_form),
                 }),
                 (Some(Augment::LogPosterior), Some(mp), Some(m)) if have_augment => Some(Shaping {
-                    norm: &norm,
+                    norm: &ident_norm,
                     weight: mp.weight,
                     kind: ShapingKind::LogPosterior(m),
                 }),
@@ -860,10 +899,15 @@ pub fn run_continuous<L: ConstraintLoss>(
 
         // 3. Identifier training and identification.
         if let (Some(m), Some(mp)) = (model.as_mut(), multi) {
+            let ident_nom_x = ident_norm.view(&nom_x);
             let (x, codes) = match mp.identifier_data {
-                IdentifierData::Nominal => (nom_x.clone(), nom_code.clone()),
+                IdentifierData::Nominal => (ident_nom_x.to_vec(), nom_code.clone()),
                 IdentifierData::WithExperts => (
-                    nom_x.iter().chain(&expert_x).copied().collect(),
+                    ident_nom_x
+                        .iter()
+                        .chain(ident_expert_x.iter())
+                        .copied()
+                        .collect(),
                     nom_code
                         .iter()
                         .copied()
@@ -891,7 +935,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 l,
             ));
             clock.lap("identifier");
-            let scores = m.scores(&expert_x, expert_steps);
+            let scores = m.scores(&ident_expert_x, expert_steps);
             // Both diagnostics were refused above for a set without labels.
             let step_codes: Vec<usize> = match &labels {
                 Some(labels) if mp.known_types => expert_traj.iter().map(|&i| labels[i]).collect(),
@@ -958,7 +1002,7 @@ pub fn run_continuous<L: ConstraintLoss>(
             clock.lap("phi");
             // 5. Augmentation for the next forward phase.
             if design.augment == Some(Augment::Contrastive) {
-                let nom_scores = m.scores(&nom_x, n_nom);
+                let nom_scores = m.scores(&ident_nom_x, n_nom);
                 let cap = mp.n_probings.unwrap_or(usize::MAX);
                 for (z, set) in probing.iter_mut().enumerate() {
                     let idx: Vec<usize> = (0..n_nom).filter(|&t| nom_code[t] == z).collect();
@@ -1638,6 +1682,7 @@ pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {
             identifier_batch: 256,
             expert_budget: false,
             phi_inputs: PhiInputs::StateAction,
+            identifier_inputs: IdentifierInputs::All,
         }),
     }
 }
@@ -1975,6 +2020,40 @@ mod tests {
     }
 
     #[test]
+    fn a_zeroed_span_hides_those_dims_from_a_model_and_nothing_else() {
+        // Four dims, each mean 0 and std 1 on these rows; dims [1, 3) zeroed.
+        let rows = [1.0f32, 2.0, -3.0, 4.0, -1.0, -2.0, 3.0, -4.0];
+        let full = Standardiser::fit(&rows, 4);
+        assert_eq!(full.std, vec![1.0, 2.0, 3.0, 4.0]);
+        let ident = full.zeroing_span(1, 3);
+        let mut x = rows.to_vec();
+        full.apply(&mut x);
+        assert_eq!(x, vec![1.0, 1.0, -1.0, 1.0, -1.0, -1.0, 1.0, -1.0]);
+        assert_eq!(
+            ident.view(&x).to_vec(),
+            vec![1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 0.0, -1.0]
+        );
+        // The full view is the rows themselves, not a copy.
+        assert!(matches!(full.view(&x), std::borrow::Cow::Borrowed(_)));
+        assert_eq!(
+            ident.row(&[3.0, 9.0, 9.0], &[-8.0]),
+            vec![3.0, 0.0, 0.0, -2.0]
+        );
+    }
+
+    #[test]
+    fn leaving_out_contact_forces_needs_an_environment_that_has_them() {
+        let mut m = method("mmicrl", 1);
+        m.params.continuous.as_mut().unwrap().identifier_inputs =
+            IdentifierInputs::WithoutContactForces;
+        let e = run(&m, None, None).0.unwrap_err().to_string();
+        assert!(
+            e.contains("needs an environment with real contact forces"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn episodes_are_judged_by_each_types_own_constraint() {
         // Type 0 first violates at step 2, type 1 at step 1: the feasible
         // reward sums the rewards strictly before that step.
@@ -2084,6 +2163,7 @@ mod tests {
                 mean: vec![0.0, 0.0],
                 std: vec![1.0, 1.0],
                 zeroed_from: None,
+                zeroed_span: None,
             };
             let norm = match inputs {
                 PhiInputs::StateAction => norm,
@@ -2145,6 +2225,7 @@ mod tests {
             mean: vec![1.0, 0.0],
             std: vec![2.0, 1.0],
             zeroed_from: None,
+            zeroed_span: None,
         }
     }
 

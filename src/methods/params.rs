@@ -173,6 +173,25 @@ impl PhiInputs {
     }
 }
 
+/// What the identifier (CFDE or classifier) sees on MuJoCo.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IdentifierInputs {
+    /// Every observation and action dim, as φ.
+    #[default]
+    All,
+    /// Ant's contact-force dims enter as 0: what the reference's identifier
+    /// saw, since MuJoCo 2.x left them at 0 there (docs/deviations.md item
+    /// 51). φ and the policies keep the real forces.
+    WithoutContactForces,
+}
+
+impl IdentifierInputs {
+    pub fn is_all(&self) -> bool {
+        *self == IdentifierInputs::All
+    }
+}
+
 /// The forward solver and data handling of the continuous (MuJoCo) loop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -197,6 +216,9 @@ pub struct ContinuousParams {
     /// What φ sees; absent from the config at the default, so older run ids stand.
     #[serde(default, skip_serializing_if = "PhiInputs::is_state_action")]
     pub phi_inputs: PhiInputs,
+    /// What the identifier sees; absent at the default, so older run ids stand.
+    #[serde(default, skip_serializing_if = "IdentifierInputs::is_all")]
+    pub identifier_inputs: IdentifierInputs,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -277,6 +299,7 @@ impl MethodParams {
             set!(c.expert_budget, p.expert_budget);
             set!(c.ppo.dual, p.dual);
             set!(c.phi_inputs, p.phi_inputs);
+            set!(c.identifier_inputs, p.identifier_inputs);
             for (key, set) in [
                 ("temperature", p.temperature.is_some()),
                 ("lagrange_steps", p.lagrange_steps.is_some()),
@@ -296,6 +319,7 @@ impl MethodParams {
                 ("expert_negatives", p.expert_negatives.is_some()),
                 ("dual", p.dual.is_some()),
                 ("phi_inputs", p.phi_inputs.is_some()),
+                ("identifier_inputs", p.identifier_inputs.is_some()),
                 ("density_reinit", p.density_reinit.is_some()),
                 ("density_lr_decay", p.density_lr_decay.is_some()),
             ] {

@@ -428,6 +428,20 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
                     "see the README's parameter table",
                 )
             })?;
+            // Only Ant has contact forces, and only real ones can be left out.
+            if let (Some(c), EnvConfig::Mujoco(mc)) = (&params.continuous, env) {
+                let has = mc.task().map(|t| t.contact_forces()).unwrap_or(false);
+                if !c.identifier_inputs.is_all() && !(has && mc.contact_forces) {
+                    return Err(spec.error_at(
+                        &me.referenced,
+                        format!(
+                            "method `{label}` on `{}`: `identifier_inputs: without_contact_forces` needs real contact forces (blocked-ant without `contact_forces: false`)",
+                            env.label()
+                        ),
+                        "`identifier_inputs: all`, or the key on `task: blocked-ant`",
+                    ));
+                }
+            }
             // The two diagnostics read the true types, which such a file lacks.
             if let (Some(file), Some(mp)) = (unlabelled, &params.multi) {
                 for (key, set) in [
@@ -862,6 +876,48 @@ mod tests {
             e.contains("s.yaml:4:") && e.contains("applies to blocked-ant only"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn the_identifier_can_leave_out_the_ants_real_contact_forces_only() {
+        use crate::methods::params::IdentifierInputs;
+        let ant = M.replace("blocked-half-cheetah", "blocked-ant");
+        let key = "[{method: mmicrl, identifier_inputs: without_contact_forces}]";
+        let base = plan(&ant.replace("[meicrl]", "[mmicrl]")).unwrap();
+        assert_eq!(continuous(&base).identifier_inputs, IdentifierInputs::All);
+        assert!(!base.runs[0]
+            .config
+            .canonical_json()
+            .contains("identifier_inputs"));
+        let p = plan(&ant.replace("[meicrl]", key)).unwrap();
+        assert_eq!(
+            continuous(&p).identifier_inputs,
+            IdentifierInputs::WithoutContactForces
+        );
+        assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
+        // The same experts: the observation is unchanged.
+        assert_eq!(
+            base.runs[0].config.experts.key(),
+            p.runs[0].config.experts.key()
+        );
+        for (spec, want) in [
+            (M.replace("[meicrl]", key), "needs real contact forces"),
+            (
+                ant.replace(
+                    "{task: blocked-ant}",
+                    "{task: blocked-ant, contact_forces: false}",
+                )
+                .replace("[meicrl]", key),
+                "needs real contact forces",
+            ),
+            (
+                ant.replace("[meicrl]", "[{method: meicrl, identifier_inputs: all}]"),
+                "identifier_inputs",
+            ),
+        ] {
+            let e = plan(&spec).unwrap_err().to_string();
+            assert!(e.contains("s.yaml:5") && e.contains(want), "{e}");
+        }
     }
 
     #[test]

@@ -286,6 +286,10 @@ pub struct ParamsPatch {
     /// MuJoCo: what φ sees, `state_action` (the reference's) or `state`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub phi_inputs: Option<crate::methods::params::PhiInputs>,
+    /// MuJoCo, multi-modal methods: what the identifier sees, `all` or
+    /// `without_contact_forces` (Ant: the contact dims at 0, as the reference's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identifier_inputs: Option<crate::methods::params::IdentifierInputs>,
 }
 
 impl ParamsPatch {
@@ -347,7 +351,8 @@ impl ParamsPatch {
             forward_envs,
             forward_cost_scaling,
             dual,
-            phi_inputs
+            phi_inputs,
+            identifier_inputs
         )
     }
 }

@@ -37,8 +37,8 @@ impl Task for Ant {
             pin_root_x: false,
         }
     }
-    fn contact_forces(&self) -> bool {
-        true
+    fn contact_start(&self) -> Option<usize> {
+        Some(CONTACT_START)
     }
     fn reward(&self, s: &StepView) -> f64 {
         let ctrl: f64 = s.action.iter().map(|a| a * a).sum();

@@ -81,9 +81,14 @@ pub trait Task: Send + Sync {
     /// |x| beyond which a type violates (type 0 below −t, type 1 above t).
     fn threshold(&self) -> f64;
     fn reset_noise(&self) -> ResetNoise;
+    /// Where the contact forces start in the observation, which they end
+    /// (Ant); `None` for a task without them.
+    fn contact_start(&self) -> Option<usize> {
+        None
+    }
     /// Appends contact forces to the observation (Ant).
     fn contact_forces(&self) -> bool {
-        false
+        self.contact_start().is_some()
     }
     fn reward(&self, s: &StepView) -> f64;
     /// Health termination (Walker); the others never terminate.

@@ -107,6 +107,8 @@ fn ant_contact_forces_are_real() {
         assert_eq!(s.obs.len(), 113);
     }
     assert!(seen > 0.1, "contact forces stayed at {seen}");
+    // The dims a model may leave out are exactly the forces above.
+    assert_eq!(e.task().contact_start(), Some(29));
 }
 
 #[test]

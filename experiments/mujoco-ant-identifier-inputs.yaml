@@ -1,0 +1,24 @@
+# What the identifier sees on Blocked Ant (docs/deviations.md item 51). With
+# the true types and without φ's lr decay, MMICRL meets the issue's bar on Ant
+# on all three seeds (mujoco-ant-lr-decay.yaml's `mmicrl-50-known-nodecay`),
+# so the identification is the missing piece. With the real contact forces it
+# stays near chance (0.52-0.72, `mmicrl-50-nodecay`); with the reference's
+# observation (the 84 contact dims at 0, as MuJoCo 2.x left them) it reaches
+# 0.88, but then φ and the policies lose the forces too, and the agents stop
+# moving (mujoco-ant-contact-nodecay.yaml). An oracle density on the stored
+# experts identifies 93% of them with the contact dims and 100% without
+# (session 15). So here the identifier (CFDE: its training, the split of the
+# experts, the probing points) sees the contact dims at 0, as the reference's
+# did, while φ and the policies keep the real forces. MMICRL, quick profile,
+# the reference's 50 expert trajectories, no φ lr decay. The baselines are
+# mujoco-ant-lr-decay.yaml's runs of the same experts.
+name: mujoco-ant-identifier-inputs
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 50          # the reference's Ant value (25 + 25)
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-ant}
+methods:
+  - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-ident-nodecay, identifier_inputs: without_contact_forces, lr_decay: 1.0}
