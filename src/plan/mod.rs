@@ -430,8 +430,8 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
             })?;
             // Only Ant has contact forces, and only real ones can be left out.
             if let (Some(c), EnvConfig::Mujoco(mc)) = (&params.continuous, env) {
-                let has = mc.task().map(|t| t.contact_forces()).unwrap_or(false);
-                if !c.identifier_inputs.is_all() && !(has && mc.contact_forces) {
+                let real = mc.contact_forces && mc.task().is_ok_and(|t| t.contact_forces());
+                if !(c.identifier_inputs.is_all() || real) {
                     return Err(spec.error_at(
                         &me.referenced,
                         format!(
