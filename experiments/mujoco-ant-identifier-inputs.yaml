@@ -22,3 +22,5 @@ environments:
 methods:
   - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0}
   - {method: mmicrl, label: mmicrl-50-ident-nodecay, identifier_inputs: without_contact_forces, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-ident-reinit-nodecay, identifier_inputs: without_contact_forces, density_reinit: true, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-ident-state-nodecay, identifier_inputs: state_without_contact_forces, lr_decay: 1.0}

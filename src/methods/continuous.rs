@@ -667,7 +667,8 @@ pub fn run_continuous<L: ConstraintLoss>(
     // The identifier's view: every dim, or Ant's without its contact forces.
     let ident_norm = match cp.identifier_inputs {
         IdentifierInputs::All => norm.clone(),
-        IdentifierInputs::WithoutContactForces => {
+        IdentifierInputs::State => norm.zeroing_from(obs_dim),
+        IdentifierInputs::WithoutContactForces | IdentifierInputs::StateWithoutContactForces => {
             let start = mcfg
                 .task()
                 .map_err(|e| other(&e))?
@@ -675,11 +676,16 @@ pub fn run_continuous<L: ConstraintLoss>(
                 .filter(|_| mcfg.contact_forces)
                 .ok_or_else(|| {
                     MethodError::Other(format!(
-                        "`identifier_inputs: without_contact_forces` needs an environment with real contact forces, not {}",
+                        "`identifier_inputs: {}` needs an environment with real contact forces, not {}",
+                        cp.identifier_inputs.name(),
                         ctx.env.label()
                     ))
                 })?;
-            norm.zeroing_span(start, obs_dim)
+            match cp.identifier_inputs {
+                // The forces end the observation: from them on, all is 0.
+                IdentifierInputs::StateWithoutContactForces => norm.zeroing_from(start),
+                _ => norm.zeroing_span(start, obs_dim),
+            }
         }
     };
     let ident_expert_x = ident_norm.view(&expert_x);

@@ -184,11 +184,32 @@ pub enum IdentifierInputs {
     /// saw, since MuJoCo 2.x left them at 0 there (docs/deviations.md item
     /// 51). φ and the policies keep the real forces.
     WithoutContactForces,
+    /// The observation only: the action dims enter as 0 (a stochastic
+    /// policy's exploration noise is not in the experts' actions).
+    State,
+    /// Both: Ant's observation without its contact forces.
+    StateWithoutContactForces,
 }
 
 impl IdentifierInputs {
     pub fn is_all(&self) -> bool {
         *self == IdentifierInputs::All
+    }
+    /// Leaves out contact forces, which only an environment with real ones has.
+    pub fn needs_contact_forces(&self) -> bool {
+        matches!(
+            self,
+            IdentifierInputs::WithoutContactForces | IdentifierInputs::StateWithoutContactForces
+        )
+    }
+    /// The spec's spelling.
+    pub fn name(&self) -> &'static str {
+        match self {
+            IdentifierInputs::All => "all",
+            IdentifierInputs::WithoutContactForces => "without_contact_forces",
+            IdentifierInputs::State => "state",
+            IdentifierInputs::StateWithoutContactForces => "state_without_contact_forces",
+        }
     }
 }
 

@@ -431,12 +431,13 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
             // Only Ant has contact forces, and only real ones can be left out.
             if let (Some(c), EnvConfig::Mujoco(mc)) = (&params.continuous, env) {
                 let real = mc.contact_forces && mc.task().is_ok_and(|t| t.contact_forces());
-                if !(c.identifier_inputs.is_all() || real) {
+                if c.identifier_inputs.needs_contact_forces() && !real {
                     return Err(spec.error_at(
                         &me.referenced,
                         format!(
-                            "method `{label}` on `{}`: `identifier_inputs: without_contact_forces` needs real contact forces (blocked-ant without `contact_forces: false`)",
-                            env.label()
+                            "method `{label}` on `{}`: `identifier_inputs: {}` needs real contact forces (blocked-ant without `contact_forces: false`)",
+                            env.label(),
+                            c.identifier_inputs.name()
                         ),
                         "`identifier_inputs: all`, or the key on `task: blocked-ant`",
                     ));
@@ -900,8 +901,21 @@ mod tests {
             base.runs[0].config.experts.key(),
             p.runs[0].config.experts.key()
         );
+        // The observation only applies anywhere; with the forces left out too, on Ant only.
+        let state = plan(&M.replace("[meicrl]", "[{method: mmicrl, identifier_inputs: state}]"));
+        assert_eq!(
+            continuous(&state.unwrap()).identifier_inputs,
+            IdentifierInputs::State
+        );
         for (spec, want) in [
             (M.replace("[meicrl]", key), "needs real contact forces"),
+            (
+                M.replace(
+                    "[meicrl]",
+                    "[{method: mmicrl, identifier_inputs: state_without_contact_forces}]",
+                ),
+                "`identifier_inputs: state_without_contact_forces` needs real contact forces",
+            ),
             (
                 ant.replace(
                     "{task: blocked-ant}",
