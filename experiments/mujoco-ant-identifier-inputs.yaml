@@ -11,7 +11,14 @@
 # experts, the probing points) sees the contact dims at 0, as the reference's
 # did, while φ and the policies keep the real forces. MMICRL, quick profile,
 # the reference's 50 expert trajectories, no φ lr decay. The baselines are
-# mujoco-ant-lr-decay.yaml's runs of the same experts.
+# mujoco-ant-lr-decay.yaml's runs of the same experts. Two more variants:
+# the reference's Ant CFDE (a fresh model every round, `density_reinit`), and
+# the observation only without the forces (the actions at 0 as well).
+# Measured in session 16 (docs/deviations.md, "what the identifier sees on
+# Ant"): no variant meets the bar on both seeds 123 and 321, and none holds
+# its identification (peaks of 0.84-1.00, falls back to 0.52-0.60). The two
+# codes' policies do end up running opposite ways, but the CFDE's split of the
+# experts follows their direction in only 2 of 5 such runs.
 name: mujoco-ant-identifier-inputs
 seeds: [123, 321, 456]
 profile: quick
