@@ -15,10 +15,11 @@
 # the reference's Ant CFDE (a fresh model every round, `density_reinit`), and
 # the observation only without the forces (the actions at 0 as well).
 # Measured in session 16 (docs/deviations.md, "what the identifier sees on
-# Ant"): no variant meets the bar on both seeds 123 and 321, and none holds
-# its identification (peaks of 0.84-1.00, falls back to 0.52-0.60). The two
-# codes' policies do end up running opposite ways, but the CFDE's split of the
-# experts follows their direction in only 2 of 5 such runs.
+# Ant"): no variant meets the bar on every seed (`mmicrl-50-ident-state-nodecay`
+# on 2 of 3, `mmicrl-50-ident-nodecay` on 1 of 3), and none holds its
+# identification (peaks of 0.84-1.00, falls back to 0.52-0.60). The two codes'
+# policies do end up running opposite ways, but the CFDE's split of the
+# experts follows their direction about as often as a coin.
 name: mujoco-ant-identifier-inputs
 seeds: [123, 321, 456]
 profile: quick
