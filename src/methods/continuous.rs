@@ -664,7 +664,8 @@ pub fn run_continuous<L: ConstraintLoss>(
         PhiInputs::State => norm.zeroing_from(obs_dim),
     };
     let phi_expert_x = phi_norm.view(&expert_x);
-    // The identifier's view: every dim, or Ant's without its contact forces.
+    // The identifier's view: every dim, or without the actions, Ant's contact
+    // forces, or both.
     let ident_norm = match cp.identifier_inputs {
         IdentifierInputs::All => norm.clone(),
         IdentifierInputs::State => norm.zeroing_from(obs_dim),
@@ -1911,6 +1912,34 @@ mod tests {
         let resumed = resumed.unwrap();
         assert_eq!(resumed.metrics, whole.metrics);
         assert_eq!(resumed.evaluations, whole.evaluations);
+    }
+
+    #[test]
+    fn what_the_identifier_sees_changes_its_fit_and_not_the_first_forward_phase() {
+        let base = method("mmicrl", 1);
+        let mut m = base.clone();
+        m.params.continuous.as_mut().unwrap().identifier_inputs = IdentifierInputs::State;
+        let (all, _) = run(&base, None, None);
+        let (state, _) = run(&m, None, None);
+        let (all, state) = (all.unwrap(), state.unwrap());
+        let metric = |o: &RunOutput, name: &str| -> f64 {
+            o.metrics
+                .iter()
+                .find(|x| x.iteration == 1 && x.name == name)
+                .unwrap()
+                .value
+        };
+        // Round 1's forward phase has no augmentation and φ is untouched
+        // by the key: the same policies, costs and nominal data.
+        for name in [
+            "solver/mean_cost/code0",
+            "solver/mean_cost/code1",
+            "train/nominal_steps",
+        ] {
+            assert_eq!(metric(&all, name), metric(&state, name), "{name}");
+        }
+        // The CFDE fits those data without the action dims: another fit.
+        assert_ne!(metric(&all, "density/nll"), metric(&state, "density/nll"));
     }
 
     #[test]
