@@ -30,7 +30,7 @@
 
 use super::multi::{
     contrastive_score, identify, log_softmax_rows, mislabelled, probing_set, random_balanced,
-    softmax_xent, traj_codes, Augment, Identifier, IdentifierData,
+    softmax_xent, traj_codes, Augment, Identifier, IdentifierData, TrajectoryScore,
 };
 use super::params::{
     ConstraintParams, ContinuousParams, CostForm, DensityParams, IdentifierInputs,
@@ -943,6 +943,30 @@ pub fn run_continuous<L: ConstraintLoss>(
             ));
             clock.lap("identifier");
             let scores = m.scores(&ident_expert_x, expert_steps);
+            if let (Some(labels), Model::Density(..)) = (&labels, &*m) {
+                // Evaluation only: what each way of scoring a trajectory would
+                // identify from this same density, whichever the run uses.
+                for (name, score) in [
+                    ("sum", TrajectoryScore::Sum),
+                    ("votes", TrajectoryScore::Votes),
+                ] {
+                    let sc = identify(
+                        Identifier::Density,
+                        mp.assignment,
+                        score,
+                        &scores,
+                        &expert_traj,
+                        demos.len(),
+                        n_codes,
+                    );
+                    let mut per: Vec<Vec<usize>> = vec![Vec::new(); demos.len()];
+                    for (t, &i) in expert_traj.iter().enumerate() {
+                        per[i].push(sc[t]);
+                    }
+                    let (_, acc) = eval::best_matching(&traj_codes(&per, n_codes), labels, n_types);
+                    metrics.push((format!("recovery/ident_accuracy/{name}"), acc));
+                }
+            }
             // Both diagnostics were refused above for a set without labels.
             let step_codes: Vec<usize> = match &labels {
                 Some(labels) if mp.known_types => expert_traj.iter().map(|&i| labels[i]).collect(),
@@ -953,6 +977,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 _ => identify(
                     design.identifier.unwrap_or(Identifier::Density),
                     mp.assignment,
+                    mp.trajectory_score,
                     &scores,
                     &expert_traj,
                     demos.len(),

@@ -53,6 +53,7 @@ impl Method for InfogailIcrl {
                 identifier_data: Default::default(),
                 // Unused: q assigns each step to its argmax code.
                 assignment: Assignment::Argmax,
+                trajectory_score: Default::default(),
                 density: None,
                 // Sized and trained like the CFDE (uniform settings across methods).
                 classifier: Some(ClassifierParams {

@@ -71,6 +71,7 @@ pub const DENSITY_KEYS: &[&str] = &[
     "density_lr_decay",
     "mislabel",
     "assignment",
+    "trajectory_score",
 ];
 
 impl Method for Mmicrl {
@@ -113,6 +114,7 @@ impl Method for Mmicrl {
                 expert_negatives: 0.0,
                 identifier_data: Default::default(),
                 assignment: Assignment::Balanced,
+                trajectory_score: Default::default(),
                 density: Some(density_defaults(env)),
                 classifier: None,
             },

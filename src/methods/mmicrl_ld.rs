@@ -39,6 +39,7 @@ impl Method for MmicrlLd {
                 expert_negatives: 0.0,
                 identifier_data: Default::default(),
                 assignment: Assignment::Balanced,
+                trajectory_score: Default::default(),
                 density: Some(density_defaults(env)),
                 classifier: None,
             },

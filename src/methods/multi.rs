@@ -378,6 +378,26 @@ pub enum Assignment {
     Balanced,
 }
 
+/// How the density's per-step log-likelihoods make a trajectory's score for
+/// each code, which [`Assignment`] then turns into codes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrajectoryScore {
+    /// Σ_t log p(s_t, a_t | z) (paper §4.1).
+    #[default]
+    Sum,
+    /// The number of the trajectory's steps whose log-density is highest under
+    /// z (ties to the lower code): each step one vote, so a few steps far in a
+    /// density's tail cannot outweigh the rest (docs/deviations.md item 52).
+    Votes,
+}
+
+impl TrajectoryScore {
+    pub fn is_sum(&self) -> bool {
+        *self == TrajectoryScore::Sum
+    }
+}
+
 /// Maximum-likelihood assignment of `ll[i][z]` with at most `cap` items per code,
 /// by the Hungarian algorithm on items × (code, slot) pairs.
 pub fn assign_balanced(ll: &[Vec<f64>], n_codes: usize) -> Vec<usize> {
@@ -539,11 +559,12 @@ struct IdentificationArtifact {
 /// The code of every expert step from the identifier's scores
 /// (`scores[t * n_codes + k]`: log p(x_t|k) or log q(k|x_t)): a trajectory-level
 /// identifier (the density) gives each trajectory, by its summed
-/// log-likelihoods, the code of `assignment`; the classifier takes each step's
-/// argmax. Ties go to the lower code.
+/// log-likelihoods or its steps' votes (`score`), the code of `assignment`;
+/// the classifier takes each step's argmax. Ties go to the lower code.
 pub(crate) fn identify(
     identifier: Identifier,
     assignment: Assignment,
+    score: TrajectoryScore,
     scores: &[f32],
     traj_of_step: &[usize],
     n_traj: usize,
@@ -558,8 +579,17 @@ pub(crate) fn identify(
         Identifier::Density => {
             let mut ll = vec![vec![0.0f64; n_codes]; n_traj];
             for (t, &i) in traj_of_step.iter().enumerate() {
-                for k in 0..n_codes {
-                    ll[i][k] += scores[t * n_codes + k] as f64;
+                let row = &scores[t * n_codes..(t + 1) * n_codes];
+                match score {
+                    TrajectoryScore::Sum => {
+                        for k in 0..n_codes {
+                            ll[i][k] += row[k] as f64;
+                        }
+                    }
+                    TrajectoryScore::Votes => {
+                        let row: Vec<f64> = row.iter().map(|&v| v as f64).collect();
+                        ll[i][argmax(&row)] += 1.0;
+                    }
                 }
             }
             let tc: Vec<usize> = match assignment {
@@ -863,6 +893,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
             identify(
                 design.identifier,
                 mp.assignment,
+                mp.trajectory_score,
                 &expert_scores,
                 &expert_traj,
                 experts.len(),
@@ -1255,6 +1286,47 @@ mod tests {
         let (l, g) = softmax_xent(&[0.0, 3f32.ln()], &[1], &[1.0], 2);
         assert!((l + 0.75f64.ln()).abs() < 1e-6);
         assert!((g[0] - 0.25).abs() < 1e-6 && (g[1] + 0.25).abs() < 1e-6);
+    }
+
+    #[test]
+    fn votes_count_each_step_once_where_a_sum_follows_one_outlying_step() {
+        // Two trajectories of three steps, two codes; scores[t*2 + k] = log p(x_t|k).
+        // Trajectory 0 prefers code 0 on two steps by 1 nat and code 1 on one by 50.
+        let scores = [
+            0.0, -1.0, 0.0, -1.0, -50.0, 0.0, -1.0, 0.0, -1.0, 0.0, -1.0, 0.0,
+        ];
+        let traj = [0, 0, 0, 1, 1, 1];
+        let run = |a, s| identify(Identifier::Density, a, s, &scores, &traj, 2, 2);
+        // Argmax: sums (−50, −2) and (−3, 0) give both to code 1; votes (2, 1)
+        // and (0, 3) give trajectory 0 to code 0.
+        assert_eq!(run(Assignment::Argmax, TrajectoryScore::Sum), vec![1; 6]);
+        assert_eq!(
+            run(Assignment::Argmax, TrajectoryScore::Votes),
+            vec![0, 0, 0, 1, 1, 1]
+        );
+        // Balanced (one each): Σ ℓ is −5 for (1, 0) against −50 for (0, 1);
+        // by votes 5 for (0, 1) against 1.
+        assert_eq!(
+            run(Assignment::Balanced, TrajectoryScore::Sum),
+            vec![1, 1, 1, 0, 0, 0]
+        );
+        assert_eq!(
+            run(Assignment::Balanced, TrajectoryScore::Votes),
+            vec![0, 0, 0, 1, 1, 1]
+        );
+        // A tied step votes for the lower code: (0, 0) three times is code 0 by 3 to 0.
+        let tied = [0.0f32; 6];
+        let one = [0, 0, 0];
+        let got = identify(
+            Identifier::Density,
+            Assignment::Argmax,
+            TrajectoryScore::Votes,
+            &tied,
+            &one,
+            1,
+            2,
+        );
+        assert_eq!(got, vec![0, 0, 0]);
     }
 
     #[test]

@@ -129,6 +129,10 @@ pub struct MultiParams {
     pub known_types: bool,
     /// How the density's trajectory log-likelihoods assign codes.
     pub assignment: super::multi::Assignment,
+    /// How a trajectory's per-step log-densities make its score: `sum` (§4.1)
+    /// or `votes`. Absent at `sum`, so run ids stand.
+    #[serde(default, skip_serializing_if = "super::multi::TrajectoryScore::is_sum")]
+    pub trajectory_score: super::multi::TrajectoryScore,
     /// The per-type constraint loss.
     pub constraint_loss: super::multi::ConstraintLossKind,
     /// Past iterations whose nominal data stay in the φ loss (0 = off).
@@ -370,6 +374,7 @@ impl MethodParams {
             set!(m.mislabel, p.mislabel);
             set!(m.known_types, p.known_types);
             set!(m.assignment, p.assignment);
+            set!(m.trajectory_score, p.trajectory_score);
             set!(m.constraint_loss, p.constraint_loss);
             set!(m.nominal_replay, p.nominal_replay);
             set!(m.expert_negatives, p.expert_negatives);

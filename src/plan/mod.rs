@@ -1037,6 +1037,50 @@ mod tests {
     }
 
     #[test]
+    fn trajectory_votes_are_a_key_of_the_density_methods_only() {
+        use crate::methods::multi::TrajectoryScore;
+        let mm = M.replace("[meicrl]", "[mmicrl]");
+        let base = plan(&mm).unwrap();
+        assert_eq!(multi(&base).trajectory_score, TrajectoryScore::Sum);
+        // At the default the key is absent, so run ids from before it stand.
+        assert!(!base.runs[0]
+            .config
+            .canonical_json()
+            .contains("trajectory_score"));
+        for m in ["mmicrl", "mmicrl-ld"] {
+            let p = plan(&M.replace(
+                "[meicrl]",
+                &format!("[{{method: {m}, trajectory_score: votes}}]"),
+            ))
+            .unwrap();
+            assert_eq!(multi(&p).trajectory_score, TrajectoryScore::Votes, "{m}");
+        }
+        let votes = plan(&mm.replace("[mmicrl]", "[{method: mmicrl, trajectory_score: votes}]"));
+        assert_ne!(base.runs[0].config.id(), votes.unwrap().runs[0].config.id());
+        // The Gridworld's density identifies by the same rule.
+        let grid = "name: g\nseeds: [1]\nenvironments: [{gridworld: {setting: 1}}]\nmethods: [{method: mmicrl, trajectory_score: votes}]\n";
+        assert_eq!(
+            multi(&plan(grid).unwrap()).trajectory_score,
+            TrajectoryScore::Votes
+        );
+        // InfoGAIL-ICRL's classifier already decides per step; the single-type
+        // baselines do not identify.
+        for m in ["infogail-icrl", "meicrl", "b2cl"] {
+            let e = plan(&M.replace(
+                "[meicrl]",
+                &format!("[{{method: {m}, trajectory_score: votes}}]"),
+            ))
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("trajectory_score"), "{m}: {e}");
+        }
+        let e = plan(&M.replace("[meicrl]", "[{method: mmicrl, trajectory_score: mean}]"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("votes"), "{e}");
+    }
+
+    #[test]
     fn expert_rollouts_default_to_each_environments_reference_count() {
         let four = "name: m\nseeds: [1]\nenvironments:\n  - gridworld: {setting: 1}\n  - mujoco: {task: blocked-half-cheetah}\n  - mujoco: {task: blocked-ant}\n  - mujoco: {task: blocked-swimmer}\n  - mujoco: {task: blocked-walker}\nmethods: [meicrl]\n";
         let counts = |p: &Plan| -> Vec<(String, usize)> {

@@ -226,6 +226,10 @@ pub struct ParamsPatch {
     /// MMICRL / MMICRL-LD: `balanced` (uniform prior as capacities) or `argmax`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub assignment: Option<crate::methods::multi::Assignment>,
+    /// MMICRL / MMICRL-LD: a trajectory's score per code, `sum` of its steps'
+    /// log-densities or their `votes`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trajectory_score: Option<crate::methods::multi::TrajectoryScore>,
     /// Multi-modal methods: per-type constraint loss, `me` (objective 7) or `bce`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub constraint_loss: Option<crate::methods::multi::ConstraintLossKind>,
@@ -332,6 +336,7 @@ impl ParamsPatch {
             mislabel,
             known_types,
             assignment,
+            trajectory_score,
             constraint_loss,
             nominal_replay,
             expert_negatives,
