@@ -902,6 +902,19 @@ pub fn run_continuous<L: ConstraintLoss>(
         let phi_nom_x = phi_norm.view(&nom_x);
         let n_nom = nom_code.len();
         metrics.push(("train/nominal_steps".into(), n_nom as f64));
+        // Where each code's nominal episodes end along the root x: which way
+        // its policy runs when the identifier fits it (a diagnostic).
+        for z in 0..n_codes {
+            let ends: Vec<f64> = nominal
+                .iter()
+                .filter(|(c, _)| *c == z)
+                .filter_map(|(_, r)| r.positions.last().map(|&v| v as f64))
+                .collect();
+            if !ends.is_empty() {
+                let mean = ends.iter().sum::<f64>() / ends.len() as f64;
+                metrics.push((format!("train/nominal_final_x/code{z}"), mean));
+            }
+        }
         clock.lap("nominal");
 
         // 3. Identifier training and identification.

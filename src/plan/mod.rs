@@ -208,6 +208,7 @@ fn resolve_mujoco(
         if m.expert_steps.is_some()
             || m.expert_envs.is_some()
             || m.expert_rollout.is_some()
+            || m.expert_lr.is_some()
             || m.expert_nu_init.is_some()
             || m.expert_nu_lr.is_some()
             || m.expert_cost_scaling.is_some()
@@ -273,6 +274,16 @@ fn resolve_mujoco(
             }
             l.ppo.n_steps = r.value;
             l.ppo.batch_size = l.ppo.batch_size.min(r.value * l.n_envs);
+        }
+        if let Some(lr) = &m.expert_lr {
+            if !(lr.value > 0.0 && lr.value.is_finite()) {
+                return Err(spec.error_at(
+                    &lr.referenced,
+                    "`expert_lr` must be a finite number > 0",
+                    "the Adam step size of the experts' PPO, e.g. 3e-4",
+                ));
+            }
+            l.ppo.lr = lr.value;
         }
         if let Some(nu) = &m.expert_nu_init {
             if !(nu.value >= 0.0 && nu.value.is_finite()) {
@@ -717,9 +728,11 @@ mod tests {
         assert!(!learned(&base).ppo.normalise_cost);
         let p = plan(&M.replace(
             "{task: blocked-half-cheetah}",
-            "{task: blocked-half-cheetah, expert_nu_init: 10, expert_nu_lr: 0.5, expert_cost_scaling: true}",
+            "{task: blocked-half-cheetah, expert_nu_init: 10, expert_nu_lr: 0.5, expert_cost_scaling: true, expert_lr: 1e-4}",
         ))
         .unwrap();
+        assert_eq!(learned(&p).ppo.lr, 1e-4);
+        assert_ne!(learned(&base).ppo.lr, 1e-4);
         assert_eq!(learned(&p).ppo.nu_init, 10.0);
         assert_eq!(learned(&p).ppo.nu_lr, 0.5);
         assert!(learned(&p).ppo.normalise_cost);
@@ -727,6 +740,11 @@ mod tests {
         assert_ne!(
             base.runs[0].config.experts.key(),
             p.runs[0].config.experts.key()
+        );
+        let e = hc_entry_error("expert_lr: 0");
+        assert!(
+            e.contains("s.yaml:4:") && e.contains("`expert_lr` must be"),
+            "{e}"
         );
         let e = hc_entry_error("expert_nu_init: -1");
         assert!(

@@ -69,6 +69,8 @@ pub struct MujocoEntry {
     pub expert_rollout: Option<Spanned<usize>>,
     /// Environments the experts' PPO steps in lockstep (default 5).
     pub expert_envs: Option<Spanned<usize>>,
+    /// Adam step size of the experts' PPO (default: the reference's, Ant 3e-5).
+    pub expert_lr: Option<Spanned<f64>>,
     /// Initial Lagrange multiplier ν₀ of the experts' PPO (default: the reference's).
     pub expert_nu_init: Option<Spanned<f64>>,
     /// Step size of the experts' dual ascent on ν (default: the reference's).

@@ -1,0 +1,23 @@
+# Blocked Ant with stronger experts at the quick budget. The quick profile's
+# Ant experts train 2M steps per type at the reference's Ant lr of 3e-5 and
+# end 2-4 units from the origin (final root x +3.6 / −2.9, returns 1676 /
+# 973), where the reference's, on 10M steps, reach x ≈ ±40-70 (returns
+# 15k-20k). On Half-Cheetah, whose experts part by hundreds of units, the
+# CFDE identifies them exactly; on Ant it stays near chance and its split
+# does not follow the direction the codes' policies run
+# (docs/deviations.md, "what the identifier sees on Ant"). The paper's 10M
+# steps (mujoco-ant-paper-experts.yaml) take more than a session here, so
+# these experts take the reference's lr for the other three environments,
+# 3e-4 (`expert_lr`, docs/deviations.md item 53), on the same 2M steps. The
+# learners: MMICRL, quick profile, the reference's 50 expert trajectories,
+# no φ lr decay, as mujoco-ant-identifier-inputs.yaml's `mmicrl-50-nodecay`.
+name: mujoco-ant-strong-experts
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 50          # the reference's Ant value (25 + 25)
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-ant, expert_lr: 3.0e-4}
+methods:
+  - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-known-nodecay, known_types: true, lr_decay: 1.0}
