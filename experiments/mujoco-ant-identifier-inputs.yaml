@@ -32,3 +32,5 @@ methods:
   - {method: mmicrl, label: mmicrl-50-ident-nodecay, identifier_inputs: without_contact_forces, lr_decay: 1.0}
   - {method: mmicrl, label: mmicrl-50-ident-reinit-nodecay, identifier_inputs: without_contact_forces, density_reinit: true, lr_decay: 1.0}
   - {method: mmicrl, label: mmicrl-50-ident-state-nodecay, identifier_inputs: state_without_contact_forces, lr_decay: 1.0}
+  # Diagnostic, session 17: the CFDE sees the root x alone.
+  - {method: mmicrl, label: mmicrl-50-rootx-nodecay, identifier_inputs: root_x, lr_decay: 1.0}

@@ -21,3 +21,5 @@ environments:
 methods:
   - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0}
   - {method: mmicrl, label: mmicrl-50-known-nodecay, known_types: true, lr_decay: 1.0}
+  # Diagnostic: the CFDE sees the root x alone (docs/deviations.md item 51).
+  - {method: mmicrl, label: mmicrl-50-rootx-nodecay, identifier_inputs: root_x, lr_decay: 1.0}

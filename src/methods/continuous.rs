@@ -665,10 +665,12 @@ pub fn run_continuous<L: ConstraintLoss>(
     };
     let phi_expert_x = phi_norm.view(&expert_x);
     // The identifier's view: every dim, or without the actions, Ant's contact
-    // forces, or both.
+    // forces, or both, or (a diagnostic) the root x alone.
     let ident_norm = match cp.identifier_inputs {
         IdentifierInputs::All => norm.clone(),
         IdentifierInputs::State => norm.zeroing_from(obs_dim),
+        // Every MuJoCo task's observation starts with the root x.
+        IdentifierInputs::RootX => norm.zeroing_from(1),
         IdentifierInputs::WithoutContactForces | IdentifierInputs::StateWithoutContactForces => {
             let start = mcfg
                 .task()

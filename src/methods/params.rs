@@ -193,6 +193,10 @@ pub enum IdentifierInputs {
     State,
     /// Both: Ant's observation without its contact forces.
     StateWithoutContactForces,
+    /// Diagnostic: the root x alone (the observation's first dim), every
+    /// other dim at 0. The types' constraints are on x, so this tells the
+    /// identifier what the task is about, as `known_types` does the codes.
+    RootX,
 }
 
 impl IdentifierInputs {
@@ -213,6 +217,7 @@ impl IdentifierInputs {
             IdentifierInputs::WithoutContactForces => "without_contact_forces",
             IdentifierInputs::State => "state",
             IdentifierInputs::StateWithoutContactForces => "state_without_contact_forces",
+            IdentifierInputs::RootX => "root_x",
         }
     }
 }

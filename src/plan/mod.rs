@@ -925,6 +925,12 @@ mod tests {
             continuous(&state.unwrap()).identifier_inputs,
             IdentifierInputs::State
         );
+        // So does the root-x diagnostic.
+        let rx = plan(&M.replace("[meicrl]", "[{method: mmicrl, identifier_inputs: root_x}]"));
+        assert_eq!(
+            continuous(&rx.unwrap()).identifier_inputs,
+            IdentifierInputs::RootX
+        );
         for (spec, want) in [
             (M.replace("[meicrl]", key), "needs real contact forces"),
             (
