@@ -7,7 +7,7 @@
 # `trajectory_score: votes` each step votes for the code under which its
 # log-density is highest, and the balanced assignment then works on the vote
 # counts. Every run also records what both rules would identify from the same
-# density each round (`recovery/ident_accuracy/sum`, `.../votes`), whichever
+# density each round (`ident/accuracy_if/sum`, `.../votes`), whichever
 # it uses. MMICRL, quick profile, the reference's 50 expert trajectories, no
 # φ lr decay; the baselines with summed scores are
 # mujoco-ant-identifier-inputs.yaml's `mmicrl-50-nodecay` and

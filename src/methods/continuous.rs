@@ -974,12 +974,9 @@ pub fn run_continuous<L: ConstraintLoss>(
                         demos.len(),
                         n_codes,
                     );
-                    let mut per: Vec<Vec<usize>> = vec![Vec::new(); demos.len()];
-                    for (t, &i) in expert_traj.iter().enumerate() {
-                        per[i].push(sc[t]);
-                    }
-                    let (_, acc) = eval::best_matching(&traj_codes(&per, n_codes), labels, n_types);
-                    metrics.push((format!("recovery/ident_accuracy/{name}"), acc));
+                    let tc = traj_codes(&sc, &expert_traj, demos.len(), n_codes);
+                    let (_, acc) = eval::best_matching(&tc, labels, n_types);
+                    metrics.push((format!("ident/accuracy_if/{name}"), acc));
                 }
             }
             // Both diagnostics were refused above for a set without labels.
@@ -999,11 +996,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                     n_codes,
                 ),
             };
-            let mut per_traj: Vec<Vec<usize>> = vec![Vec::new(); demos.len()];
-            for (t, &i) in expert_traj.iter().enumerate() {
-                per_traj[i].push(step_codes[t]);
-            }
-            tcodes = traj_codes(&per_traj, n_codes);
+            tcodes = traj_codes(&step_codes, &expert_traj, demos.len(), n_codes);
             if let (Some(labels), Some(step_labels)) = (&labels, &step_labels) {
                 let (perm, acc) = eval::best_matching(&tcodes, labels, n_types);
                 let (_, step_acc) = eval::best_matching(&step_codes, step_labels, n_types);

@@ -605,15 +605,21 @@ pub(crate) fn identify(
     }
 }
 
-/// Majority code of each trajectory's steps (ties to the lower code).
-pub(crate) fn traj_codes(step_codes: &[Vec<usize>], n_codes: usize) -> Vec<usize> {
-    step_codes
+/// Majority code of each trajectory's steps (step t belongs to trajectory
+/// `traj_of_step[t]`; ties to the lower code).
+pub(crate) fn traj_codes(
+    step_codes: &[usize],
+    traj_of_step: &[usize],
+    n_traj: usize,
+    n_codes: usize,
+) -> Vec<usize> {
+    let mut counts = vec![vec![0usize; n_codes]; n_traj];
+    for (&k, &i) in step_codes.iter().zip(traj_of_step) {
+        counts[i][k] += 1;
+    }
+    counts
         .iter()
-        .map(|s| {
-            let mut c = vec![0usize; n_codes];
-            for &k in s {
-                c[k] += 1;
-            }
+        .map(|c| {
             (0..n_codes)
                 .max_by(|&a, &b| c[a].cmp(&c[b]).then(b.cmp(&a)))
                 .unwrap_or(0)
@@ -900,11 +906,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                 n_codes,
             )
         };
-        let mut per_traj_steps: Vec<Vec<usize>> = vec![Vec::new(); experts.len()];
-        for (t, &i) in expert_traj.iter().enumerate() {
-            per_traj_steps[i].push(step_codes[t]);
-        }
-        let tcodes = traj_codes(&per_traj_steps, n_codes);
+        let tcodes = traj_codes(&step_codes, &expert_traj, experts.len(), n_codes);
         let (perm, acc) = eval::best_matching(&tcodes, &labels, n_types);
         let (_, step_acc) = eval::best_matching(&step_codes, &step_labels, n_types);
         agent_for_type = perm;
