@@ -11,6 +11,12 @@
 # 3e-4 (`expert_lr`, docs/deviations.md item 53), on the same 2M steps. The
 # learners: MMICRL, quick profile, the reference's 50 expert trajectories,
 # no φ lr decay, as mujoco-ant-identifier-inputs.yaml's `mmicrl-50-nodecay`.
+# Measured in session 17 (docs/deviations.md, "how the experts' split is
+# scored"): the experts came out at 3353.9 (final x +8.75) and 471.3 (−1.59),
+# stronger for type 0 and weaker for type 1. `mmicrl-50-nodecay` then
+# identifies 0.92 at the end of all three seeds, but z1's return falls below
+# 0. The bar is not met. `mmicrl-50-known-nodecay` and
+# `mmicrl-50-rootx-nodecay` were not run here.
 name: mujoco-ant-strong-experts
 seeds: [123, 321, 456]
 profile: quick

@@ -12,6 +12,14 @@
 # φ lr decay; the baselines with summed scores are
 # mujoco-ant-identifier-inputs.yaml's `mmicrl-50-nodecay` and
 # `mmicrl-50-ident-state-nodecay` (the same experts).
+# Measured in session 17 (docs/deviations.md, "how the experts' split is
+# scored"): `mmicrl-50-votes-nodecay` meets the issue's bar at the final
+# iteration on all three seeds (0.92 / 1.11, 0.51 / 0.96, 1.02 / 0.81 of the
+# experts' returns, 0% violations), but over the last five iterations only on
+# seed 123, and its identification is no better than the sum's on the same
+# densities (0.64 against 0.62 over 45 rounds). The default stays `sum`.
+# `mmicrl-50-ident-state-votes-nodecay` was stopped after iteration 5 of 10
+# for time; its checkpoints are kept.
 name: mujoco-ant-votes
 seeds: [123, 321, 456]
 profile: quick
