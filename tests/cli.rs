@@ -1021,6 +1021,30 @@ fn every_method_runs_an_outer_iteration_on_every_mujoco_environment() {
             r.env,
             r.method
         );
+        // Where each code's nominal episodes end, for every method; what both
+        // trajectory scores would identify, for the density methods only.
+        for z in 0..if multi { 2 } else { 1 } {
+            let key = format!("train/nominal_final_x/code{z}");
+            assert!(
+                m.iter()
+                    .any(|(it, n, v)| *it == 1 && *n == key && v.is_finite()),
+                "{} {}: no {key}",
+                r.env,
+                r.method
+            );
+        }
+        let density = multi && r.method != "infogail-icrl";
+        for rule in ["sum", "votes"] {
+            let key = format!("ident/accuracy_if/{rule}");
+            assert_eq!(
+                m.iter()
+                    .any(|(_, n, v)| *n == key && (0.5..=1.0).contains(v)),
+                density,
+                "{} {}: {key}",
+                r.env,
+                r.method
+            );
+        }
         let pos = s.run_artifact(&r.run_id, "positions").unwrap().unwrap();
         let v: serde_json::Value = serde_json::from_slice(&pos).unwrap();
         // 2 episodes of 20 steps per type (Walker's may end early by falling).
