@@ -85,6 +85,7 @@ pub const MULTI_KEYS: &[&str] = &[
     "identifier_data",
     "expert_negatives",
     "known_types",
+    "align_codes",
     "identifier_inputs",
 ];
 

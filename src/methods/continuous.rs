@@ -29,8 +29,9 @@
 //! feeds φ raw observations; see docs/deviations.md).
 
 use super::multi::{
-    contrastive_score, identify, log_softmax_rows, mislabelled, probing_set, random_balanced,
-    softmax_xent, traj_codes, Augment, Identifier, IdentifierData, TrajectoryScore,
+    align_to_previous, contrastive_score, identify, log_softmax_rows, mislabelled, probing_set,
+    random_balanced, softmax_xent, traj_codes, Augment, Identifier, IdentifierData,
+    TrajectoryScore,
 };
 use super::params::{
     ConstraintParams, ContinuousParams, CostForm, DensityParams, IdentifierInputs,
@@ -74,6 +75,10 @@ pub struct Standardiser {
     /// forces). Absent when none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub zeroed_span: Option<(usize, usize)>,
+    /// Any further dims that enter as 0 (`identifier_inputs:
+    /// between_trajectories`: those it does not keep). Absent when none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zeroed_dims: Option<Vec<usize>>,
 }
 
 impl Standardiser {
@@ -99,6 +104,16 @@ impl Standardiser {
                 .collect(),
             zeroed_from: None,
             zeroed_span: None,
+            zeroed_dims: None,
+        }
+    }
+
+    /// The same standardisation with every dim but `keep` set to 0.
+    pub fn keeping(&self, keep: &[usize]) -> Standardiser {
+        let dims: Vec<usize> = (0..self.dim()).filter(|j| !keep.contains(j)).collect();
+        Standardiser {
+            zeroed_dims: (!dims.is_empty()).then_some(dims),
+            ..self.clone()
         }
     }
 
@@ -121,8 +136,8 @@ impl Standardiser {
     /// A model's view of already standardised rows: the rows themselves when
     /// no dim is zeroed (no copy at the default), else a masked copy.
     pub fn view<'a>(&self, rows: &'a [f32]) -> std::borrow::Cow<'a, [f32]> {
-        match (self.zeroed_from, self.zeroed_span) {
-            (None, None) => std::borrow::Cow::Borrowed(rows),
+        match (self.zeroed_from, self.zeroed_span, &self.zeroed_dims) {
+            (None, None, None) => std::borrow::Cow::Borrowed(rows),
             _ => {
                 let mut v = rows.to_vec();
                 self.mask(&mut v);
@@ -142,6 +157,15 @@ impl Standardiser {
             for r in rows.chunks_mut(self.dim().max(1)) {
                 let n = r.len();
                 r[a.min(n)..b.min(n)].fill(0.0);
+            }
+        }
+        if let Some(dims) = &self.zeroed_dims {
+            for r in rows.chunks_mut(self.dim().max(1)) {
+                for &j in dims {
+                    if let Some(v) = r.get_mut(j) {
+                        *v = 0.0;
+                    }
+                }
             }
         }
     }
@@ -205,6 +229,64 @@ impl EpisodeRecord {
     }
 }
 
+/// Each dim's share of the variance of `x` (n × d rows, step t in trajectory
+/// `traj_of_step[t]`) that lies between trajectories: the variance of the
+/// trajectories' means, weighted by their lengths, over the dim's total
+/// (0 for a dim without spread). Within + between = total, so it is in [0, 1].
+pub fn between_trajectory_share(
+    x: &[f32],
+    traj_of_step: &[usize],
+    n_traj: usize,
+    d: usize,
+) -> Vec<f64> {
+    let n = traj_of_step.len();
+    let mut mean = vec![0.0f64; d];
+    let mut sum = vec![vec![0.0f64; d]; n_traj];
+    let mut len = vec![0usize; n_traj];
+    for (r, &i) in x.chunks(d).zip(traj_of_step) {
+        len[i] += 1;
+        for j in 0..d {
+            sum[i][j] += r[j] as f64;
+            mean[j] += r[j] as f64 / n as f64;
+        }
+    }
+    let mut total = vec![0.0f64; d];
+    for r in x.chunks(d) {
+        for j in 0..d {
+            total[j] += (r[j] as f64 - mean[j]).powi(2) / n as f64;
+        }
+    }
+    let mut between = vec![0.0f64; d];
+    for (s, &l) in sum.iter().zip(&len) {
+        if l > 0 {
+            for j in 0..d {
+                between[j] += l as f64 / n as f64 * (s[j] / l as f64 - mean[j]).powi(2);
+            }
+        }
+    }
+    (0..d)
+        .map(|j| {
+            if total[j] > 1e-12 {
+                (between[j] / total[j]).min(1.0)
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// The dims `identifier_inputs: between_trajectories` keeps: share ≥ 1/2, or
+/// else the dim with the largest share (the lowest index on a tie).
+pub fn between_trajectory_dims(share: &[f64]) -> Vec<usize> {
+    let keep: Vec<usize> = (0..share.len()).filter(|&j| share[j] >= 0.5).collect();
+    if !keep.is_empty() || share.is_empty() {
+        return keep;
+    }
+    let best = (0..share.len())
+        .max_by(|&a, &b| share[a].total_cmp(&share[b]).then(b.cmp(&a)))
+        .unwrap_or(0);
+    vec![best]
+}
 /// Runs one episode of `agent` acting as `code` (frozen normalisation).
 pub fn record_episode(
     agent: &PpoLagrangian,
@@ -671,6 +753,18 @@ pub fn run_continuous<L: ConstraintLoss>(
         IdentifierInputs::State => norm.zeroing_from(obs_dim),
         // Every MuJoCo task's observation starts with the root x.
         IdentifierInputs::RootX => norm.zeroing_from(1),
+        IdentifierInputs::BetweenTrajectories => {
+            let share = between_trajectory_share(&expert_x, &expert_traj, demos.len(), d);
+            let keep = between_trajectory_dims(&share);
+            tracing::info!(
+                "identifier keeps dims {:?} (between-trajectory share {:?})",
+                keep,
+                keep.iter()
+                    .map(|&j| (share[j] * 100.0).round() / 100.0)
+                    .collect::<Vec<_>>()
+            );
+            norm.keeping(&keep)
+        }
         IdentifierInputs::WithoutContactForces | IdentifierInputs::StateWithoutContactForces => {
             let start = mcfg
                 .task()
@@ -949,6 +1043,9 @@ pub fn run_continuous<L: ConstraintLoss>(
                 opt.set_lr(dp.lr * dp.lr_decay.powi(it as i32));
             }
             let l = m.train(&x, &codes, cp.identifier_batch, &mut ident_rng)?;
+            if let Some(dims) = &ident_norm.zeroed_dims {
+                metrics.push(("ident/inputs_kept".into(), (d - dims.len()) as f64));
+            }
             metrics.push((
                 match m {
                     Model::Density(..) => "density/nll".into(),
@@ -996,6 +1093,12 @@ pub fn run_continuous<L: ConstraintLoss>(
                     n_codes,
                 ),
             };
+            let mut step_codes = step_codes;
+            if mp.align_codes && it > 0 && !mp.known_types {
+                let renamed =
+                    align_to_previous(&mut step_codes, &expert_traj, &prev_codes, n_codes);
+                metrics.push(("ident/renamed".into(), renamed as u8 as f64));
+            }
             tcodes = traj_codes(&step_codes, &expert_traj, demos.len(), n_codes);
             if let (Some(labels), Some(step_labels)) = (&labels, &step_labels) {
                 let (perm, acc) = eval::best_matching(&tcodes, labels, n_types);
@@ -2232,6 +2335,7 @@ mod tests {
                 std: vec![1.0, 1.0],
                 zeroed_from: None,
                 zeroed_span: None,
+                zeroed_dims: None,
             };
             let norm = match inputs {
                 PhiInputs::StateAction => norm,
@@ -2294,6 +2398,7 @@ mod tests {
             std: vec![2.0, 1.0],
             zeroed_from: None,
             zeroed_span: None,
+            zeroed_dims: None,
         }
     }
 

@@ -47,6 +47,7 @@ impl Method for InfogailIcrl {
                 contrastive_form: Default::default(),
                 mislabel: 0.0,
                 known_types: false,
+                align_codes: false,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
                 expert_negatives: 0.0,

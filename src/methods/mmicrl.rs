@@ -109,6 +109,7 @@ impl Method for Mmicrl {
                 contrastive_form: ContrastiveForm::Sum,
                 mislabel: 0.0,
                 known_types: false,
+                align_codes: false,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
                 expert_negatives: 0.0,

@@ -627,6 +627,31 @@ pub(crate) fn traj_codes(
         .collect()
 }
 
+/// `align_codes`: renames this round's codes (`step_codes`, per step) so that
+/// the trajectories' codes agree most with `prev`, the previous round's
+/// (a code is a policy, but a density's names for a split can trade between
+/// rounds while the split stays: label switching). Ties keep the names.
+/// Returns whether any name changed.
+pub(crate) fn align_to_previous(
+    step_codes: &mut [usize],
+    traj_of_step: &[usize],
+    prev: &[usize],
+    n_codes: usize,
+) -> bool {
+    let tc = traj_codes(step_codes, traj_of_step, prev.len(), n_codes);
+    // perm[k]: this round's code that agrees most with the previous name k.
+    let (perm, _) = eval::best_matching(&tc, prev, n_codes);
+    let mut rename = vec![0usize; n_codes];
+    for (k, &c) in perm.iter().enumerate() {
+        rename[c] = k;
+    }
+    let changed = rename.iter().enumerate().any(|(c, &k)| c != k);
+    if changed {
+        step_codes.iter_mut().for_each(|c| *c = rename[*c]);
+    }
+    changed
+}
+
 /// Round-1 labels of the robustness test: the true labels with exactly
 /// round(fraction·N) trajectories, chosen at random, given a wrong label
 /// chosen uniformly among the other types.
@@ -906,6 +931,11 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                 n_codes,
             )
         };
+        let mut step_codes = step_codes;
+        if mp.align_codes && it > 0 && !mp.known_types {
+            let renamed = align_to_previous(&mut step_codes, &expert_traj, &prev_codes, n_codes);
+            metrics.push(("ident/renamed".into(), renamed as u8 as f64));
+        }
         let tcodes = traj_codes(&step_codes, &expert_traj, experts.len(), n_codes);
         let (perm, acc) = eval::best_matching(&tcodes, &labels, n_types);
         let (_, step_acc) = eval::best_matching(&step_codes, &step_labels, n_types);

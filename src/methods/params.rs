@@ -127,6 +127,12 @@ pub struct MultiParams {
     /// forward problem from identification. Absent when off, so run ids stand.
     #[serde(default, skip_serializing_if = "is_false")]
     pub known_types: bool,
+    /// From round 2 on, rename each round's codes to agree most with the
+    /// previous round's split of the experts (docs/deviations.md item 54):
+    /// a split that comes out the same but with its codes' names traded no
+    /// longer hands each policy the other type's experts. Absent when off.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub align_codes: bool,
     /// How the density's trajectory log-likelihoods assign codes.
     pub assignment: super::multi::Assignment,
     /// How a trajectory's per-step log-densities make its score: `sum` (§4.1)
@@ -197,6 +203,14 @@ pub enum IdentifierInputs {
     /// other dim at 0. The types' constraints are on x, so this tells the
     /// identifier what the task is about, as `known_types` does the codes.
     RootX,
+    /// The dims where most of the expert set's variance lies between
+    /// trajectories (the variance of the trajectories' means is at least half
+    /// the dim's total; if no dim reaches it, the one that comes closest),
+    /// every other dim at 0. Chosen once from the experts, without their
+    /// labels: identification is trajectory-level, and a dim that varies as
+    /// much within each trajectory as between them carries the gait of every
+    /// agent rather than which agent it is (docs/deviations.md item 55).
+    BetweenTrajectories,
 }
 
 impl IdentifierInputs {
@@ -218,6 +232,7 @@ impl IdentifierInputs {
             IdentifierInputs::State => "state",
             IdentifierInputs::StateWithoutContactForces => "state_without_contact_forces",
             IdentifierInputs::RootX => "root_x",
+            IdentifierInputs::BetweenTrajectories => "between_trajectories",
         }
     }
 }
@@ -378,6 +393,7 @@ impl MethodParams {
             set!(m.identifier_data, p.identifier_data);
             set!(m.mislabel, p.mislabel);
             set!(m.known_types, p.known_types);
+            set!(m.align_codes, p.align_codes);
             set!(m.assignment, p.assignment);
             set!(m.trajectory_score, p.trajectory_score);
             set!(m.constraint_loss, p.constraint_loss);

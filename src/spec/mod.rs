@@ -225,6 +225,10 @@ pub struct ParamsPatch {
     /// Multi-modal methods, diagnostic: the true types as every round's codes.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub known_types: Option<bool>,
+    /// Multi-modal methods: from round 2 on, rename each round's codes to
+    /// agree most with the previous round's split.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub align_codes: Option<bool>,
     /// MMICRL / MMICRL-LD: `balanced` (uniform prior as capacities) or `argmax`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub assignment: Option<crate::methods::multi::Assignment>,
@@ -337,6 +341,7 @@ impl ParamsPatch {
             identifier_data,
             mislabel,
             known_types,
+            align_codes,
             assignment,
             trajectory_score,
             constraint_loss,

@@ -1,0 +1,30 @@
+# Two changes to MMICRL's identification on Blocked Ant, each a method key
+# (docs/deviations.md items 54-55), measured in session 18.
+#
+# `identifier_inputs: between_trajectories`: the CFDE sees only the dims
+# where most of the expert set's variance lies between trajectories, chosen
+# once from the experts without their labels. Session 17 found that the Ant
+# types' experts differ in where they are (root x and y) and hardly in how
+# they move, so a CFDE that compares the codes on every dim is swayed by the
+# codes' own gaits; shown the root x alone (a diagnostic, since it names the
+# constrained coordinate) it identified them at 0.92-0.96.
+#
+# `align_codes: true`: from round 2 on, each round's codes are renamed to
+# agree most with the previous round's split. With the root x alone, seed
+# 123's split stayed right but its codes traded names three times in ten
+# rounds, each time handing both policies the other type's experts.
+#
+# MMICRL, quick profile, the reference's 50 expert trajectories, no φ lr
+# decay, summed scores (§4.1); the same experts as mujoco-ant-votes.yaml and
+# mujoco-ant-identifier-inputs.yaml, whose `mmicrl-50-nodecay` and
+# `mmicrl-50-rootx-nodecay` are the baselines.
+name: mujoco-ant-align
+seeds: [123, 321, 456]
+profile: quick
+expert_rollouts: 50          # the reference's Ant value (25 + 25)
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-ant}
+methods:
+  - {method: mmicrl, label: mmicrl-50-between-align-nodecay, identifier_inputs: between_trajectories, align_codes: true, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-rootx-align-nodecay, identifier_inputs: root_x, align_codes: true, lr_decay: 1.0}
