@@ -2018,6 +2018,49 @@ mod tests {
     }
 
     #[test]
+    fn aligned_codes_name_each_split_as_the_last_one_and_resume_exactly() {
+        let mut m = method("mmicrl", 4);
+        m.params.multi.as_mut().unwrap().align_codes = true;
+        m.params.continuous.as_mut().unwrap().identifier_inputs =
+            IdentifierInputs::BetweenTrajectories;
+        let (whole, saved) = run(&m, None, None);
+        let whole = whole.unwrap();
+        let its = |name: &str| -> Vec<u32> {
+            whole
+                .metrics
+                .iter()
+                .filter(|x| x.name == name)
+                .map(|x| x.iteration)
+                .collect()
+        };
+        // Renaming is decided from round 2 on; the kept dims are every round's.
+        assert_eq!(its("ident/renamed"), [2, 3, 4]);
+        assert_eq!(its("ident/inputs_kept"), [1, 2, 3, 4]);
+        let art = whole
+            .artifacts
+            .iter()
+            .find(|a| a.name == "identification")
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&art.bytes).unwrap();
+        let codes: Vec<Vec<usize>> = serde_json::from_value(v["codes"].clone()).unwrap();
+        assert_eq!(codes.len(), 4);
+        // Each round's split, as named, agrees with the round before it on at
+        // least half the trajectories: the other naming would agree less.
+        for r in 1..codes.len() {
+            let same = codes[r]
+                .iter()
+                .zip(&codes[r - 1])
+                .filter(|(a, b)| a == b)
+                .count();
+            assert!(2 * same >= codes[r].len(), "round {}: {codes:?}", r + 1);
+        }
+        let (resumed, _) = run(&m, Some(&saved[1].1), None);
+        let resumed = resumed.unwrap();
+        assert_eq!(resumed.metrics, whole.metrics);
+        assert_eq!(resumed.artifacts, whole.artifacts);
+    }
+
+    #[test]
     fn a_reinitialised_decaying_density_changes_later_rounds_only_and_resumes_exactly() {
         let base = method("mmicrl", 3);
         let mut m = base.clone();
@@ -2210,6 +2253,43 @@ mod tests {
             ident.row(&[3.0, 9.0, 9.0], &[-8.0]),
             vec![3.0, 0.0, 0.0, -2.0]
         );
+    }
+
+    #[test]
+    fn between_trajectory_shares_by_hand_and_the_dims_they_keep() {
+        // Two trajectories of two steps, three dims:
+        // dim 0 is constant within each trajectory (1, 1 | 3, 3): share 1;
+        // dim 1 is the same sequence in both (0, 2 | 0, 2): share 0;
+        // dim 2 (0, 2 | 2, 4): means 1 and 3 around 2 give between 1; its
+        // total is mean((x − 2)²) = (4 + 0 + 0 + 4) / 4 = 2: share 1/2.
+        let x = [
+            1.0f32, 0.0, 0.0, //
+            1.0, 2.0, 2.0, //
+            3.0, 0.0, 2.0, //
+            3.0, 2.0, 4.0,
+        ];
+        let share = between_trajectory_share(&x, &[0, 0, 1, 1], 2, 3);
+        for (got, want) in share.iter().zip([1.0, 0.0, 0.5]) {
+            assert!((got - want).abs() < 1e-12, "{share:?}");
+        }
+        assert_eq!(between_trajectory_dims(&share), [0, 2]);
+        // Unequal lengths weight each trajectory's mean by its steps:
+        // (0 | 3, 3): mean 2, between (1·4 + 2·1)/3 = 2 = total: share 1.
+        let s = between_trajectory_share(&[0.0, 3.0, 3.0], &[0, 1, 1], 2, 1);
+        assert!((s[0] - 1.0).abs() < 1e-12, "{s:?}");
+        // No dim at 1/2: the closest one alone; a dim without spread shares 0.
+        assert_eq!(between_trajectory_dims(&[0.1, 0.4, 0.3]), [1]);
+        let flat = between_trajectory_share(&[5.0, 5.0], &[0, 1], 2, 1);
+        assert_eq!(flat, [0.0]);
+        // The identifier's view keeps those dims and zeroes the rest.
+        let norm = Standardiser::fit(&x, 3).keeping(&[0, 2]);
+        assert_eq!(norm.zeroed_dims.as_deref(), Some(&[1usize][..]));
+        let mut rows = vec![1.0f32, 2.0, 3.0, 4.0, 5.0, 6.0];
+        norm.mask(&mut rows);
+        assert_eq!(rows, [1.0, 0.0, 3.0, 4.0, 0.0, 6.0]);
+        // Keeping every dim is no mask at all.
+        let all = Standardiser::fit(&x, 3).keeping(&[0, 1, 2]);
+        assert!(matches!(all.view(&rows), std::borrow::Cow::Borrowed(_)));
     }
 
     #[test]

@@ -1362,6 +1362,36 @@ mod tests {
     }
 
     #[test]
+    fn alignment_renames_a_traded_split_and_keeps_ties_and_better_agreements() {
+        // Four trajectories of two steps each.
+        let traj = [0, 0, 1, 1, 2, 2, 3, 3];
+        let prev = [0, 0, 1, 1];
+        // The same split with the names traded: renamed back, every step.
+        let mut codes = vec![1, 1, 1, 1, 0, 0, 0, 0];
+        assert!(align_to_previous(&mut codes, &traj, &prev, 2));
+        assert_eq!(codes, [0, 0, 0, 0, 1, 1, 1, 1]);
+        // Three of four trajectories agree already: nothing changes.
+        let mut codes = vec![0, 0, 1, 1, 1, 1, 1, 1];
+        assert!(!align_to_previous(&mut codes, &traj, &prev, 2));
+        assert_eq!(codes, [0, 0, 1, 1, 1, 1, 1, 1]);
+        // A tie (2 of 4 either way) keeps the names.
+        let mut codes = vec![0, 0, 1, 1, 0, 0, 1, 1];
+        assert!(!align_to_previous(&mut codes, &traj, &prev, 2));
+        assert_eq!(codes, [0, 0, 1, 1, 0, 0, 1, 1]);
+        // Three codes: the renaming is the best one-to-one match, here a cycle.
+        let traj3 = [0, 1, 2, 3, 4, 5];
+        let prev3 = [0, 0, 1, 1, 2, 2];
+        let mut codes = vec![1, 1, 2, 2, 0, 0];
+        assert!(align_to_previous(&mut codes, &traj3, &prev3, 3));
+        assert_eq!(codes, [0, 0, 1, 1, 2, 2]);
+        // A step-level identifier's codes within a trajectory keep their
+        // differences: only the names move.
+        let mut codes = vec![1, 0, 1, 1, 0, 0, 0, 1];
+        assert!(align_to_previous(&mut codes, &traj, &prev, 2));
+        assert_eq!(codes, [0, 1, 0, 0, 1, 1, 1, 0]);
+    }
+
+    #[test]
     fn balanced_assignment_is_optimal_under_capacities() {
         // All four items prefer code 0; capacity 2 forces the two with the
         // smallest preference margin to code 1.

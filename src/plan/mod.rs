@@ -931,6 +931,15 @@ mod tests {
             continuous(&rx.unwrap()).identifier_inputs,
             IdentifierInputs::RootX
         );
+        // So does the choice of the between-trajectory dims, on any task.
+        let bt = plan(&M.replace(
+            "[meicrl]",
+            "[{method: mmicrl-ld, identifier_inputs: between_trajectories}]",
+        ));
+        assert_eq!(
+            continuous(&bt.unwrap()).identifier_inputs,
+            IdentifierInputs::BetweenTrajectories
+        );
         for (spec, want) in [
             (M.replace("[meicrl]", key), "needs real contact forces"),
             (
@@ -1102,6 +1111,35 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("votes"), "{e}");
+    }
+
+    #[test]
+    fn code_alignment_is_a_key_of_the_identifying_methods_on_both_environments() {
+        let mm = M.replace("[meicrl]", "[mmicrl]");
+        let base = plan(&mm).unwrap();
+        assert!(!multi(&base).align_codes);
+        // Off, the key is absent, so run ids from before it stand.
+        assert!(!base.runs[0].config.canonical_json().contains("align_codes"));
+        for m in ["mmicrl", "mmicrl-ld", "infogail-icrl"] {
+            let on = M.replace("[meicrl]", &format!("[{{method: {m}, align_codes: true}}]"));
+            let p = plan(&on).unwrap();
+            assert!(multi(&p).align_codes, "{m}");
+            let off = plan(&M.replace("[meicrl]", &format!("[{m}]"))).unwrap();
+            assert_ne!(off.runs[0].config.id(), p.runs[0].config.id(), "{m}");
+            let grid = format!("name: g\nseeds: [1]\nenvironments: [{{gridworld: {{setting: 1}}}}]\nmethods: [{{method: {m}, align_codes: true}}]\n");
+            assert!(multi(&plan(&grid).unwrap()).align_codes, "{m}");
+        }
+        // The single-type baselines have no codes to align.
+        for m in ["meicrl", "b2cl"] {
+            let e = plan(&M.replace("[meicrl]", &format!("[{{method: {m}, align_codes: true}}]")))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("align_codes"), "{m}: {e}");
+        }
+        let e = plan(&M.replace("[meicrl]", "[{method: mmicrl, align_codes: 2}]"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("s.yaml:"), "{e}");
     }
 
     #[test]
