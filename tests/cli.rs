@@ -536,7 +536,7 @@ fn mmicrl_identifies_both_agent_types_and_mislabels_exactly_a_fifth() {
     let db = d.path().join("m.db");
     let spec = write_spec(
         d.path(),
-        "name: ident\nseeds: [123, 321]\nexpert_rollouts: 20\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 1}\nmethods:\n  - {method: mmicrl, iterations: 3, density_epochs: 60}\n  - {method: mmicrl, label: mislabel, iterations: 1, density_epochs: 10, mislabel: 0.2}\n  - {method: infogail-icrl, label: known, iterations: 2, classifier_epochs: 1, known_types: true}\n",
+        "name: ident\nseeds: [123, 321]\nexpert_rollouts: 20\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 1}\nmethods:\n  - {method: mmicrl, iterations: 3, density_epochs: 60}\n  - {method: mmicrl, label: mislabel, iterations: 1, density_epochs: 10, mislabel: 0.2}\n  - {method: infogail-icrl, label: known, iterations: 2, classifier_epochs: 1, known_types: true}\n  - {method: mmicrl, label: aligned, iterations: 3, density_epochs: 60, align_codes: true}\n",
     );
     let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
@@ -567,6 +567,21 @@ fn mmicrl_identifies_both_agent_types_and_mislabels_exactly_a_fifth() {
             .collect();
         assert_eq!(known, vec![1.0; 4], "{name}");
     }
+    // With the codes aligned between rounds (item 54) the split is as exact,
+    // and from round 2 on every round records whether it renamed its codes.
+    let aligned: Vec<f64> = acc
+        .iter()
+        .filter(|m| m.method == "aligned" && m.iteration == 3)
+        .map(|m| m.value)
+        .collect();
+    assert_eq!(aligned, vec![1.0, 1.0], "{acc:?}");
+    let renamed = s.metrics("ident", "ident/renamed").unwrap();
+    let mut its: Vec<i64> = renamed.iter().map(|m| m.iteration).collect();
+    its.sort();
+    assert_eq!(its, [2, 2, 3, 3], "{renamed:?}");
+    assert!(renamed
+        .iter()
+        .all(|m| m.method == "aligned" && (m.value == 0.0 || m.value == 1.0)));
 }
 
 #[test]

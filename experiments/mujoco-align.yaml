@@ -1,0 +1,16 @@
+# Items 54-55 (docs/deviations.md) beside plain MMICRL on the three Blocked
+# environments other than Ant (Ant: mujoco-ant-align.yaml): do the
+# between-trajectory dims and the code alignment keep what MMICRL already
+# identifies there? Quick profile, each environment's reference expert count,
+# MMICRL's defaults otherwise (φ's lr decay included).
+name: mujoco-align
+seeds: [123, 321, 456]
+profile: quick
+eval_episodes: 10
+environments:
+  - mujoco: {task: blocked-half-cheetah}
+  - mujoco: {task: blocked-swimmer}
+  - mujoco: {task: blocked-walker}
+methods:
+  - mmicrl
+  - {method: mmicrl, label: mmicrl-between-align, identifier_inputs: between_trajectories, align_codes: true}
