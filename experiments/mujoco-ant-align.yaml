@@ -28,3 +28,6 @@ environments:
 methods:
   - {method: mmicrl, label: mmicrl-50-between-align-nodecay, identifier_inputs: between_trajectories, align_codes: true, lr_decay: 1.0}
   - {method: mmicrl, label: mmicrl-50-rootx-align-nodecay, identifier_inputs: root_x, align_codes: true, lr_decay: 1.0}
+  # Each key alone, to separate what the two do together.
+  - {method: mmicrl, label: mmicrl-50-align-nodecay, align_codes: true, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-between-nodecay, identifier_inputs: between_trajectories, lr_decay: 1.0}
