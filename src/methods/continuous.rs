@@ -287,6 +287,7 @@ pub fn between_trajectory_dims(share: &[f64]) -> Vec<usize> {
         .unwrap_or(0);
     vec![best]
 }
+
 /// Runs one episode of `agent` acting as `code` (frozen normalisation).
 pub fn record_episode(
     agent: &PpoLagrangian,
