@@ -14,3 +14,7 @@ environments:
 methods:
   - mmicrl
   - {method: mmicrl, label: mmicrl-between-align, identifier_inputs: between_trajectories, align_codes: true}
+  # Renaming only where the last split agrees beyond chance (item 56): on
+  # Half-Cheetah seed 456 the unconditional alignment carried round 2's
+  # chance-level names onto round 3's exact split (session 18).
+  - {method: mmicrl, label: mmicrl-between-alignsig, identifier_inputs: between_trajectories, align_codes: true, align_alpha: 0.05}

@@ -27,6 +27,10 @@ environments:
   - mujoco: {task: blocked-ant}
 methods:
   - {method: mmicrl, label: mmicrl-50-between-align-nodecay, identifier_inputs: between_trajectories, align_codes: true, lr_decay: 1.0}
+  # The alignment renaming only where the last split agrees beyond chance
+  # (one-sided binomial, 5%; item 56), so a round unrelated to the last
+  # keeps the density's names (session 19).
+  - {method: mmicrl, label: mmicrl-50-between-alignsig-nodecay, identifier_inputs: between_trajectories, align_codes: true, align_alpha: 0.05, lr_decay: 1.0}
   - {method: mmicrl, label: mmicrl-50-rootx-align-nodecay, identifier_inputs: root_x, align_codes: true, lr_decay: 1.0}
   # Each key alone, to separate what the two do together.
   - {method: mmicrl, label: mmicrl-50-align-nodecay, align_codes: true, lr_decay: 1.0}

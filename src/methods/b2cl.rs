@@ -86,6 +86,7 @@ pub const MULTI_KEYS: &[&str] = &[
     "expert_negatives",
     "known_types",
     "align_codes",
+    "align_alpha",
     "identifier_inputs",
 ];
 

@@ -1096,9 +1096,15 @@ pub fn run_continuous<L: ConstraintLoss>(
             };
             let mut step_codes = step_codes;
             if mp.align_codes && it > 0 && !mp.known_types {
-                let renamed =
-                    align_to_previous(&mut step_codes, &expert_traj, &prev_codes, n_codes);
-                metrics.push(("ident/renamed".into(), renamed as u8 as f64));
+                let a = align_to_previous(
+                    &mut step_codes,
+                    &expert_traj,
+                    &prev_codes,
+                    n_codes,
+                    mp.align_alpha,
+                );
+                metrics.push(("ident/renamed".into(), a.renamed as u8 as f64));
+                metrics.push(("ident/prev_agreement".into(), a.agreement));
             }
             tcodes = traj_codes(&step_codes, &expert_traj, demos.len(), n_codes);
             if let (Some(labels), Some(step_labels)) = (&labels, &step_labels) {
@@ -2036,6 +2042,7 @@ mod tests {
         };
         // Renaming is decided from round 2 on; the kept dims are every round's.
         assert_eq!(its("ident/renamed"), [2, 3, 4]);
+        assert_eq!(its("ident/prev_agreement"), [2, 3, 4]);
         assert_eq!(its("ident/inputs_kept"), [1, 2, 3, 4]);
         let art = whole
             .artifacts

@@ -48,6 +48,7 @@ impl Method for InfogailIcrl {
                 mislabel: 0.0,
                 known_types: false,
                 align_codes: false,
+                align_alpha: None,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
                 expert_negatives: 0.0,

@@ -110,6 +110,7 @@ impl Method for Mmicrl {
                 mislabel: 0.0,
                 known_types: false,
                 align_codes: false,
+                align_alpha: None,
                 constraint_loss: ConstraintLossKind::Me,
                 nominal_replay: 0,
                 expert_negatives: 0.0,

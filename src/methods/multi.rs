@@ -627,29 +627,74 @@ pub(crate) fn traj_codes(
         .collect()
 }
 
+/// What [`align_to_previous`] found and did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Alignment {
+    /// Whether any name changed.
+    pub renamed: bool,
+    /// Fraction of trajectories whose code, under the best renaming, is the
+    /// previous round's.
+    pub agreement: f64,
+    /// The chance of an agreement this high between two unrelated splits
+    /// ([`agreement_p_value`]).
+    pub p_value: f64,
+}
+
 /// `align_codes`: renames this round's codes (`step_codes`, per step) so that
 /// the trajectories' codes agree most with `prev`, the previous round's
 /// (a code is a policy, but a density's names for a split can trade between
 /// rounds while the split stays: label switching). Ties keep the names.
-/// Returns whether any name changed.
+/// With `alpha`, only an agreement significant at that level renames: a
+/// split no closer to the last than chance says nothing about which of its
+/// parts the last round's names belong to, and keeps the identifier's own.
 pub(crate) fn align_to_previous(
     step_codes: &mut [usize],
     traj_of_step: &[usize],
     prev: &[usize],
     n_codes: usize,
-) -> bool {
+    alpha: Option<f64>,
+) -> Alignment {
     let tc = traj_codes(step_codes, traj_of_step, prev.len(), n_codes);
     // perm[k]: this round's code that agrees most with the previous name k.
-    let (perm, _) = eval::best_matching(&tc, prev, n_codes);
+    let (perm, agreement) = eval::best_matching(&tc, prev, n_codes);
+    let agree = (agreement * prev.len() as f64).round() as usize;
+    let p_value = agreement_p_value(agree, prev.len(), n_codes);
     let mut rename = vec![0usize; n_codes];
     for (k, &c) in perm.iter().enumerate() {
         rename[c] = k;
     }
-    let changed = rename.iter().enumerate().any(|(c, &k)| c != k);
-    if changed {
+    let renamed =
+        rename.iter().enumerate().any(|(c, &k)| c != k) && alpha.is_none_or(|a| p_value <= a);
+    if renamed {
         step_codes.iter_mut().for_each(|c| *c = rename[*c]);
     }
-    changed
+    Alignment {
+        renamed,
+        agreement,
+        p_value,
+    }
+}
+
+/// How likely two unrelated splits of `n` items into `k` codes agree on at
+/// least `m` items under the best of the k! renamings: each renaming's
+/// agreement is Binomial(n, 1/k) under independent uniform codes, and the
+/// best of k! is bounded by the union (Bonferroni), capped at 1.
+pub(crate) fn agreement_p_value(m: usize, n: usize, k: usize) -> f64 {
+    if k < 2 || n == 0 {
+        return 1.0;
+    }
+    let p = 1.0 / k as f64;
+    // P(X ≥ m), X ~ Binomial(n, p), summed in log space term by term.
+    let ln_choose = |i: usize| -> f64 {
+        (1..=i)
+            .map(|j| ((n - i + j) as f64 / j as f64).ln())
+            .sum::<f64>()
+    };
+    let tail: f64 = (m..=n)
+        .map(|i| (ln_choose(i) + i as f64 * p.ln() + (n - i) as f64 * (1.0 - p).ln()).exp())
+        .sum();
+    let matchings: f64 = (1..=k).map(|j| j as f64).product();
+    (matchings * tail).min(1.0)
 }
 
 /// Round-1 labels of the robustness test: the true labels with exactly
@@ -933,8 +978,15 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         };
         let mut step_codes = step_codes;
         if mp.align_codes && it > 0 && !mp.known_types {
-            let renamed = align_to_previous(&mut step_codes, &expert_traj, &prev_codes, n_codes);
-            metrics.push(("ident/renamed".into(), renamed as u8 as f64));
+            let a = align_to_previous(
+                &mut step_codes,
+                &expert_traj,
+                &prev_codes,
+                n_codes,
+                mp.align_alpha,
+            );
+            metrics.push(("ident/renamed".into(), a.renamed as u8 as f64));
+            metrics.push(("ident/prev_agreement".into(), a.agreement));
         }
         let tcodes = traj_codes(&step_codes, &expert_traj, experts.len(), n_codes);
         let (perm, acc) = eval::best_matching(&tcodes, &labels, n_types);
@@ -1368,27 +1420,60 @@ mod tests {
         let prev = [0, 0, 1, 1];
         // The same split with the names traded: renamed back, every step.
         let mut codes = vec![1, 1, 1, 1, 0, 0, 0, 0];
-        assert!(align_to_previous(&mut codes, &traj, &prev, 2));
+        assert!(align_to_previous(&mut codes, &traj, &prev, 2, None).renamed);
         assert_eq!(codes, [0, 0, 0, 0, 1, 1, 1, 1]);
         // Three of four trajectories agree already: nothing changes.
         let mut codes = vec![0, 0, 1, 1, 1, 1, 1, 1];
-        assert!(!align_to_previous(&mut codes, &traj, &prev, 2));
+        assert!(!align_to_previous(&mut codes, &traj, &prev, 2, None).renamed);
         assert_eq!(codes, [0, 0, 1, 1, 1, 1, 1, 1]);
         // A tie (2 of 4 either way) keeps the names.
         let mut codes = vec![0, 0, 1, 1, 0, 0, 1, 1];
-        assert!(!align_to_previous(&mut codes, &traj, &prev, 2));
+        assert!(!align_to_previous(&mut codes, &traj, &prev, 2, None).renamed);
         assert_eq!(codes, [0, 0, 1, 1, 0, 0, 1, 1]);
         // Three codes: the renaming is the best one-to-one match, here a cycle.
         let traj3 = [0, 1, 2, 3, 4, 5];
         let prev3 = [0, 0, 1, 1, 2, 2];
         let mut codes = vec![1, 1, 2, 2, 0, 0];
-        assert!(align_to_previous(&mut codes, &traj3, &prev3, 3));
+        assert!(align_to_previous(&mut codes, &traj3, &prev3, 3, None).renamed);
         assert_eq!(codes, [0, 0, 1, 1, 2, 2]);
         // A step-level identifier's codes within a trajectory keep their
         // differences: only the names move.
         let mut codes = vec![1, 0, 1, 1, 0, 0, 0, 1];
-        assert!(align_to_previous(&mut codes, &traj, &prev, 2));
+        assert!(align_to_previous(&mut codes, &traj, &prev, 2, None).renamed);
         assert_eq!(codes, [0, 1, 0, 0, 1, 1, 1, 0]);
+    }
+
+    #[test]
+    fn agreement_p_values_by_hand_and_only_significant_agreements_rename() {
+        // Two codes, ten trajectories: P(X ≥ 9) = 11/1024 for X ~ Bin(10, 1/2),
+        // times the two renamings.
+        assert!((agreement_p_value(9, 10, 2) - 22.0 / 1024.0).abs() < 1e-12);
+        // 6 of 10: (210 + 120 + 45 + 10 + 1)/1024 per renaming.
+        assert!((agreement_p_value(6, 10, 2) - 772.0 / 1024.0).abs() < 1e-12);
+        // 5 of 10 is any split's least best agreement: capped at 1.
+        assert_eq!(agreement_p_value(5, 10, 2), 1.0);
+        // Three codes, three items all agreeing: (1/3)^3 times 3! renamings.
+        assert!((agreement_p_value(3, 3, 3) - 6.0 / 27.0).abs() < 1e-12);
+        assert_eq!(agreement_p_value(0, 0, 2), 1.0);
+
+        let traj: Vec<usize> = (0..10).collect();
+        let prev = [0, 0, 0, 0, 0, 1, 1, 1, 1, 1];
+        // Traded names with 9 of 10 agreeing once renamed: p ≈ 0.021 ≤ 0.05.
+        let mut codes = vec![1, 1, 1, 1, 1, 0, 0, 0, 0, 1];
+        let a = align_to_previous(&mut codes, &traj, &prev, 2, Some(0.05));
+        assert!(a.renamed && (a.agreement - 0.9).abs() < 1e-12);
+        assert!((a.p_value - 22.0 / 1024.0).abs() < 1e-12);
+        assert_eq!(codes, [0, 0, 0, 0, 0, 1, 1, 1, 1, 0]);
+        // 6 of 10 once renamed is chance: the identifier's names stay, which
+        // the unconditional alignment would have traded.
+        let split = vec![1, 1, 1, 0, 0, 0, 0, 0, 1, 1];
+        let mut codes = split.clone();
+        let a = align_to_previous(&mut codes, &traj, &prev, 2, Some(0.05));
+        assert!(!a.renamed && (a.agreement - 0.6).abs() < 1e-12);
+        assert_eq!(codes, split);
+        let mut codes = split.clone();
+        assert!(align_to_previous(&mut codes, &traj, &prev, 2, None).renamed);
+        assert_eq!(codes, [0, 0, 0, 1, 1, 1, 1, 1, 0, 0]);
     }
 
     #[test]

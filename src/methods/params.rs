@@ -133,6 +133,13 @@ pub struct MultiParams {
     /// longer hands each policy the other type's experts. Absent when off.
     #[serde(default, skip_serializing_if = "is_false")]
     pub align_codes: bool,
+    /// With `align_codes`: rename only where the previous split, renamed,
+    /// agrees with this one beyond chance at this significance level
+    /// (docs/deviations.md item 56); a split unrelated to the last keeps the
+    /// identifier's names, which its codes' own nominal data gave it. Absent
+    /// (every better agreement renames, item 54) so run ids stand.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub align_alpha: Option<f64>,
     /// How the density's trajectory log-likelihoods assign codes.
     pub assignment: super::multi::Assignment,
     /// How a trajectory's per-step log-densities make its score: `sum` (§4.1)
@@ -394,6 +401,9 @@ impl MethodParams {
             set!(m.mislabel, p.mislabel);
             set!(m.known_types, p.known_types);
             set!(m.align_codes, p.align_codes);
+            if let Some(a) = p.align_alpha {
+                m.align_alpha = Some(a);
+            }
             set!(m.assignment, p.assignment);
             set!(m.trajectory_score, p.trajectory_score);
             set!(m.constraint_loss, p.constraint_loss);
@@ -476,6 +486,14 @@ impl MethodParams {
             }
             if !(0.0..1.0).contains(&m.mislabel) {
                 return bad("`mislabel` must lie in [0, 1)");
+            }
+            if let Some(a) = m.align_alpha {
+                if !(a > 0.0 && a < 1.0) {
+                    return bad("`align_alpha` must lie in (0, 1), a significance level");
+                }
+                if !m.align_codes {
+                    return bad("`align_alpha` needs `align_codes: true`: it says when the alignment renames");
+                }
             }
             if m.known_types && m.mislabel > 0.0 {
                 return bad("`known_types` and `mislabel` exclude each other: the first gives every round the true types, the second perturbs round 1's");

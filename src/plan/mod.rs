@@ -1140,6 +1140,34 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("s.yaml:"), "{e}");
+        // The significance level: in (0, 1), only with the alignment, and in
+        // the config (so in the run id) only where set.
+        let sig = plan(&M.replace(
+            "[meicrl]",
+            "[{method: mmicrl, align_codes: true, align_alpha: 0.05}]",
+        ))
+        .unwrap();
+        assert_eq!(multi(&sig).align_alpha, Some(0.05));
+        assert!(sig.runs[0].config.canonical_json().contains("align_alpha"));
+        let always = plan(&M.replace("[meicrl]", "[{method: mmicrl, align_codes: true}]")).unwrap();
+        assert!(!always.runs[0]
+            .config
+            .canonical_json()
+            .contains("align_alpha"));
+        for (bad, says) in [
+            (
+                "[{method: mmicrl, align_alpha: 0.05}]",
+                "needs `align_codes: true`",
+            ),
+            (
+                "[{method: mmicrl, align_codes: true, align_alpha: 1.5}]",
+                "(0, 1)",
+            ),
+            ("[{method: meicrl, align_alpha: 0.05}]", "align_alpha"),
+        ] {
+            let e = plan(&M.replace("[meicrl]", bad)).unwrap_err().to_string();
+            assert!(e.contains(says), "{bad}: {e}");
+        }
     }
 
     #[test]

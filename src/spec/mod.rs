@@ -229,6 +229,10 @@ pub struct ParamsPatch {
     /// agree most with the previous round's split.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub align_codes: Option<bool>,
+    /// With `align_codes: true`: rename only where the agreement with the
+    /// previous split is significant at this level (one-sided binomial).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub align_alpha: Option<f64>,
     /// MMICRL / MMICRL-LD: `balanced` (uniform prior as capacities) or `argmax`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub assignment: Option<crate::methods::multi::Assignment>,
@@ -342,6 +346,7 @@ impl ParamsPatch {
             mislabel,
             known_types,
             align_codes,
+            align_alpha,
             assignment,
             trajectory_score,
             constraint_loss,
