@@ -29,7 +29,7 @@
 //! feeds φ raw observations; see docs/deviations.md).
 
 use super::multi::{
-    align_to_previous, contrastive_score, identify, log_softmax_rows, mislabelled, probing_set,
+    align_round, contrastive_score, identify, log_softmax_rows, mislabelled, probing_set,
     random_balanced, softmax_xent, traj_codes, Augment, Identifier, IdentifierData,
     TrajectoryScore,
 };
@@ -1095,17 +1095,15 @@ pub fn run_continuous<L: ConstraintLoss>(
                 ),
             };
             let mut step_codes = step_codes;
-            if mp.align_codes && it > 0 && !mp.known_types {
-                let a = align_to_previous(
-                    &mut step_codes,
-                    &expert_traj,
-                    &prev_codes,
-                    n_codes,
-                    mp.align_alpha,
-                );
-                metrics.push(("ident/renamed".into(), a.renamed as u8 as f64));
-                metrics.push(("ident/prev_agreement".into(), a.agreement));
-            }
+            align_round(
+                mp,
+                it,
+                &mut step_codes,
+                &expert_traj,
+                &prev_codes,
+                n_codes,
+                &mut metrics,
+            );
             tcodes = traj_codes(&step_codes, &expert_traj, demos.len(), n_codes);
             if let (Some(labels), Some(step_labels)) = (&labels, &step_labels) {
                 let (perm, acc) = eval::best_matching(&tcodes, labels, n_types);

@@ -675,6 +675,26 @@ pub(crate) fn align_to_previous(
     }
 }
 
+/// Both loops' `align_codes` step: from round 2 on, and never over the true
+/// types, this round's codes are aligned to the last round's and what the
+/// alignment found is recorded.
+pub(crate) fn align_round(
+    mp: &crate::methods::params::MultiParams,
+    it: u32,
+    step_codes: &mut [usize],
+    traj_of_step: &[usize],
+    prev: &[usize],
+    n_codes: usize,
+    metrics: &mut Vec<(String, f64)>,
+) {
+    if !mp.align_codes || it == 0 || mp.known_types {
+        return;
+    }
+    let a = align_to_previous(step_codes, traj_of_step, prev, n_codes, mp.align_alpha);
+    metrics.push(("ident/renamed".into(), a.renamed as u8 as f64));
+    metrics.push(("ident/prev_agreement".into(), a.agreement));
+}
+
 /// How likely two unrelated splits of `n` items into `k` codes agree on at
 /// least `m` items under the best of the k! renamings: each renaming's
 /// agreement is Binomial(n, 1/k) under independent uniform codes, and the
@@ -977,17 +997,15 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
             )
         };
         let mut step_codes = step_codes;
-        if mp.align_codes && it > 0 && !mp.known_types {
-            let a = align_to_previous(
-                &mut step_codes,
-                &expert_traj,
-                &prev_codes,
-                n_codes,
-                mp.align_alpha,
-            );
-            metrics.push(("ident/renamed".into(), a.renamed as u8 as f64));
-            metrics.push(("ident/prev_agreement".into(), a.agreement));
-        }
+        align_round(
+            mp,
+            it,
+            &mut step_codes,
+            &expert_traj,
+            &prev_codes,
+            n_codes,
+            &mut metrics,
+        );
         let tcodes = traj_codes(&step_codes, &expert_traj, experts.len(), n_codes);
         let (perm, acc) = eval::best_matching(&tcodes, &labels, n_types);
         let (_, step_acc) = eval::best_matching(&step_codes, &step_labels, n_types);
