@@ -61,6 +61,9 @@ enum Cmd {
         /// Also write each demonstration set as a D4RL-style .npz into this folder.
         #[arg(long)]
         export: Option<PathBuf>,
+        /// First copy from this other store the datasets it holds and this one lacks.
+        #[arg(long, value_name = "STORE")]
+        from: Option<PathBuf>,
     },
     /// Micro-benchmarks of the networks (φ, classifier, CFDE) and one timed run per method.
     Bench {
@@ -222,7 +225,12 @@ fn real_main() -> Result<i32> {
             }
             Ok(0)
         }
-        Cmd::Experts { spec, jobs, export } => {
+        Cmd::Experts {
+            spec,
+            jobs,
+            export,
+            from,
+        } => {
             let (_, plan) = load(&spec)?;
             let store = Store::open(&cli.db)?;
             let mut needed = std::collections::BTreeMap::new();
@@ -240,6 +248,15 @@ fn real_main() -> Result<i32> {
                 .num_threads(jobs.max(1))
                 .build()?;
             let t = std::time::Instant::now();
+            if let Some(from) = &from {
+                // Opening creates a store; a mistyped path should not.
+                if !from.is_file() {
+                    anyhow::bail!("--from {}: no such store", from.display());
+                }
+                let other = Store::open(from)?;
+                let n = exec::copy_experts(&other, &store, &needed)?;
+                println!("copied {n} dataset(s) from {}", from.display());
+            }
             let made =
                 exec::ensure_experts(&store, &needed, &pool, std::io::stderr().is_terminal())?;
             println!(

@@ -688,6 +688,36 @@ fn experts_are_trained_gated_stored_reused_and_exported() {
         "{t2}"
     );
 
+    // Another store takes them over with their quality rows (`--from`), once.
+    let db2 = d.path().join("other.db");
+    let db2_s = db2.to_str().unwrap();
+    let from = ["experts", spec.to_str().unwrap(), "--from", db_s];
+    let o = run(&[&["--db", db2_s][..], &from[..]].concat());
+    let t5 = text(&o);
+    assert!(o.status.success(), "{t5}");
+    assert!(t5.contains("copied 1 dataset(s) from"), "{t5}");
+    assert!(t5.contains("0 generated now"), "{t5}");
+    let rows2: Vec<&str> = t5
+        .lines()
+        .filter(|l| l.starts_with("blocked-half-cheetah"))
+        .collect();
+    assert_eq!(rows, rows2);
+    let o = run(&[&["--db", db2_s][..], &from[..]].concat());
+    assert!(text(&o).contains("copied 0 dataset(s)"), "{}", text(&o));
+    // A store that is not there is an error, not a new empty store.
+    let missing = d.path().join("missing.db");
+    let o = run(&[
+        "--db",
+        db2_s,
+        "experts",
+        spec.to_str().unwrap(),
+        "--from",
+        missing.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("no such store"), "{}", text(&o));
+    assert!(!missing.exists());
+
     // The exported .npz imports as a spec's `demos:` for the same environment.
     let npz = out_dir.join("blocked-half-cheetah.npz");
     assert!(npz.is_file(), "{t}");

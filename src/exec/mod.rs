@@ -152,6 +152,27 @@ pub fn store_experts(store: &Store, cfg: &ExpertConfig, d: &ExpertData) -> Resul
     Ok(())
 }
 
+/// Copies into `to` each dataset of `needed` that `to` lacks and `from` holds
+/// (its quality rows with it), so that another store's experts, a pure function
+/// of their config, need not be trained again. Returns the number copied.
+pub fn copy_experts(
+    from: &Store,
+    to: &Store,
+    needed: &BTreeMap<String, ExpertConfig>,
+) -> Result<usize, ExecError> {
+    let mut copied = 0;
+    for cfg in needed.values() {
+        if stored_experts(to, cfg)?.is_some() {
+            continue;
+        }
+        if let Some(d) = stored_experts(from, cfg)? {
+            store_experts(to, cfg, &d)?;
+            copied += 1;
+        }
+    }
+    Ok(copied)
+}
+
 /// The expert datasets a sweep needs, loaded or made.
 pub struct Experts {
     pub datasets: BTreeMap<String, Arc<ExpertData>>,
