@@ -25,6 +25,9 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
+# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# keys an entry did not set are pinned at the defaults it was measured
+# under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:
   - {method: mmicrl, label: mmicrl-50-between-align-nodecay, identifier_inputs: between_trajectories, align_codes: true, lr_decay: 1.0}
   # The alignment renaming only where the last split agrees beyond chance
@@ -33,5 +36,22 @@ methods:
   - {method: mmicrl, label: mmicrl-50-between-alignsig-nodecay, identifier_inputs: between_trajectories, align_codes: true, align_alpha: 0.05, lr_decay: 1.0}
   - {method: mmicrl, label: mmicrl-50-rootx-align-nodecay, identifier_inputs: root_x, align_codes: true, lr_decay: 1.0}
   # Each key alone, to separate what the two do together.
-  - {method: mmicrl, label: mmicrl-50-align-nodecay, align_codes: true, lr_decay: 1.0}
-  - {method: mmicrl, label: mmicrl-50-between-nodecay, identifier_inputs: between_trajectories, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-align-nodecay, align_codes: true, lr_decay: 1.0, identifier_inputs: all}
+  - {method: mmicrl, label: mmicrl-50-between-nodecay, identifier_inputs: between_trajectories, lr_decay: 1.0, align_codes: false}
+  # Session 20: the baselines that identify agents (MMICRL-LD, InfoGAIL-ICRL)
+  # and the robustness run under the same setting, before it becomes Ant's
+  # default for them (docs/deviations.md item 57).
+  - {method: mmicrl-ld, label: mmicrl-ld-50-between-align-nodecay, identifier_inputs: between_trajectories, align_codes: true, lr_decay: 1.0}
+  - {method: infogail-icrl, label: infogail-icrl-50-between-align-nodecay, identifier_inputs: between_trajectories, align_codes: true, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-mislabel-50-between-align-nodecay, mislabel: 0.2, identifier_inputs: between_trajectories, align_codes: true, lr_decay: 1.0}
+  # φ without its lr decay for the two that do not identify, so that every
+  # method on Ant trains φ alike (item 57).
+  - {method: meicrl, label: meicrl-nodecay, lr_decay: 1.0}
+  - {method: b2cl, label: b2cl-nodecay, lr_decay: 1.0}
+  # The same five under Ant's defaults before session 20 (every dim, no
+  # alignment, φ's lr decay 0.6), the baselines of the five above.
+  - {method: mmicrl-ld, label: mmicrl-ld-50, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
+  - {method: infogail-icrl, label: infogail-icrl-50, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
+  - {method: mmicrl, label: mmicrl-mislabel-50, mislabel: 0.2, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
+  - {method: meicrl, label: meicrl-50, lr_decay: 0.6}
+  - {method: b2cl, label: b2cl-50, lr_decay: 0.6}

@@ -12,7 +12,10 @@ expert_rollouts: 10
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
+# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# keys an entry did not set are pinned at the defaults it was measured
+# under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:
-  - mmicrl
-  - {method: mmicrl, label: mmicrl-200k, forward_steps: 200000}
-  - {method: mmicrl, label: mmicrl-200k-settling, forward_steps: 200000, dual: sgd, expert_budget: true}
+  - {method: mmicrl, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
+  - {method: mmicrl, label: mmicrl-200k, forward_steps: 200000, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
+  - {method: mmicrl, label: mmicrl-200k-settling, forward_steps: 200000, dual: sgd, expert_budget: true, identifier_inputs: all, align_codes: false, lr_decay: 0.6}

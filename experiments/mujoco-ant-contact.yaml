@@ -11,8 +11,11 @@ expert_rollouts: 10
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant, contact_forces: false}
+# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# keys an entry did not set are pinned at the defaults it was measured
+# under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:
-  - mmicrl
-  - infogail-icrl
-  - meicrl
-  - b2cl
+  - {method: mmicrl, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
+  - {method: infogail-icrl, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
+  - {method: meicrl, lr_decay: 0.6}
+  - {method: b2cl, lr_decay: 0.6}

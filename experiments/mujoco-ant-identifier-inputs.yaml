@@ -27,13 +27,16 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
+# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# keys an entry did not set are pinned at the defaults it was measured
+# under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:
-  - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0}
-  - {method: mmicrl, label: mmicrl-50-ident-nodecay, identifier_inputs: without_contact_forces, lr_decay: 1.0}
-  - {method: mmicrl, label: mmicrl-50-ident-reinit-nodecay, identifier_inputs: without_contact_forces, density_reinit: true, lr_decay: 1.0}
-  - {method: mmicrl, label: mmicrl-50-ident-state-nodecay, identifier_inputs: state_without_contact_forces, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0, identifier_inputs: all, align_codes: false}
+  - {method: mmicrl, label: mmicrl-50-ident-nodecay, identifier_inputs: without_contact_forces, lr_decay: 1.0, align_codes: false}
+  - {method: mmicrl, label: mmicrl-50-ident-reinit-nodecay, identifier_inputs: without_contact_forces, density_reinit: true, lr_decay: 1.0, align_codes: false}
+  - {method: mmicrl, label: mmicrl-50-ident-state-nodecay, identifier_inputs: state_without_contact_forces, lr_decay: 1.0, align_codes: false}
   # Diagnostic, session 17: the CFDE sees the root x alone. It identifies
   # 0.92-0.96 in 9 of 10 rounds (seeds 123, 321); seed 321 meets the bar
   # (2.30 / 0.95, 0% / 0%), and seed 123 fails because its codes trade types
   # between rounds (docs/deviations.md, "how the experts' split is scored").
-  - {method: mmicrl, label: mmicrl-50-rootx-nodecay, identifier_inputs: root_x, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-rootx-nodecay, identifier_inputs: root_x, lr_decay: 1.0, align_codes: false}

@@ -17,12 +17,15 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
+# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# keys an entry did not set are pinned at the defaults it was measured
+# under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:
-  - {method: mmicrl, label: mmicrl-50}
-  - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
+  - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0, identifier_inputs: all, align_codes: false}
   # Both diagnostics at once: the true types (mujoco-known-types.yaml) and no
   # decay. Without the decay alone both codes run one way (identification
   # ~0.6); with the true types as well, seed 123 ends at 2.71 / 1.28 of the
   # experts' returns at 0% / 0% (session 14); seeds 321 and 456 too, at 2.26 / 1.40
   # and 2.12 / 0.82, 0% / 0% (session 15).
-  - {method: mmicrl, label: mmicrl-50-known-nodecay, known_types: true, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-known-nodecay, known_types: true, lr_decay: 1.0, identifier_inputs: all, align_codes: false}

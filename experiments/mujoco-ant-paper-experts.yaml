@@ -17,6 +17,9 @@ eval_episodes: 10
 environments:
   # expert_steps: the reference's 50 × 200k per type.
   - mujoco: {task: blocked-ant, expert_steps: 10000000}
+# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# keys an entry did not set are pinned at the defaults it was measured
+# under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:
-  - mmicrl
-  - {method: mmicrl, label: mmicrl-known, known_types: true}
+  - {method: mmicrl, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
+  - {method: mmicrl, label: mmicrl-known, known_types: true, identifier_inputs: all, align_codes: false, lr_decay: 0.6}

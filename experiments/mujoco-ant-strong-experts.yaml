@@ -24,8 +24,11 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant, expert_lr: 3.0e-4}
+# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# keys an entry did not set are pinned at the defaults it was measured
+# under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:
-  - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0}
-  - {method: mmicrl, label: mmicrl-50-known-nodecay, known_types: true, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0, identifier_inputs: all, align_codes: false}
+  - {method: mmicrl, label: mmicrl-50-known-nodecay, known_types: true, lr_decay: 1.0, identifier_inputs: all, align_codes: false}
   # Diagnostic: the CFDE sees the root x alone (docs/deviations.md item 51).
-  - {method: mmicrl, label: mmicrl-50-rootx-nodecay, identifier_inputs: root_x, lr_decay: 1.0}
+  - {method: mmicrl, label: mmicrl-50-rootx-nodecay, identifier_inputs: root_x, lr_decay: 1.0, align_codes: false}

@@ -23,7 +23,10 @@ environments:
   - mujoco: {task: blocked-ant}
   - mujoco: {task: blocked-swimmer}
   - mujoco: {task: blocked-walker}
+# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# keys an entry did not set are pinned at the defaults it was measured
+# under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:
-  - mmicrl
-  - {method: mmicrl, label: mmicrl-state, phi_inputs: state}
-  - {method: mmicrl, label: mmicrl-state-settling, phi_inputs: state, dual: sgd, expert_budget: true}
+  - {method: mmicrl, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
+  - {method: mmicrl, label: mmicrl-state, phi_inputs: state, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
+  - {method: mmicrl, label: mmicrl-state-settling, phi_inputs: state, dual: sgd, expert_budget: true, identifier_inputs: all, align_codes: false, lr_decay: 0.6}

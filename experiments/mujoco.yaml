@@ -9,6 +9,9 @@
 # 5.5 h from nothing (docs/deviations.md, "Findings: what one quick seed costs
 # on this machine"). `paper` is the reference's. Runs resume from their last
 # outer iteration when interrupted.
+# On Blocked Ant the identifying methods see the between-trajectory dims and
+# keep the codes' names between rounds, and every method trains φ at a
+# constant lr (docs/deviations.md item 57); the other three take the reference's.
 name: mujoco
 seeds: [123, 321, 456]
 profile: quick

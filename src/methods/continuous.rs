@@ -1684,6 +1684,15 @@ struct EnvDefaults {
     expert_negatives: f64,
     /// PPO steps per environment per rollout (the reference's 2048).
     rollout: usize,
+    /// φ's lr factor per outer iteration (the reference's
+    /// `anneal_clr_by_factor` 0.6; Ant 1.0, docs/deviations.md item 57).
+    phi_lr_decay: f64,
+    /// What the identifying methods' identifier sees, and whether their
+    /// rounds keep the previous round's code names (Ant: the between-trajectory
+    /// dims and the alignment, items 54, 55 and 57; elsewhere every dim, no
+    /// alignment).
+    identifier_inputs: IdentifierInputs,
+    align_codes: bool,
 }
 
 fn env_defaults(task: &str) -> EnvDefaults {
@@ -1715,6 +1724,9 @@ fn env_defaults(task: &str) -> EnvDefaults {
             contrastive_weight: 0.5,
             expert_negatives: 0.5,
             rollout: 2048,
+            phi_lr_decay: 0.6,
+            identifier_inputs: IdentifierInputs::All,
+            align_codes: false,
         },
         "blocked-ant" => EnvDefaults {
             paper: (50, 200_000),
@@ -1733,6 +1745,11 @@ fn env_defaults(task: &str) -> EnvDefaults {
             contrastive_weight: 1.0,
             expert_negatives: 0.0,
             rollout: 2048,
+            // Measured on six seeds (items 54-55, 57): with every dim and
+            // φ's lr decaying, MMICRL's codes trade the types' experts.
+            phi_lr_decay: 1.0,
+            identifier_inputs: IdentifierInputs::BetweenTrajectories,
+            align_codes: true,
         },
         "blocked-swimmer" => EnvDefaults {
             paper: (100, 50_000),
@@ -1751,6 +1768,9 @@ fn env_defaults(task: &str) -> EnvDefaults {
             contrastive_weight: 0.5,
             expert_negatives: 0.5,
             rollout: 2048,
+            phi_lr_decay: 0.6,
+            identifier_inputs: IdentifierInputs::All,
+            align_codes: false,
         },
         _ => EnvDefaults {
             paper: (100, 200_000),
@@ -1769,6 +1789,9 @@ fn env_defaults(task: &str) -> EnvDefaults {
             contrastive_weight: 1.0,
             expert_negatives: 0.0,
             rollout: 2048,
+            phi_lr_decay: 0.6,
+            identifier_inputs: IdentifierInputs::All,
+            align_codes: false,
         },
     }
 }
@@ -1812,8 +1835,8 @@ pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {
         constraint: ConstraintParams {
             hidden: vec![64, 64, 64],
             lr: e.cn_lr,
-            // anneal_clr_by_factor 0.6 per outer iteration.
-            lr_decay: 0.6,
+            // anneal_clr_by_factor 0.6 per outer iteration (Ant: none).
+            lr_decay: e.phi_lr_decay,
             epochs: match profile {
                 Profile::Paper => e.backward_iters,
                 Profile::Quick => (e.backward_iters / 2).max(1),
@@ -1830,9 +1853,18 @@ pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {
             identifier_batch: 256,
             expert_budget: false,
             phi_inputs: PhiInputs::StateAction,
+            // The identifying methods take the environment's own
+            // (`identification_defaults`); the others have no identifier.
             identifier_inputs: IdentifierInputs::All,
         }),
     }
+}
+
+/// The identifying methods' part of a MuJoCo environment's defaults: what
+/// their identifier sees and whether rounds keep the codes' names.
+pub fn identification_defaults(env: &MujocoConfig) -> (IdentifierInputs, bool) {
+    let e = env_defaults(&env.task);
+    (e.identifier_inputs, e.align_codes)
 }
 
 /// The density settings on MuJoCo (3 MADE blocks of [64, 64], as the reference).

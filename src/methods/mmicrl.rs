@@ -54,9 +54,16 @@ pub fn multi_defaults(profile: Profile, env: &EnvConfig, mut multi: MultiParams)
             // a forbidden gait (docs/deviations.md item 46).
             multi.constraint_loss = ConstraintLossKind::Bce;
             multi.expert_negatives = continuous::mujoco_expert_negatives(m);
+            // Ant's identification (docs/deviations.md item 57).
+            let (inputs, align) = continuous::identification_defaults(m);
+            multi.align_codes = align;
+            let mut params = continuous::mujoco_defaults(profile, m);
+            if let Some(c) = params.continuous.as_mut() {
+                c.identifier_inputs = inputs;
+            }
             MethodParams {
                 multi: Some(multi),
-                ..continuous::mujoco_defaults(profile, m)
+                ..params
             }
         }
     }

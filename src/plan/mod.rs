@@ -902,12 +902,14 @@ mod tests {
         use crate::methods::params::IdentifierInputs;
         let ant = M.replace("blocked-half-cheetah", "blocked-ant");
         let key = "[{method: mmicrl, identifier_inputs: without_contact_forces}]";
-        let base = plan(&ant.replace("[meicrl]", "[mmicrl]")).unwrap();
-        assert_eq!(continuous(&base).identifier_inputs, IdentifierInputs::All);
-        assert!(!base.runs[0]
+        // Every dim is the default elsewhere, and absent from the config.
+        let hc = plan(&M.replace("[meicrl]", "[mmicrl]")).unwrap();
+        assert_eq!(continuous(&hc).identifier_inputs, IdentifierInputs::All);
+        assert!(!hc.runs[0]
             .config
             .canonical_json()
             .contains("identifier_inputs"));
+        let base = plan(&ant.replace("[meicrl]", "[mmicrl]")).unwrap();
         let p = plan(&ant.replace("[meicrl]", key)).unwrap();
         assert_eq!(
             continuous(&p).identifier_inputs,
@@ -965,6 +967,52 @@ mod tests {
             let e = plan(&spec).unwrap_err().to_string();
             assert!(e.contains("s.yaml:5") && e.contains(want), "{e}");
         }
+    }
+
+    #[test]
+    fn ants_defaults_are_the_between_trajectory_dims_the_alignment_and_no_phi_decay() {
+        use crate::methods::params::IdentifierInputs;
+        let ant = M.replace("blocked-half-cheetah", "blocked-ant");
+        let id_of = |spec: &str| plan(spec).unwrap().runs[0].config.id();
+        // Item 57: the identifying methods on Ant see the between-trajectory
+        // dims and keep the codes' names; every method trains φ at a constant lr.
+        for m in ["mmicrl", "mmicrl-ld", "infogail-icrl"] {
+            let p = plan(&ant.replace("[meicrl]", &format!("[{m}]"))).unwrap();
+            assert_eq!(
+                continuous(&p).identifier_inputs,
+                IdentifierInputs::BetweenTrajectories,
+                "{m}"
+            );
+            assert!(multi(&p).align_codes, "{m}");
+            assert_eq!(p.runs[0].config.method.params.constraint.lr_decay, 1.0);
+            // The old defaults, spelt out, are another run.
+            let old = format!(
+                "[{{method: {m}, identifier_inputs: all, align_codes: false, lr_decay: 0.6}}]"
+            );
+            let q = plan(&ant.replace("[meicrl]", &old)).unwrap();
+            assert_eq!(continuous(&q).identifier_inputs, IdentifierInputs::All);
+            assert!(!multi(&q).align_codes);
+            assert_ne!(p.runs[0].config.id(), q.runs[0].config.id());
+            // ... and on Half-Cheetah those are the defaults, so the same run.
+            let hc = M.replace("[meicrl]", &format!("[{m}]"));
+            assert_eq!(id_of(&hc), id_of(&M.replace("[meicrl]", &old)), "{m}");
+            assert!(!multi(&plan(&hc).unwrap()).align_codes);
+        }
+        for m in ["meicrl", "b2cl"] {
+            let p = plan(&ant.replace("[meicrl]", &format!("[{m}]"))).unwrap();
+            assert_eq!(p.runs[0].config.method.params.constraint.lr_decay, 1.0);
+            assert!(p.runs[0].config.method.params.multi.is_none());
+        }
+        for task in ["blocked-half-cheetah", "blocked-swimmer", "blocked-walker"] {
+            let s = M.replace("blocked-half-cheetah", task);
+            let p = plan(&s.replace("[meicrl]", "[mmicrl]")).unwrap();
+            assert_eq!(continuous(&p).identifier_inputs, IdentifierInputs::All);
+            assert!(!multi(&p).align_codes);
+            assert_eq!(p.runs[0].config.method.params.constraint.lr_decay, 0.6);
+        }
+        // The alignment is on, so its significance level needs no other key.
+        let sig = plan(&ant.replace("[meicrl]", "[{method: mmicrl, align_alpha: 0.05}]")).unwrap();
+        assert_eq!(multi(&sig).align_alpha, Some(0.05));
     }
 
     #[test]
