@@ -5,7 +5,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use mmicrl_bench::bench;
 use mmicrl_bench::exec::{self, ExecOptions};
-use mmicrl_bench::plan::{self, filter::Filter};
+use mmicrl_bench::plan::{self, filter::Filter, filter::Partition};
 use mmicrl_bench::report;
 use mmicrl_bench::spec::Spec;
 use mmicrl_bench::store::{Provenance, Store};
@@ -39,6 +39,9 @@ enum Cmd {
         /// Only runs matching FILTER: comma-separated key=pattern (keys env, method, seed, id; `*` globs). Repeat to OR.
         #[arg(long = "only", value_name = "FILTER")]
         only: Vec<String>,
+        /// Only one share of the selected runs: count:M/N (every N-th, in plan order) or hash:M/N (by run id), as cargo-nextest's --partition.
+        #[arg(long, value_name = "KIND:M/N")]
+        partition: Option<String>,
     },
     /// Run every run of the plan that is not done yet.
     Run {
@@ -48,9 +51,21 @@ enum Cmd {
         jobs: Option<usize>,
         #[arg(long = "only", value_name = "FILTER")]
         only: Vec<String>,
+        /// Only one share of the selected runs: count:M/N (every N-th, in plan order) or hash:M/N (by run id), as cargo-nextest's --partition.
+        #[arg(long, value_name = "KIND:M/N")]
+        partition: Option<String>,
         /// Rerun runs that were finished under another code version.
         #[arg(long)]
         rerun_stale: bool,
+    },
+    /// Copy the finished runs of other stores into this one (--db), with their metrics, evaluations and artifacts; runs done in both are compared.
+    Merge {
+        /// Stores to merge from, in order.
+        #[arg(required = true, value_name = "STORE")]
+        sources: Vec<PathBuf>,
+        /// Only runs matching FILTER (as `run --only`).
+        #[arg(long = "only", value_name = "FILTER")]
+        only: Vec<String>,
     },
     /// Build (or load) just the expert datasets of a spec and print their quality.
     Experts {
@@ -120,6 +135,20 @@ fn filters(only: &[String]) -> Result<Vec<Filter>> {
         .collect()
 }
 
+/// The runs `--only` and `--partition` select, in plan order.
+fn selection(
+    plan: &plan::Plan,
+    only: &[String],
+    partition: Option<&str>,
+) -> Result<Vec<plan::PlannedRun>> {
+    let fs = filters(only)?;
+    let part = partition.map(Partition::parse).transpose()?;
+    Ok(plan::filter::select(&plan.runs, &fs, part)
+        .into_iter()
+        .cloned()
+        .collect())
+}
+
 fn main() {
     let filter = tracing_subscriber::EnvFilter::try_from_env("MMICRL_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
@@ -141,19 +170,22 @@ fn main() {
 fn real_main() -> Result<i32> {
     let cli = Cli::parse();
     match cli.cmd {
-        Cmd::Plan { spec, json, only } => {
+        Cmd::Plan {
+            spec,
+            json,
+            only,
+            partition,
+        } => {
             let (_, plan) = load(&spec)?;
-            let fs = filters(&only)?;
+            let selected = selection(&plan, &only, partition.as_deref())?;
             let states = if cli.db.exists() {
                 Store::open(&cli.db)?.run_states()?
             } else {
                 Default::default()
             };
             let commit = Provenance::current().git_commit;
-            let rows: Vec<_> = plan
-                .runs
+            let rows: Vec<_> = selected
                 .iter()
-                .filter(|r| plan::filter::any_matches(&fs, r))
                 .map(|r| (r, exec::status_of(states.get(&r.id), &commit)))
                 .collect();
             // Hashing this binary costs a read of it: only when a checkpoint is kept.
@@ -324,10 +356,11 @@ fn real_main() -> Result<i32> {
             spec,
             jobs,
             only,
+            partition,
             rerun_stale,
         } => {
             let (s, plan) = load(&spec)?;
-            let fs = filters(&only)?;
+            let selected = selection(&plan, &only, partition.as_deref())?;
             let store = Store::open(&cli.db)?;
             store.register(&plan, &spec, &s.text)?;
             let cancel = Arc::new(AtomicBool::new(false));
@@ -348,10 +381,10 @@ fn real_main() -> Result<i32> {
             let opts = ExecOptions {
                 jobs,
                 rerun_stale,
-                filters: fs,
+                filters: Vec::new(),
                 progress: std::io::stderr().is_terminal(),
             };
-            let sum = exec::execute(&store, &plan.runs, &opts, cancel.clone())?;
+            let sum = exec::execute(&store, &selected, &opts, cancel.clone())?;
             let ran = sum.done + sum.failed.len() + sum.interrupted;
             if ran == 0 {
                 println!("{}: all {} selected runs are done; nothing to do ({} stale kept; --rerun-stale reruns them)", plan.experiment, sum.selected, sum.stale_kept);
@@ -375,6 +408,45 @@ fn real_main() -> Result<i32> {
                 return Ok(130);
             }
             Ok(if sum.failed.is_empty() { 0 } else { 1 })
+        }
+        Cmd::Merge { sources, only } => {
+            let fs = filters(&only)?;
+            for src in &sources {
+                // Opening creates a store; a mistyped path should not.
+                if !src.is_file() {
+                    bail!("merge {}: no such store", src.display());
+                }
+            }
+            let store = Store::open(&cli.db)?;
+            let mut differing = 0;
+            for src in &sources {
+                let other = Store::open(src)?;
+                let sum = store.merge_from(&other, &|r| {
+                    fs.is_empty()
+                        || fs
+                            .iter()
+                            .any(|f| f.matches_fields(&r.run_id, &r.env, &r.method, r.seed))
+                })?;
+                println!(
+                    "{}: {} runs selected: {} copied, {} already here with identical numbers, {} here with different numbers (kept), {} not done there; {} expert quality row(s) copied",
+                    src.display(),
+                    sum.selected,
+                    sum.copied,
+                    sum.identical,
+                    sum.differing.len(),
+                    sum.not_done,
+                    sum.expert_quality
+                );
+                for id in &sum.differing {
+                    println!("  differs: {id} (this store's numbers kept)");
+                }
+                differing += sum.differing.len();
+            }
+            store.close()?;
+            if differing > 0 {
+                println!("{differing} run(s) differ between the stores: expected when a run was redone under other code, a determinism failure if under the same commit");
+            }
+            Ok(0)
         }
         Cmd::Bench {
             iters,

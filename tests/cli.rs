@@ -1261,3 +1261,189 @@ fn every_shipped_spec_plans() {
         assert!(!j["runs"].as_array().unwrap().is_empty(), "{}", s.display());
     }
 }
+
+fn plan_ids(db: &Path, spec: &Path, extra: &[&str]) -> Vec<String> {
+    let mut args = vec![
+        "--db",
+        db.to_str().unwrap(),
+        "plan",
+        spec.to_str().unwrap(),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    j["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["id"].as_str().unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn a_sweep_split_by_partition_and_merged_reports_what_one_store_does() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = data("tiny.yaml");
+    let spec_s = spec.to_str().unwrap();
+    let db = |n: &str| d.path().join(n);
+    let all = plan_ids(&db("none.db"), &spec, &[]);
+    assert_eq!(all.len(), 8);
+    // Each kind's three shares are disjoint and cover the plan, in plan order.
+    for kind in ["count", "hash"] {
+        let mut union = Vec::new();
+        for m in 1..=3 {
+            let p = format!("{kind}:{m}/3");
+            let ids = plan_ids(&db("none.db"), &spec, &["--partition", &p]);
+            if kind == "count" {
+                let want: Vec<_> = all.iter().skip(m - 1).step_by(3).cloned().collect();
+                assert_eq!(ids, want, "{p}");
+            }
+            union.extend(ids);
+        }
+        union.sort();
+        let mut sorted = all.clone();
+        sorted.sort();
+        assert_eq!(union, sorted, "{kind}");
+    }
+    // The partition applies after --only.
+    let corridor = plan_ids(&db("none.db"), &spec, &["--only", "env=corridor"]);
+    let first = plan_ids(
+        &db("none.db"),
+        &spec,
+        &["--only", "env=corridor", "--partition", "count:1/2"],
+    );
+    assert_eq!(
+        first,
+        corridor.iter().step_by(2).cloned().collect::<Vec<_>>()
+    );
+    assert!(!db("none.db").exists(), "plan created a store");
+    let o = run(&["plan", spec_s, "--partition", "hash:3/2"]);
+    assert!(!o.status.success());
+    assert!(
+        text(&o).contains("expected count:M/N or hash:M/N"),
+        "{}",
+        text(&o)
+    );
+
+    // One store runs everything; two others run one half each.
+    for (name, part) in [
+        ("all.db", None),
+        ("p1.db", Some("count:1/2")),
+        ("p2.db", Some("count:2/2")),
+    ] {
+        let p = db(name);
+        let mut args = vec!["--db", p.to_str().unwrap(), "run", spec_s, "--jobs", "2"];
+        if let Some(part) = part {
+            args.extend(["--partition", part]);
+        }
+        let o = run(&args);
+        assert!(o.status.success(), "{}", text(&o));
+        let want = if part.is_some() {
+            "4 done now"
+        } else {
+            "8 done now"
+        };
+        assert!(text(&o).contains(want), "{}", text(&o));
+    }
+    let merged = db("merged.db");
+    let m = merged.to_str().unwrap();
+    let o = run(&[
+        "--db",
+        m,
+        "merge",
+        db("p1.db").to_str().unwrap(),
+        db("p2.db").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = text(&o);
+    assert!(out.contains("p1.db: 8 runs selected: 4 copied, 0 already here with identical numbers, 0 here with different numbers (kept), 4 not done there"), "{out}");
+    assert!(out.contains("p2.db: 8 runs selected: 4 copied"), "{out}");
+    // Merging again copies nothing, and the whole store agrees with the merged one.
+    let o = run(&[
+        "--db",
+        m,
+        "merge",
+        db("p1.db").to_str().unwrap(),
+        db("all.db").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o)
+            .contains("p1.db: 8 runs selected: 0 copied, 4 already here with identical numbers"),
+        "{}",
+        text(&o)
+    );
+    assert!(text(&o).contains("all.db: 8 runs selected: 0 copied, 8 already here with identical numbers, 0 here with different numbers"), "{}", text(&o));
+
+    // The merged file alone, without its write-ahead log, holds everything.
+    let alone = d.path().join("copy/merged.db");
+    std::fs::create_dir_all(alone.parent().unwrap()).unwrap();
+    std::fs::copy(&merged, &alone).unwrap();
+    let s = Store::open(&alone).unwrap();
+    let runs = s.experiment_runs("tiny").unwrap();
+    assert_eq!(runs.len(), 8);
+    assert!(runs.iter().all(|r| r.status == "done"));
+    for r in &runs {
+        assert!(s
+            .run_artifact(&r.run_id, "constraint_map")
+            .unwrap()
+            .is_some());
+    }
+    drop(s);
+    let (a, b) = (d.path().join("ra"), d.path().join("rb"));
+    assert!(report_to(&db("all.db"), &spec, &a).status.success());
+    let o = report_to(&alone, &spec, &b);
+    assert!(o.status.success(), "{}", text(&o));
+    for f in ["table.md", "table.csv", "table.tex"] {
+        assert_eq!(
+            std::fs::read_to_string(a.join(f)).unwrap(),
+            std::fs::read_to_string(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // The merged store is complete: running it does nothing.
+    let o = run(&["--db", m, "run", spec_s]);
+    assert!(
+        text(&o).contains("all 8 selected runs are done"),
+        "{}",
+        text(&o)
+    );
+
+    // --only picks what travels; a run finished elsewhere replaces one not done here.
+    let part = db("part.db");
+    let o = run(&[
+        "--db",
+        part.to_str().unwrap(),
+        "merge",
+        m,
+        "--only",
+        "env=corridor,method=b2cl",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("2 runs selected: 2 copied"),
+        "{}",
+        text(&o)
+    );
+    let o = run(&["--db", db("p2.db").to_str().unwrap(), "merge", m]);
+    assert!(
+        text(&o).contains("8 runs selected: 4 copied, 4 already here"),
+        "{}",
+        text(&o)
+    );
+
+    // (Runs whose numbers differ between stores: store::merge's unit tests.)
+    let e = run(&["--db", m, "merge", m]);
+    assert!(!e.status.success());
+    assert!(
+        text(&e).contains("cannot merge a store into itself"),
+        "{}",
+        text(&e)
+    );
+    let missing = db("missing.db");
+    let e = run(&["--db", m, "merge", missing.to_str().unwrap()]);
+    assert!(text(&e).contains("no such store"), "{}", text(&e));
+    assert!(!missing.exists());
+}

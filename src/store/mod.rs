@@ -6,8 +6,10 @@
 //! executor's main thread.
 
 mod checkpoint;
+mod merge;
 
 pub use checkpoint::Checkpoint;
+pub use merge::{MergeSummary, SourceRun};
 
 use crate::methods::RunOutput;
 use crate::plan::Plan;
