@@ -5,7 +5,7 @@ DB    ?= results/mmicrl.db
 JOBS  ?=
 BIN   := target/release/mmicrl-bench
 
-.PHONY: run test build plan report fmt lint clean-results mujoco
+.PHONY: run test build plan report fmt lint clean-results mujoco sweep-report
 
 # MuJoCo's C library and the standard MJCF models, from the PyPI wheels of the
 # exact versions mujoco-rs pins (nothing else is downloaded, nothing installed
@@ -64,6 +64,15 @@ lint:
 	$(CARGO) fmt --all -- --check
 	$(CARGO) clippy --all-targets -- -D warnings
 
-## Removes the store and rendered reports (keeps results/README.md).
+## Removes the store and rendered reports (keeps results/README.md and the
+## committed sweep parts in results/sweeps/).
 clean-results:
-	find results -mindepth 1 ! -name README.md -exec rm -rf {} +
+	find results -mindepth 1 -maxdepth 1 ! -name README.md ! -name sweeps -exec rm -rf {} +
+
+## Paper Table 2 and Figures 3-5 from the committed parts of the MuJoCo sweep
+## (results/sweeps/mujoco/*.db, see its README), merged into a store of their
+## own; no run is made.
+SWEEP_DB := results/mujoco-sweep.db
+sweep-report: build
+	$(BIN) --db $(SWEEP_DB) merge $(sort $(wildcard results/sweeps/mujoco/*.db))
+	$(BIN) --db $(SWEEP_DB) report experiments/mujoco.yaml --out results/mujoco-sweep
