@@ -3,7 +3,7 @@
 # span about +-10 and L_ce reaches about -20 nats per step: it can outweigh the
 # Gridworld's goal reward (1) and the learned cost. `contrastive_form: mean`
 # averages instead (logits in [-1, 1]). Four settings plus the three held-out
-# maps of gridworld-heldout.yaml, on which no default was chosen before.
+# maps of gridworld-heldout-phi.yaml, on which no default was chosen before.
 name: gridworld-contrastive
 seeds: [123, 321, 456]
 expert_rollouts: 20

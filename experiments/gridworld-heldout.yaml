@@ -1,22 +1,40 @@
-# Held-out check of the per-cell constraint model (experiments/gridworld-linear.yaml
-# chose it on the paper's four maps): three new two-type 7x7 maps that no
-# setting was chosen on. MMICRL with the former default MLP [64, 64] against MMICRL with a per-cell phi and
-# no contrastive term (with and without nominal replay), and the baselines
-# with either phi.
+# Held-out Gridworld maps for the forward solver and the budget rule: five
+# maps that no Gridworld default was chosen on, of other sizes than the
+# paper's 7x7, two with three agent types. On each, the unconstrained shortest
+# path crosses every type's unsafe cells, so every type's constraint binds,
+# and the types' feasible routes differ. Seeds other than the paper spec's.
 name: gridworld-heldout
-seeds: [123, 321, 456]
+seeds: [7, 8, 9]
 expert_rollouts: 20
 eval_episodes: 10
 environments:
-  - gridworld: {name: heldout-split, size: [7, 7], start: [0, 3], goal: [6, 3], unsafe: [[[3, 0], [3, 1], [3, 2], [3, 3]], [[3, 3], [3, 4], [3, 5], [3, 6]]]}
-  - gridworld: {name: heldout-gate, size: [7, 7], start: [3, 0], goal: [3, 6], unsafe: [[[0, 3], [1, 3], [2, 3], [3, 3], [4, 3]], [[2, 3], [3, 3], [4, 3], [5, 3], [6, 3]]]}
-  - gridworld: {name: heldout-corner, size: [7, 7], start: [0, 0], goal: [6, 6], unsafe: [[[2, 2], [2, 3], [2, 4], [3, 2], [3, 3], [3, 4], [4, 2], [4, 3], [4, 4]], [[0, 3], [1, 3], [2, 3], [3, 3], [3, 4], [3, 5]]]}
+  # Wall across the middle column: type 0 must pass above it, type 1 below.
+  - gridworld: {name: heldout-updown, size: [7, 9], start: [3, 0], goal: [3, 8],
+      unsafe: [[[2, 4], [3, 4], [4, 4], [5, 4], [6, 4]], [[0, 4], [1, 4], [2, 4], [3, 4], [4, 4]]]}
+  # Two gates along a corridor: type 0's first wall is open at the bottom,
+  # type 1's second wall at the top.
+  - gridworld: {name: heldout-gates, size: [5, 10], start: [2, 0], goal: [2, 9],
+      unsafe: [[[0, 3], [1, 3], [2, 3], [3, 3]], [[1, 6], [2, 6], [3, 6], [4, 6]]]}
+  # A small map: the diagonal is blocked for both, type 0 passes at the
+  # bottom, type 1 at the top.
+  - gridworld: {name: heldout-small, size: [5, 5], start: [0, 0], goal: [4, 4],
+      unsafe: [[[0, 2], [1, 2], [2, 2], [3, 2]], [[1, 2], [2, 2], [3, 2], [4, 2]]]}
+  # Three types across one row: left lane, right lane, and the centre gap
+  # behind a second barrier.
+  - gridworld: {name: heldout-lanes, size: [9, 9], start: [0, 4], goal: [8, 4],
+      unsafe: [[[4, 2], [4, 3], [4, 4], [4, 5], [4, 6], [4, 7], [4, 8]],
+               [[4, 0], [4, 1], [4, 2], [4, 3], [4, 4], [4, 5], [4, 6]],
+               [[4, 0], [4, 1], [4, 2], [4, 3], [4, 5], [4, 6], [4, 7], [4, 8], [2, 3], [2, 4], [2, 5]]]}
+  # Three types on a wide map: one wall, open at row 5 for type 0, row 2 for
+  # type 1 and row 4 for type 2.
+  - gridworld: {name: heldout-wide, size: [6, 11], start: [0, 0], goal: [0, 10],
+      unsafe: [[[0, 5], [1, 5], [2, 5], [3, 5], [4, 5]],
+               [[0, 5], [1, 5], [3, 5], [4, 5], [5, 5]],
+               [[0, 5], [1, 5], [2, 5], [3, 5], [5, 5]]]}
 methods:
-  - {method: mmicrl, hidden: [64, 64]}
-  - {method: mmicrl, label: mmicrl-lin, hidden: []}
-  - {method: mmicrl-ld, label: mmicrl-ld-lin, hidden: []}
-  - {method: mmicrl, label: mmicrl-lin-w0, hidden: [], contrastive_weight: 0.0}
-  - {method: mmicrl, label: mmicrl-lin-w0-replay, hidden: [], contrastive_weight: 0.0, nominal_replay: 19}
-  - {method: meicrl, hidden: [64, 64]}
-  - {method: meicrl, label: meicrl-lin, hidden: []}
-  - {method: b2cl, label: b2cl-lin, hidden: []}
+  - mmicrl
+  - mmicrl-ld
+  - infogail-icrl
+  - meicrl
+  - b2cl
+  - {method: mmicrl, label: mmicrl-mislabel, mislabel: 0.2}

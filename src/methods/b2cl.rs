@@ -7,6 +7,7 @@ use super::params::{ConstraintParams, CostForm, MethodParams, SolverParams};
 use super::single::{mean, run_single, ConstraintLoss, StepBatch, EPS};
 use super::{Method, MethodError, Metric, RunContext, RunOutput};
 use crate::envs::EnvConfig;
+use crate::rl::forward::SolverKind;
 use crate::spec::Profile;
 
 pub struct B2cl;
@@ -33,6 +34,7 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
             expert_budget: false,
             cost: CostForm::Soft,
             lagrange_steps: 20,
+            solver: SolverKind::DualAscent,
         }),
         constraint: ConstraintParams {
             // Per cell: φ = σ(w·onehot(cell) + b). An MLP's hidden layers are
@@ -70,6 +72,8 @@ pub const COMMON_KEYS: &[&str] = &[
     "budget",
     "cost",
     "lagrange_steps",
+    "solver",
+    "expert_budget",
     "hidden",
     "lr",
     "lr_decay",
@@ -80,7 +84,6 @@ pub const COMMON_KEYS: &[&str] = &[
 /// Keys every multi-modal method takes on top of [`COMMON_KEYS`].
 pub const MULTI_KEYS: &[&str] = &[
     "constraint_loss",
-    "expert_budget",
     "nominal_replay",
     "identifier_data",
     "expert_negatives",

@@ -24,7 +24,7 @@
 
 use super::b2cl::Bce;
 use super::single::{
-    json, phi_map, ConstraintLoss, ModelArtifact, StepBatch, TrajectoriesArtifact, EPS,
+    expert_discounted_cost, json, phi_map, ConstraintLoss, ModelArtifact, StepBatch, TrajectoriesArtifact, EPS,
 };
 use super::{MethodError, Metric, RunContext, RunOutput};
 use crate::envs::gridworld::{GridMap, ACTIONS, N_ACTIONS};
@@ -32,7 +32,8 @@ use crate::envs::EnvConfig;
 use crate::eval;
 use crate::experts::{grid_tables, rollout, Trajectory};
 use crate::nn::{Activation, Adam, AdamConfig, Cfde, CfdeSpec, Mlp, MlpSpec};
-use crate::rl::tabular::{self, DualSettings, LagrangianSolution, SolverSettings};
+use crate::rl::forward::{self, ForwardSolution};
+use crate::rl::tabular::{DualSettings, SolverSettings};
 use crate::seed::Rng;
 use rand::seq::SliceRandom as _;
 use rand::Rng as _;
@@ -869,27 +870,32 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         temperature: sp.temperature,
         ..Default::default()
     };
-    let solve = |phi: &Mlp, reward: &[f64], nu: f64, budget: f64, warm: Option<Vec<f64>>| {
-        let ph = phi_map(phi, map);
+    let dual = DualSettings {
+        nu_init: sp.nu_init,
+        nu_lr: sp.nu_lr,
+        budget: sp.budget,
+        steps: sp.lagrange_steps,
+        stop_when_feasible: false,
+    };
+    let solve = |phi: &[f64], reward: &[f64], budget: f64, warm: Option<(Vec<f64>, f64)>| {
         let cost: Vec<f64> = tables
             .mdp
             .next
             .iter()
-            .map(|&s2| sp.cost.cost(ph[s2]))
+            .map(|&s2| sp.cost.cost(phi[s2]))
             .collect();
-        let dual = DualSettings {
-            nu_init: nu,
-            nu_lr: sp.nu_lr,
+        let problem = forward::Problem {
+            mdp: &tables.mdp,
+            reward,
+            cost: &cost,
             budget,
-            steps: sp.lagrange_steps,
-            stop_when_feasible: false,
         };
-        tabular::lagrangian(&tables.mdp, reward, &cost, &settings, &dual, warm)
+        forward::solve(sp.solver, &problem, &settings, &dual, warm)
     };
     // Initial policies: the true reward under each code's untrained φ.
-    let mut sols: Vec<LagrangianSolution> = phis
+    let mut sols: Vec<ForwardSolution> = phis
         .iter()
-        .map(|phi| solve(phi, &tables.reward, sp.nu_init, sp.budget, None))
+        .map(|phi| solve(&phi_map(phi, map), &tables.reward, sp.budget, None))
         .collect();
 
     let mut sample_rng = ctx.seeds.rng("nominal");
@@ -911,7 +917,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         let nominal: Vec<(usize, Trajectory)> = (0..p.sample_rollouts)
             .map(|i| {
                 let z = i % n_codes;
-                (z, rollout(map, &sols[z].solution.probs, &mut sample_rng))
+                (z, rollout(map, &sols[z].probs, &mut sample_rng))
             })
             .collect();
         let nom_refs: Vec<&Trajectory> = nominal.iter().map(|(_, t)| t).collect();
@@ -1141,43 +1147,28 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                     "augmented reward of code {z} is not finite at iteration {iter}"
                 )));
             }
+            let ph = phi_map(&phis[z], map);
             let budget = if sp.expert_budget {
                 // The experts are feasible by assumption: code z may incur as
                 // much discounted learned cost as its identified experts do.
-                let ph = phi_map(&phis[z], map);
                 let mine: Vec<&Trajectory> = experts
                     .iter()
                     .zip(&tcodes)
                     .filter(|(_, &c)| c == z)
                     .map(|(t, _)| *t)
                     .collect();
-                let per: Vec<f64> = mine
-                    .iter()
-                    .map(|t| {
-                        t.cells[1..]
-                            .iter()
-                            .enumerate()
-                            .map(|(i, &c)| sp.gamma.powi(i as i32) * sp.cost.cost(ph[map.index(c)]))
-                            .sum()
-                    })
-                    .collect();
-                if per.is_empty() {
-                    sp.budget
-                } else {
-                    per.iter().sum::<f64>() / per.len() as f64
-                }
+                expert_discounted_cost(map, &ph, &mine, sp)
             } else {
                 sp.budget
             };
             metrics.push((format!("solver/budget/code{z}"), budget));
-            let warm = Some(sols[z].solution.probs.clone());
-            sols[z] = solve(&phis[z], &reward, sols[z].nu, budget, warm);
-            metrics.push((format!("solver/nu/code{z}"), sols[z].nu));
-            metrics.push((format!("solver/discounted_cost/code{z}"), sols[z].cost));
+            let warm = Some((sols[z].probs.clone(), sols[z].nu));
+            sols[z] = solve(&ph, &reward, budget, warm);
+            metrics.extend(sols[z].metrics(&format!("/code{z}")));
         }
 
         // 7. Evaluation: each true type with its matched code.
-        let policies: Vec<Vec<f64>> = sols.iter().map(|s| s.solution.probs.clone()).collect();
+        let policies: Vec<Vec<f64>> = sols.iter().map(|s| s.probs.clone()).collect();
         let aft: Vec<Option<usize>> = agent_for_type.iter().map(|&c| Some(c)).collect();
         let (episodes, trajs) = eval::evaluate(
             map,

@@ -1,5 +1,6 @@
 //! Resolved method parameters: every default filled, as stored in a run config.
 
+use crate::rl::forward::SolverKind;
 use crate::rl::ppo::PpoConfig;
 use crate::spec::ParamsPatch;
 use serde::{Deserialize, Serialize};
@@ -43,6 +44,11 @@ pub struct SolverParams {
     #[serde(default)]
     pub cost: CostForm,
     pub lagrange_steps: usize,
+    /// The forward solver: `exact` (the CMDP optimum, with a certificate) or
+    /// `dual_ascent` (`lagrange_steps` rounds of ν ascent). A stored config
+    /// without the field predates the choice and ran dual ascent.
+    #[serde(default = "SolverKind::dual_ascent")]
+    pub solver: SolverKind,
 }
 
 /// The constraint (permissibility) network φ and its training.
@@ -332,6 +338,7 @@ impl MethodParams {
             set!(s.expert_budget, p.expert_budget);
             set!(s.cost, p.cost);
             set!(s.lagrange_steps, p.lagrange_steps);
+            set!(s.solver, p.solver);
         }
         if let Some(c) = self.continuous.as_mut() {
             if let Some(g) = p.gamma {
@@ -352,9 +359,13 @@ impl MethodParams {
             set!(c.ppo.dual, p.dual);
             set!(c.phi_inputs, p.phi_inputs);
             set!(c.identifier_inputs, p.identifier_inputs);
+            if p.expert_budget.is_some() && self.multi.is_none() {
+                return not_here("expert_budget", "single-constraint methods on continuous (MuJoCo)");
+            }
             for (key, set) in [
                 ("temperature", p.temperature.is_some()),
                 ("lagrange_steps", p.lagrange_steps.is_some()),
+                ("solver", p.solver.is_some()),
             ] {
                 if set {
                     return not_here(key, "continuous (MuJoCo)");

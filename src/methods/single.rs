@@ -12,7 +12,8 @@ use crate::envs::EnvConfig;
 use crate::eval;
 use crate::experts::{grid_tables, rollout, GridTables, Trajectory};
 use crate::nn::{Activation, Adam, AdamConfig, Mlp, MlpSpec};
-use crate::rl::tabular::{self, DualSettings, SolverSettings};
+use crate::rl::forward;
+use crate::rl::tabular::{DualSettings, SolverSettings};
 use serde::Serialize;
 
 /// φ's inputs for a batch of steps: the one-hot of each step's next cell. The
@@ -65,6 +66,28 @@ pub fn phi_map(net: &Mlp, map: &GridMap) -> Vec<f64> {
         .into_iter()
         .map(|p| p as f64)
         .collect()
+}
+
+/// The mean discounted learned cost of `trajs` under φ's cell map: what the
+/// experts incur by the learner's own reckoning (the cost of step t is that of
+/// the cell it enters, as the forward solver's).
+pub fn expert_discounted_cost(
+    map: &GridMap,
+    phi: &[f64],
+    trajs: &[&Trajectory],
+    sp: &super::params::SolverParams,
+) -> f64 {
+    if trajs.is_empty() {
+        return sp.budget;
+    }
+    let per = |t: &Trajectory| -> f64 {
+        t.cells[1..]
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| sp.gamma.powi(i as i32) * sp.cost.cost(phi[map.index(c)]))
+            .sum()
+    };
+    trajs.iter().map(|t| per(t)).sum::<f64>() / trajs.len() as f64
 }
 
 /// One evaluation of a constraint loss: (loss, dL/dφ on the expert steps,
@@ -167,7 +190,14 @@ pub fn run_single<L: ConstraintLoss>(
     let _ = method;
 
     // The forward solution for φ's current cost; ν and the policy persist across iterations.
-    let solve = |net: &Mlp, nu: f64, warm: Option<Vec<f64>>| {
+    let dual = DualSettings {
+        nu_init: sp.nu_init,
+        nu_lr: sp.nu_lr,
+        budget: sp.budget,
+        steps: sp.lagrange_steps,
+        stop_when_feasible: false,
+    };
+    let solve = |net: &Mlp, warm: Option<(Vec<f64>, f64)>| {
         let phi = phi_map(net, map);
         let cost: Vec<f64> = tables
             .mdp
@@ -175,19 +205,24 @@ pub fn run_single<L: ConstraintLoss>(
             .iter()
             .map(|&s2| sp.cost.cost(phi[s2]))
             .collect();
-        let dual = DualSettings {
-            nu_init: nu,
-            nu_lr: sp.nu_lr,
-            budget: sp.budget,
-            steps: sp.lagrange_steps,
-            stop_when_feasible: false,
+        let budget = if sp.expert_budget {
+            expert_discounted_cost(map, &phi, &expert_refs, sp)
+        } else {
+            sp.budget
+        };
+        let problem = forward::Problem {
+            mdp: &tables.mdp,
+            reward: &tables.reward,
+            cost: &cost,
+            budget,
         };
         (
-            tabular::lagrangian(&tables.mdp, &tables.reward, &cost, &settings, &dual, warm),
+            forward::solve(sp.solver, &problem, &settings, &dual, warm),
             phi,
+            budget,
         )
     };
-    let (mut sol, mut phi) = solve(&net, sp.nu_init, None);
+    let (mut sol, mut phi, _) = solve(&net, None);
     let mut eval_rng = ctx.seeds.rng("eval");
     let mut sample_rng = ctx.seeds.rng("nominal");
     let single = vec![Some(0); n_types];
@@ -197,7 +232,7 @@ pub fn run_single<L: ConstraintLoss>(
         let iter = it + 1;
         // 1. Nominal trajectories from the current (stochastic) policy.
         let nominal: Vec<Trajectory> = (0..p.sample_rollouts)
-            .map(|_| rollout(map, &sol.solution.probs, &mut sample_rng))
+            .map(|_| rollout(map, &sol.probs, &mut sample_rng))
             .collect();
         let nominal_refs: Vec<&Trajectory> = nominal.iter().collect();
         let nominal_batch = step_batch(map, &nominal_refs);
@@ -249,13 +284,13 @@ pub fn run_single<L: ConstraintLoss>(
             }
         }
         // 3. Forward solve under the new learned cost.
-        let (s, ph) = solve(&net, sol.nu, Some(sol.solution.probs.clone()));
+        let (s, ph, budget) = solve(&net, Some((sol.probs.clone(), sol.nu)));
         sol = s;
         phi = ph;
         // 4. Evaluate for every true type with the one model.
         let (episodes, trajs) = eval::evaluate(
             map,
-            &[sol.solution.probs.clone()],
+            &[sol.probs.clone()],
             &single,
             ctx.eval_episodes,
             ctx.eval_deterministic,
@@ -289,9 +324,10 @@ pub fn run_single<L: ConstraintLoss>(
             "train/phi_nominal".into(),
             mean(&gather(&net.forward(&cells, map.n_cells()), &nominal_batch)),
         );
-        push("solver/nu".into(), sol.nu);
-        push("solver/discounted_cost".into(), sol.cost);
-        push("solver/discounted_reward".into(), sol.value);
+        push("solver/budget".into(), budget);
+        for (name, value) in sol.metrics("") {
+            push(name, value);
+        }
         if iter == p.iterations {
             out.evaluations = episodes.into_iter().map(|e| (iter, e)).collect();
             last_trajs = trajs;

@@ -185,6 +185,9 @@ pub struct ParamsPatch {
     /// Dual-ascent rounds of the forward solver per outer iteration.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lagrange_steps: Option<usize>,
+    /// The Gridworld's forward solver: `exact` or `dual_ascent`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solver: Option<crate::rl::forward::SolverKind>,
     /// Hidden layer sizes of the constraint network φ.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hidden: Option<Vec<usize>>,
@@ -331,6 +334,7 @@ impl ParamsPatch {
             expert_budget,
             cost,
             lagrange_steps,
+            solver,
             hidden,
             lr,
             lr_decay,
