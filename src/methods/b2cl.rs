@@ -31,10 +31,14 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
             nu_init: 0.1,
             nu_lr: 0.1,
             budget: 0.0,
-            expert_budget: false,
+            // The experts are feasible by assumption: each code may incur the
+            // discounted learned cost its identified experts incur, and the
+            // exact solver finds the CMDP optimum under that budget
+            // (docs/findings/gridworld-solver.md).
+            expert_budget: true,
             cost: CostForm::Soft,
             lagrange_steps: 20,
-            solver: SolverKind::DualAscent,
+            solver: SolverKind::Exact,
         }),
         constraint: ConstraintParams {
             // Per cell: φ = σ(w·onehot(cell) + b). An MLP's hidden layers are

@@ -5,7 +5,7 @@
 //! mutual-information term).
 
 use super::b2cl::{COMMON_KEYS, MULTI_KEYS};
-use super::mmicrl::multi_defaults;
+use super::mmicrl::{augment_weight, multi_defaults};
 use super::multi::{run_multi, Assignment, Augment, ConstraintLossKind, Design, Identifier};
 use super::params::{ClassifierParams, MethodParams, MultiParams};
 use super::{Method, MethodError, RunContext, RunOutput};
@@ -42,9 +42,10 @@ impl Method for InfogailIcrl {
             profile,
             env,
             MultiParams {
-                weight: 1.0,
+                weight: augment_weight(env),
                 n_probings: None,
                 contrastive_form: Default::default(),
+                contrastive_scale: Default::default(),
                 mislabel: 0.0,
                 known_types: false,
                 align_codes: false,

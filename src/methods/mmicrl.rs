@@ -31,6 +31,26 @@ pub fn density_defaults(env: &EnvConfig) -> DensityParams {
 
 /// Base parameters of the multi-modal methods: the baselines' shared settings
 /// (uniform settings for all methods, paper §5) plus the multi-modal parts.
+/// α₁ of every multi-modal method on the Gridworld. The augmentation is in
+/// nats per step (eq. 11's contrastive score reaches ±2·|V_z| = ±20 with ten
+/// probing points; the log-posterior is unbounded below), while the task's
+/// discounted reward from the start is γ^T ≈ 0.03-0.08 at γ = 0.7. At the
+/// reference's weight 1 the augmentation outweighs the task by two to three
+/// orders of magnitude and the forward solver trades the goal for
+/// identifiability; at 10⁻³ it stays below the reward differences between
+/// routes and breaks ties among them (docs/findings/gridworld-solver.md).
+pub const GRIDWORLD_AUGMENT_WEIGHT: f64 = 1e-3;
+
+/// The augmentation weight α₁ of MMICRL-LD and InfoGAIL-ICRL: the reference's
+/// 1.0 on MuJoCo (whose reward is normalised), [`GRIDWORLD_AUGMENT_WEIGHT`] on
+/// the Gridworld.
+pub fn augment_weight(env: &EnvConfig) -> f64 {
+    match env {
+        EnvConfig::Gridworld(_) => GRIDWORLD_AUGMENT_WEIGHT,
+        EnvConfig::Mujoco(_) => 1.0,
+    }
+}
+
 pub fn multi_defaults(profile: Profile, env: &EnvConfig, mut multi: MultiParams) -> MethodParams {
     match env {
         EnvConfig::Gridworld(_) => MethodParams {
@@ -95,17 +115,22 @@ impl Method for Mmicrl {
                 COMMON_KEYS,
                 MULTI_KEYS,
                 DENSITY_KEYS,
-                &["contrastive_weight", "n_probings", "contrastive_form"],
+                &[
+                    "contrastive_weight",
+                    "n_probings",
+                    "contrastive_form",
+                    "contrastive_scale",
+                ],
             ]
             .concat()
         })
     }
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
-        // contrastive_weight 1.0 and n_probings 10 (train_MMICRL_WGW-v*); the
-        // MuJoCo configs' own values there.
+        // n_probings 10 (train_MMICRL_WGW-v*) and the Gridworld's augmentation
+        // weight; the MuJoCo configs' own values there.
         let (n_probings, weight) = match env {
             EnvConfig::Mujoco(m) => continuous::mujoco_probing(m),
-            EnvConfig::Gridworld(_) => (10, 1.0),
+            EnvConfig::Gridworld(_) => (10, GRIDWORLD_AUGMENT_WEIGHT),
         };
         multi_defaults(
             profile,
@@ -114,6 +139,7 @@ impl Method for Mmicrl {
                 weight,
                 n_probings: Some(n_probings),
                 contrastive_form: ContrastiveForm::Sum,
+                contrastive_scale: Default::default(),
                 mislabel: 0.0,
                 known_types: false,
                 align_codes: false,

@@ -3,7 +3,7 @@
 //! the log-posterior of the flow density (objective 9).
 
 use super::b2cl::{COMMON_KEYS, MULTI_KEYS};
-use super::mmicrl::{density_defaults, multi_defaults, DENSITY_KEYS};
+use super::mmicrl::{augment_weight, density_defaults, multi_defaults, DENSITY_KEYS};
 use super::multi::{run_multi, Assignment, Augment, ConstraintLossKind, Design, Identifier};
 use super::params::{MethodParams, MultiParams};
 use super::{Method, MethodError, RunContext, RunOutput};
@@ -28,10 +28,12 @@ impl Method for MmicrlLd {
             profile,
             env,
             MultiParams {
-                // The reference has no LD config; its one weight knob (1.0) is kept.
-                weight: 1.0,
+                // The reference has no LD config; its one weight knob (1.0) is
+                // kept on MuJoCo.
+                weight: augment_weight(env),
                 n_probings: None,
                 contrastive_form: Default::default(),
+                contrastive_scale: Default::default(),
                 mislabel: 0.0,
                 known_types: false,
                 align_codes: false,

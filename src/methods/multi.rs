@@ -24,7 +24,8 @@
 
 use super::b2cl::Bce;
 use super::single::{
-    expert_discounted_cost, json, phi_map, ConstraintLoss, ModelArtifact, StepBatch, TrajectoriesArtifact, EPS,
+    expert_discounted_cost, json, phi_map, ConstraintLoss, ModelArtifact, StepBatch,
+    TrajectoriesArtifact, EPS,
 };
 use super::{MethodError, Metric, RunContext, RunOutput};
 use crate::envs::gridworld::{GridMap, ACTIONS, N_ACTIONS};
@@ -152,12 +153,52 @@ pub enum ContrastiveForm {
     /// (1/|V_z|)·Σ_{v∈V_z} f(x,v): logits in [−1, 1] whatever |V_z|, so the
     /// term's size no longer depends on `n_probings`.
     Mean,
+    /// The mean form's log-posterior centred at chance, log p̂(z|x) + log|Z|,
+    /// and weighted by (1 − γ) per step (Gridworld only). Objective (8)'s term
+    /// is α₁·I(z; τ) = α₁·(E log p(z|τ) + log|Z|): at most α₁·log|Z| nats per
+    /// trajectory, and 0 where the codes cannot be told apart. A per-step sum of
+    /// uncentred log-softmax scores instead grows with the trajectory's length
+    /// and is negative everywhere (a step penalty); centring removes the
+    /// penalty, and the (1 − γ) weight makes the discounted sum a weighted mean
+    /// over the steps, on the trajectory's scale.
+    Information,
 }
 
 impl ContrastiveForm {
     pub fn is_sum(&self) -> bool {
         *self == ContrastiveForm::Sum
     }
+}
+
+/// The unit in which the contrastive term is added to the reward.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContrastiveScale {
+    /// α₁·L_ce in nats, added to the raw reward.
+    #[default]
+    Unit,
+    /// α₁·σ_R·L_ce, σ_R the standard deviation of the iteration's nominal
+    /// discounted returns: the term added to the reward in the reward's own
+    /// units, as the reference does on MuJoCo, where it is added to the reward
+    /// normalised by its return's standard deviation.
+    ReturnStd,
+}
+
+impl ContrastiveScale {
+    pub fn is_unit(&self) -> bool {
+        *self == ContrastiveScale::Unit
+    }
+}
+
+/// The standard deviation of the trajectories' discounted returns.
+fn return_std(trajs: &[&Trajectory], gamma: f64) -> f64 {
+    let r: Vec<f64> = trajs
+        .iter()
+        .map(|t| t.rewards.iter().rev().fold(0.0, |acc, &x| x + gamma * acc))
+        .collect();
+    let n = r.len().max(1) as f64;
+    let mean = r.iter().sum::<f64>() / n;
+    (r.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt()
 }
 
 /// Per-step contrastive score of eq. (11) for code `z`:
@@ -176,12 +217,16 @@ pub fn contrastive_score<P: AsRef<[f32]>>(
             let s: f64 = v.iter().map(|p| cosine(x, p.as_ref())).sum();
             match form {
                 ContrastiveForm::Sum => s,
-                ContrastiveForm::Mean if v.is_empty() => 0.0,
-                ContrastiveForm::Mean => s / v.len() as f64,
+                _ if v.is_empty() => 0.0,
+                ContrastiveForm::Mean | ContrastiveForm::Information => s / v.len() as f64,
             }
         })
         .collect();
-    logits[z] - log_sum_exp(&logits)
+    let score = logits[z] - log_sum_exp(&logits);
+    match form {
+        ContrastiveForm::Information => score + (probing.len() as f64).ln(),
+        _ => score,
+    }
 }
 
 /// Algorithm 1: for each generated trajectory of code z, the step maximising
@@ -1112,11 +1157,22 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                 for (z, v) in probing.iter().enumerate() {
                     metrics.push((format!("ident/probing/code{z}"), v.len() as f64));
                 }
+                let mut per_step = match mp.contrastive_form {
+                    ContrastiveForm::Information => 1.0 - sp.gamma,
+                    _ => 1.0,
+                };
+                if mp.contrastive_scale == ContrastiveScale::ReturnStd {
+                    let sd = return_std(&nom_refs, sp.gamma);
+                    metrics.push(("ident/return_std".into(), sd));
+                    per_step *= sd;
+                }
                 (0..n_codes)
                     .map(|z| {
                         table_x
                             .chunks(FEATURES)
-                            .map(|x| contrastive_score(x, &probing, z, mp.contrastive_form))
+                            .map(|x| {
+                                per_step * contrastive_score(x, &probing, z, mp.contrastive_form)
+                            })
                             .collect()
                     })
                     .collect()

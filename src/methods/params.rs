@@ -119,6 +119,13 @@ pub struct MultiParams {
     /// MMICRL only: how eq. (11) aggregates the similarities to a probing set.
     #[serde(default, skip_serializing_if = "super::multi::ContrastiveForm::is_sum")]
     pub contrastive_form: super::multi::ContrastiveForm,
+    /// MMICRL on the Gridworld: the unit of the contrastive term, `unit` (raw
+    /// nats) or `return_std` (times the std of the nominal discounted returns).
+    #[serde(
+        default,
+        skip_serializing_if = "super::multi::ContrastiveScale::is_unit"
+    )]
+    pub contrastive_scale: super::multi::ContrastiveScale,
     /// What the identifier is trained on: `nominal` pairs, or `with_experts`.
     #[serde(
         default,
@@ -359,8 +366,17 @@ impl MethodParams {
             set!(c.ppo.dual, p.dual);
             set!(c.phi_inputs, p.phi_inputs);
             set!(c.identifier_inputs, p.identifier_inputs);
+            if p.contrastive_form == Some(super::multi::ContrastiveForm::Information) {
+                return not_here("contrastive_form: information", "continuous (MuJoCo)");
+            }
+            if p.contrastive_scale.is_some() {
+                return not_here("contrastive_scale", "continuous (MuJoCo)");
+            }
             if p.expert_budget.is_some() && self.multi.is_none() {
-                return not_here("expert_budget", "single-constraint methods on continuous (MuJoCo)");
+                return not_here(
+                    "expert_budget",
+                    "single-constraint methods on continuous (MuJoCo)",
+                );
             }
             for (key, set) in [
                 ("temperature", p.temperature.is_some()),
@@ -408,6 +424,7 @@ impl MethodParams {
                 m.n_probings = Some(v);
             }
             set!(m.contrastive_form, p.contrastive_form);
+            set!(m.contrastive_scale, p.contrastive_scale);
             set!(m.identifier_data, p.identifier_data);
             set!(m.mislabel, p.mislabel);
             set!(m.known_types, p.known_types);

@@ -218,7 +218,9 @@ impl Search<'_> {
         let probs = soft_policy(self.mdp, &shaped, &self.v, self.s);
         let jc = discounted(self.mdp, &probs, self.cost, self.s.gamma, 0.0);
         // g(ν) = V_soft(start) + ν·ε bounds the constrained optimum from above.
-        self.best_dual = self.best_dual.min(self.v[self.mdp.start] + nu * self.budget);
+        self.best_dual = self
+            .best_dual
+            .min(self.v[self.mdp.start] + nu * self.budget);
         Point {
             nu,
             excess: jc - self.budget,
@@ -243,7 +245,10 @@ impl Search<'_> {
         let na = self.mdp.n_actions;
         let mut out = hi.probs.clone();
         for st in 0..self.mdp.n_states {
-            let (wl, wh) = (lambda * occ_state(&d_lo, st, na), (1.0 - lambda) * occ_state(&d_hi, st, na));
+            let (wl, wh) = (
+                lambda * occ_state(&d_lo, st, na),
+                (1.0 - lambda) * occ_state(&d_hi, st, na),
+            );
             if wl + wh <= 0.0 {
                 continue;
             }
@@ -406,7 +411,11 @@ pub fn discounted(mdp: &TabularMdp, probs: &[f64], signal: &[f64], gamma: f64, b
     if beta > 0.0 {
         for st in 0..mdp.n_states {
             let row = &probs[st * na..(st + 1) * na];
-            let h: f64 = -row.iter().filter(|&&p| p > 0.0).map(|p| p * p.ln()).sum::<f64>();
+            let h: f64 = -row
+                .iter()
+                .filter(|&&p| p > 0.0)
+                .map(|p| p * p.ln())
+                .sum::<f64>();
             j += beta * occ_state(&d, st, na) * h;
         }
     }

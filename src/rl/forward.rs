@@ -49,7 +49,10 @@ impl ForwardSolution {
             let feasible = !matches!(c.status, Status::Infeasible);
             m.push((format!("solver/feasible{suffix}"), feasible as u8 as f64));
             m.push((format!("solver/violation{suffix}"), c.violation));
-            m.push((format!("solver/gap{suffix}"), c.gap));
+            // With no feasible policy the dual is unbounded below: no gap to report.
+            if feasible {
+                m.push((format!("solver/gap{suffix}"), c.gap));
+            }
             m.push((format!("solver/least_cost{suffix}"), c.least_cost));
         }
         m
@@ -84,7 +87,15 @@ pub fn solve(
     match kind {
         SolverKind::Exact => {
             let nu = warm.as_ref().map_or(dual.nu_init, |w| w.1);
-            let s = cmdp::solve(mdp, reward, cost, budget, settings, &ExactSettings::default(), nu);
+            let s = cmdp::solve(
+                mdp,
+                reward,
+                cost,
+                budget,
+                settings,
+                &ExactSettings::default(),
+                nu,
+            );
             ForwardSolution {
                 cost: s.certificate.cost,
                 value: s.value,

@@ -219,6 +219,9 @@ pub struct ParamsPatch {
     /// MMICRL: eq. (11)'s inner sums over the probing sets (`sum`) or their means (`mean`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contrastive_form: Option<crate::methods::multi::ContrastiveForm>,
+    /// MMICRL, Gridworld: the contrastive term's unit, `unit` or `return_std`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contrastive_scale: Option<crate::methods::multi::ContrastiveScale>,
     /// Multi-modal methods: the identifier's training data, `nominal` or `with_experts`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub identifier_data: Option<crate::methods::multi::IdentifierData>,
@@ -346,6 +349,7 @@ impl ParamsPatch {
             alpha1,
             n_probings,
             contrastive_form,
+            contrastive_scale,
             identifier_data,
             mislabel,
             known_types,

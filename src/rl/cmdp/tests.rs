@@ -41,7 +41,15 @@ fn certificates_hold_on_random_small_mdps() {
         let beta = [0.0, 0.05, 0.3][case % 3];
         let s = settings(beta);
         let lo = least_cost(&mdp, &c, &s);
-        let free = solve(&mdp, &r, &c, f64::INFINITY, &s, &ExactSettings::default(), 0.0);
+        let free = solve(
+            &mdp,
+            &r,
+            &c,
+            f64::INFINITY,
+            &s,
+            &ExactSettings::default(),
+            0.0,
+        );
         let hi = free.certificate.cost;
         let eps = lo + rng.gen_range(0.1..0.9) * (hi - lo);
         let sol = solve(&mdp, &r, &c, eps, &s, &ExactSettings::default(), 0.0);
@@ -86,8 +94,14 @@ fn hard_cmdp_optimum_equals_the_best_two_point_mixture_by_brute_force() {
     let c = vec![0.0, 1.0, 0.2, 0.1, 0.0, 0.5, 0.0, 0.0, 0.0];
     let s = settings(0.0);
     let pols = deterministic_policies(&mdp);
-    let jr: Vec<f64> = pols.iter().map(|p| discounted(&mdp, p, &r, 0.8, 0.0)).collect();
-    let jc: Vec<f64> = pols.iter().map(|p| discounted(&mdp, p, &c, 0.8, 0.0)).collect();
+    let jr: Vec<f64> = pols
+        .iter()
+        .map(|p| discounted(&mdp, p, &r, 0.8, 0.0))
+        .collect();
+    let jc: Vec<f64> = pols
+        .iter()
+        .map(|p| discounted(&mdp, p, &c, 0.8, 0.0))
+        .collect();
     for eps in [0.05, 0.2, 0.35, 0.6] {
         // The best feasible mixture λ·π_i + (1−λ)·π_j (occupancy space), λ ∈ [0, 1].
         let mut best = f64::NEG_INFINITY;
@@ -102,7 +116,11 @@ fn hard_cmdp_optimum_equals_the_best_two_point_mixture_by_brute_force() {
             }
         }
         let sol = solve(&mdp, &r, &c, eps, &s, &ExactSettings::default(), 0.0);
-        assert!(sol.certificate.holds(1e-6), "ε {eps}: {:?}", sol.certificate);
+        assert!(
+            sol.certificate.holds(1e-6),
+            "ε {eps}: {:?}",
+            sol.certificate
+        );
         assert!(
             (sol.value - best).abs() < 1e-6,
             "ε {eps}: solver {} against brute force {best}",
@@ -152,7 +170,15 @@ fn the_soft_solution_matches_the_lagrangian_closed_form() {
     let r = vec![1.0, 0.0, 0.0, 0.0];
     let c = vec![1.0, 0.0, 0.0, 0.0];
     let (beta, eps) = (0.2, 0.3);
-    let sol = solve(&mdp, &r, &c, eps, &settings(beta), &ExactSettings::default(), 0.0);
+    let sol = solve(
+        &mdp,
+        &r,
+        &c,
+        eps,
+        &settings(beta),
+        &ExactSettings::default(),
+        0.0,
+    );
     let nu = 1.0 - beta * (eps / (1.0 - eps)).ln();
     assert!((sol.nu - nu).abs() < 1e-6, "ν {} against {nu}", sol.nu);
     assert!((sol.probs[0] - eps).abs() < 1e-8);
