@@ -526,6 +526,53 @@ fn meicrl_and_mmicrl_learn_a_single_type_constraint_end_to_end() {
 }
 
 #[test]
+fn mmicrl_recovers_both_types_of_setting_1_and_the_former_solver_does_not() {
+    // Setting 1 under the defaults (the exact forward solver, the experts' own
+    // learned cost as budget): every type of every seed is clean and reaches
+    // the goal, and the solver's certificate holds at every iteration. Under
+    // the former defaults written out (20 rounds of dual ascent at budget 0,
+    // augmentation weight 1), type 1 fails on both seeds, so this test tells
+    // the two apart.
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("r.db");
+    let body = "seeds: [123, 321]\nexpert_rollouts: 20\neval_episodes: 4\nenvironments:\n  - gridworld: {setting: 1}\nmethods:\n";
+    let now = write_spec(d.path(), &format!("name: now\n{body}  - mmicrl\n"));
+    let former = d.path().join("former.yaml");
+    std::fs::write(
+        &former,
+        format!("name: former\n{body}  - {{method: mmicrl, solver: dual_ascent, expert_budget: false, contrastive_weight: 1.0}}\n"),
+    )
+    .unwrap();
+    for spec in [&now, &former] {
+        let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let s = Store::open(&db).unwrap();
+    let evals = s.final_evals("now").unwrap();
+    assert_eq!(evals.len(), 4);
+    for e in &evals {
+        assert_eq!(e.violation_rate, 0.0, "{e:?}");
+        assert_eq!(e.reach_rate, 1.0, "{e:?}");
+    }
+    for name in ["solver/violation/code", "solver/gap/code"] {
+        let m = s.metrics("now", name).unwrap();
+        assert_eq!(m.len(), 2 * 20 * 2, "{name}");
+        assert!(m.iter().all(|m| m.value.abs() <= 1e-6), "{name}: {m:?}");
+    }
+    let failed: Vec<_> = s
+        .final_evals("former")
+        .unwrap()
+        .into_iter()
+        .filter(|e| e.agent_type == 1 && (e.violation_rate > 0.0 || e.reach_rate < 1.0))
+        .collect();
+    assert_eq!(
+        failed.len(),
+        2,
+        "the former solver recovered type 1: {failed:?}"
+    );
+}
+
+#[test]
 fn mmicrl_identifies_both_agent_types_and_mislabels_exactly_a_fifth() {
     // Setting 1: two types whose experts take different routes. MMICRL's flow
     // density must split the unlabeled mixture by type (accuracy 1 after
