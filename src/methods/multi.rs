@@ -34,7 +34,6 @@ use crate::eval;
 use crate::experts::{grid_tables, rollout, Trajectory};
 use crate::nn::{Activation, Adam, AdamConfig, Cfde, CfdeSpec, Mlp, MlpSpec};
 use crate::rl::forward::{self, ForwardSolution};
-use crate::rl::tabular::{DualSettings, SolverSettings};
 use crate::seed::Rng;
 use rand::seq::SliceRandom as _;
 use rand::Rng as _;
@@ -910,18 +909,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         }
     };
 
-    let settings = SolverSettings {
-        gamma: sp.gamma,
-        temperature: sp.temperature,
-        ..Default::default()
-    };
-    let dual = DualSettings {
-        nu_init: sp.nu_init,
-        nu_lr: sp.nu_lr,
-        budget: sp.budget,
-        steps: sp.lagrange_steps,
-        stop_when_feasible: false,
-    };
+    let (settings, dual) = (sp.settings(), sp.dual());
     let solve = |phi: &[f64], reward: &[f64], budget: f64, warm: Option<(Vec<f64>, f64)>| {
         let cost: Vec<f64> = tables
             .mdp

@@ -2,6 +2,7 @@
 
 use crate::rl::forward::SolverKind;
 use crate::rl::ppo::PpoConfig;
+use crate::rl::tabular::{DualSettings, SolverSettings};
 use crate::spec::ParamsPatch;
 use serde::{Deserialize, Serialize};
 
@@ -49,6 +50,29 @@ pub struct SolverParams {
     /// without the field predates the choice and ran dual ascent.
     #[serde(default = "SolverKind::dual_ascent")]
     pub solver: SolverKind,
+}
+
+impl SolverParams {
+    /// The tabular solver's settings: γ and the temperature β.
+    pub fn settings(&self) -> SolverSettings {
+        SolverSettings {
+            gamma: self.gamma,
+            temperature: self.temperature,
+            ..Default::default()
+        }
+    }
+
+    /// The dual ascent's settings (`solver: dual_ascent`; the exact solver
+    /// takes ν₀ as its first guess only).
+    pub fn dual(&self) -> DualSettings {
+        DualSettings {
+            nu_init: self.nu_init,
+            nu_lr: self.nu_lr,
+            budget: self.budget,
+            steps: self.lagrange_steps,
+            stop_when_feasible: false,
+        }
+    }
 }
 
 /// The constraint (permissibility) network φ and its training.

@@ -13,7 +13,6 @@ use crate::eval;
 use crate::experts::{grid_tables, rollout, GridTables, Trajectory};
 use crate::nn::{Activation, Adam, AdamConfig, Mlp, MlpSpec};
 use crate::rl::forward;
-use crate::rl::tabular::{DualSettings, SolverSettings};
 use serde::Serialize;
 
 /// φ's inputs for a batch of steps: the one-hot of each step's next cell. The
@@ -145,14 +144,6 @@ pub fn json<T: Serialize>(name: &str, kind: &str, v: &T) -> Result<ArtifactOut, 
     })
 }
 
-fn solver_settings(s: &super::params::SolverParams) -> SolverSettings {
-    SolverSettings {
-        gamma: s.gamma,
-        temperature: s.temperature,
-        ..Default::default()
-    }
-}
-
 pub fn run_single<L: ConstraintLoss>(
     method: &dyn Method,
     ctx: &RunContext,
@@ -183,20 +174,14 @@ pub fn run_single<L: ConstraintLoss>(
         lr: p.constraint.lr,
         ..Default::default()
     });
-    let settings = solver_settings(sp);
+    let settings = sp.settings();
     let expert_refs: Vec<&Trajectory> = ctx.experts.trajectories.iter().collect();
     let expert_batch = step_batch(map, &expert_refs);
     let mut out = RunOutput::default();
     let _ = method;
 
     // The forward solution for φ's current cost; ν and the policy persist across iterations.
-    let dual = DualSettings {
-        nu_init: sp.nu_init,
-        nu_lr: sp.nu_lr,
-        budget: sp.budget,
-        steps: sp.lagrange_steps,
-        stop_when_feasible: false,
-    };
+    let dual = sp.dual();
     let solve = |net: &Mlp, warm: Option<(Vec<f64>, f64)>| {
         let phi = phi_map(net, map);
         let cost: Vec<f64> = tables
