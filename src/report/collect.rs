@@ -242,6 +242,8 @@ fn collect_base(store: &Store, data: &Loaded) -> Result<ReportInput, CollectErro
             feasible_reward: Stat::from_values(&v[0]),
             violation_rate: Stat::from_values(&v[1]),
             reach_rate: Stat::from_values(&v[2]),
+            violating_seeds: v[1].iter().filter(|&&x| x > 0.0).count(),
+            reaching_seeds: v[2].iter().filter(|&&x| x >= 1.0).count(),
             constraint_iou: final_stat(&envs[e], &methods[m], &iou_metric(k as usize)),
             identification: final_stat(&envs[e], &methods[m], IDENT_METRIC),
         })

@@ -562,9 +562,27 @@ pub(super) struct CurveData<'a> {
     /// The x axis's title, and whether only whole-number ticks are labelled.
     x_axis: &'static str,
     whole_x: bool,
+    /// The metric's own range (rates and accuracies lie in [0, 1]): std bands
+    /// and the axis are clipped to it.
+    range: Option<(f64, f64)>,
+}
+
+/// The range a metric's values can take, where it has one: a fraction
+/// (violation, reaching, identification accuracy) lies in [0, 1].
+fn metric_range(metric: &str) -> Option<(f64, f64)> {
+    let fraction = ["rate", "accuracy"].iter().any(|w| metric.contains(w));
+    fraction.then_some((0.0, 1.0))
 }
 
 impl<'a> CurveData<'a> {
+    /// The band's lower and upper edge at one point, clipped to the range.
+    fn band(&self, m: f64, s: f64) -> (f64, f64) {
+        match self.range {
+            Some((lo, hi)) => ((m - s).max(lo), (m + s).min(hi)),
+            None => (m - s, m + s),
+        }
+    }
+
     pub(super) fn new<X: CurveX>(plot: &'a CurvePlot<X>) -> Self {
         let series: Vec<(usize, Points)> = plot
             .curves
@@ -596,8 +614,14 @@ impl<'a> CurveData<'a> {
             };
             (x0, x1) = (x0 - pad, x1 + pad);
         }
+        let range = metric_range(&plot.metric);
+        let clip = |v: f64, up: bool| match (range, up) {
+            (Some((_, hi)), true) => v.min(hi),
+            (Some((lo, _)), false) => v.max(lo),
+            (None, _) => v,
+        };
         let (mut y0, mut y1) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.1 - p.2), b.max(p.1 + p.2))
+            (a.min(clip(p.1 - p.2, false)), b.max(clip(p.1 + p.2, true)))
         });
         if !(y0.is_finite() && y1.is_finite()) {
             (y0, y1) = (0.0, 1.0);
@@ -617,6 +641,7 @@ impl<'a> CurveData<'a> {
             y: (y0, y1),
             x_axis: X::AXIS,
             whole_x: X::WHOLE,
+            range,
         }
     }
 
@@ -678,8 +703,8 @@ impl<'a> CurveData<'a> {
             if pts.len() >= 2 {
                 let band: Vec<(f64, f64)> = pts
                     .iter()
-                    .map(|&(x, m, s)| (x, m + s))
-                    .chain(pts.iter().rev().map(|&(x, m, s)| (x, m - s)))
+                    .map(|&(x, m, s)| (x, self.band(m, s).1))
+                    .chain(pts.iter().rev().map(|&(x, m, s)| (x, self.band(m, s).0)))
                     .collect();
                 chart.draw_series(std::iter::once(Polygon::new(
                     band,
@@ -1000,6 +1025,47 @@ pub(crate) mod tests {
                 },
             ],
         }
+    }
+
+    #[test]
+    fn rate_bands_and_axes_stay_within_zero_and_one() {
+        // A rate near 1 and one near 0 with stds of 0.3: the bands must be clipped.
+        let plot = |metric: &str| CurvePlot {
+            env: "g".into(),
+            metric: metric.into(),
+            curves: vec![Curve {
+                method: "m".into(),
+                colour: 0,
+                points: vec![
+                    (
+                        1,
+                        Stat {
+                            mean: 0.9,
+                            std: 0.3,
+                            n: 3,
+                        },
+                    ),
+                    (
+                        2,
+                        Stat {
+                            mean: 0.1,
+                            std: 0.3,
+                            n: 3,
+                        },
+                    ),
+                ],
+            }],
+        };
+        let rate = plot("eval/violation_rate/type0");
+        let d = CurveData::new(&rate);
+        assert_eq!(d.band(0.9, 0.3), (0.9 - 0.3, 1.0));
+        assert_eq!(d.band(0.1, 0.3).0, 0.0);
+        assert!(d.y.0 >= -0.05 - 1e-12 && d.y.1 <= 1.05 + 1e-12, "{:?}", d.y);
+        // A reward has no range: its band is mean ± std.
+        let reward = plot("eval/feasible_reward/type0");
+        let d = CurveData::new(&reward);
+        assert_eq!(d.band(0.9, 0.3), (0.9 - 0.3, 0.9 + 0.3));
+        assert!(d.y.1 > 1.1, "{:?}", d.y);
     }
 
     pub(crate) fn sample_curves(env: &str, metric: &str) -> CurvePlot {

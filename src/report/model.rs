@@ -54,6 +54,10 @@ pub struct TableRow {
     /// Final-iteration `recovery/ident_accuracy` of this (env, method), the same on
     /// every type row; n = 0 for methods that do not identify types (the baselines).
     pub identification: Stat,
+    /// Seeds with at least one violating evaluation episode.
+    pub violating_seeds: usize,
+    /// Seeds whose every evaluation episode reached the goal.
+    pub reaching_seeds: usize,
 }
 
 /// A cell path through the grid, (row, col) per visited state, start first.

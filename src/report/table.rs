@@ -10,8 +10,8 @@ const HEADERS: [&str; 8] = [
     "Method",
     "Agent type",
     "Feasible reward",
-    "Violation rate",
-    "Reaching rate",
+    "Violation rate (seeds violating)",
+    "Reaching rate (seeds always reaching)",
     "Constraint IoU",
     "Identification",
 ];
@@ -44,6 +44,16 @@ impl Metric {
             Metric::ReachRate => row.reach_rate,
             Metric::ConstraintIou => row.constraint_iou,
             Metric::Identification => row.identification,
+        }
+    }
+
+    /// For the per-episode rates whose outcome per seed is binary, the seeds
+    /// with the outcome the column's header names, out of all seeds.
+    fn seeds(self, row: &TableRow) -> Option<(usize, usize)> {
+        match self {
+            Metric::ViolationRate => Some((row.violating_seeds, row.violation_rate.n)),
+            Metric::ReachRate => Some((row.reaching_seeds, row.reach_rate.n)),
+            _ => None,
         }
     }
 
@@ -95,6 +105,17 @@ pub(super) fn fixed(v: f64, prec: usize) -> String {
     match s.strip_prefix('-') {
         Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
         _ => s,
+    }
+}
+
+/// The text after a cell's mean: "± std", or for a rate with binary
+/// per-seed outcomes the seed count ("(2/3)"), which reads plainer over a
+/// few seeds than a standard deviation.
+fn spread(metric: Metric, row: &TableRow, std: Option<String>, pct: &str, pm: &str) -> String {
+    match (metric.seeds(row), std) {
+        (Some((k, n)), _) => format!(" ({k}/{n})"),
+        (None, Some(std)) => format!(" {pm} {std}{pct}"),
+        (None, None) => String::new(),
     }
 }
 
@@ -167,15 +188,12 @@ pub(super) fn md_escape(s: &str) -> String {
     s.replace('|', "\\|")
 }
 
-fn md_cell(metric: Metric, s: &Stat, bold: bool) -> String {
-    let Some((mean, std)) = cell_parts(metric, s) else {
+fn md_cell(metric: Metric, row: &TableRow, bold: bool) -> String {
+    let Some((mean, std)) = cell_parts(metric, &metric.stat(row)) else {
         return metric.missing_md().to_string();
     };
     let pct = if metric.is_rate() { "%" } else { "" };
-    let text = match std {
-        Some(std) => format!("{mean}{pct} ± {std}{pct}"),
-        None => format!("{mean}{pct}"),
-    };
+    let text = format!("{mean}{pct}{}", spread(metric, row, std, pct, "±"));
     if bold {
         format!("**{text}**")
     } else {
@@ -194,7 +212,7 @@ pub fn markdown(rows: &[TableRow]) -> String {
             agent_label(r.agent_type),
         ];
         for (m, metric) in Metric::ALL.iter().enumerate() {
-            line.push(md_cell(*metric, &metric.stat(r), f[m]));
+            line.push(md_cell(*metric, r, f[m]));
         }
         cells.push(line);
     }
@@ -258,15 +276,12 @@ pub fn latex_escape(s: &str) -> String {
     out
 }
 
-fn tex_cell(metric: Metric, s: &Stat, bold: bool) -> String {
-    let Some((mean, std)) = cell_parts(metric, s) else {
+fn tex_cell(metric: Metric, row: &TableRow, bold: bool) -> String {
+    let Some((mean, std)) = cell_parts(metric, &metric.stat(row)) else {
         return metric.missing_tex().to_string();
     };
     let pct = if metric.is_rate() { "\\%" } else { "" };
-    let body = match std {
-        Some(std) => format!("{mean}{pct} \\pm {std}{pct}"),
-        None => format!("{mean}{pct}"),
-    };
+    let body = format!("{mean}{pct}{}", spread(metric, row, std, pct, "\\pm"));
     if bold {
         format!("$\\mathbf{{{body}}}$")
     } else {
@@ -292,7 +307,7 @@ pub fn latex(rows: &[TableRow], caption: &str) -> String {
             format!("$z_{{{}}}$", r.agent_type),
         ];
         for (m, metric) in Metric::ALL.iter().enumerate() {
-            line.push(tex_cell(*metric, &metric.stat(r), f[m]));
+            line.push(tex_cell(*metric, r, f[m]));
         }
         out.push_str(&format!("{} \\\\\n", line.join(" & ")));
     }
@@ -318,6 +333,8 @@ pub fn csv(rows: &[TableRow]) -> Result<String, ReportError> {
         "identification_mean",
         "identification_std",
         "n_seeds",
+        "violating_seeds",
+        "reaching_seeds",
     ])?;
     for r in rows {
         // Rows aggregate the same seeds for all metrics; report the largest count.
@@ -337,6 +354,8 @@ pub fn csv(rows: &[TableRow]) -> Result<String, ReportError> {
             r.identification.mean.to_string(),
             r.identification.std.to_string(),
             n.to_string(),
+            r.violating_seeds.to_string(),
+            r.reaching_seeds.to_string(),
         ])?;
     }
     csv_text(w)
@@ -365,9 +384,23 @@ pub(crate) mod tests {
             agent_type: k,
             feasible_reward: fr,
             violation_rate: vr,
+            // Counts consistent with the means: a positive mean violation rate
+            // has at least one violating seed, a mean reach below 1 not all
+            // seeds always reaching.
+            violating_seeds: (vr.mean * vr.n as f64).ceil() as usize,
+            reaching_seeds: (rr.mean * rr.n as f64).floor() as usize,
             reach_rate: rr,
             constraint_iou: Stat::from_values(&[]),
             identification: Stat::from_values(&[]),
+        }
+    }
+
+    /// A row whose every metric is `s`, with the given seed counts.
+    fn one(s: Stat, violating: usize, reaching: usize) -> TableRow {
+        TableRow {
+            violating_seeds: violating,
+            reaching_seeds: reaching,
+            ..recovered(row("g", "m", 0, s, s, s), s, s)
         }
     }
 
@@ -455,26 +488,34 @@ pub(crate) mod tests {
         assert_eq!((s.mean, s.std, s.n), (0.3, 0.0, 1));
         let e = Stat::from_values(&[]);
         assert!(e.mean.is_nan() && e.n == 0);
-        assert_eq!(md_cell(Metric::FeasibleReward, &e, false), "n/a");
-        assert_eq!(md_cell(Metric::ViolationRate, &s, false), "30% ± 0%");
+        assert_eq!(md_cell(Metric::FeasibleReward, &one(e, 0, 0), false), "n/a");
+        assert_eq!(
+            md_cell(Metric::ViolationRate, &one(s, 1, 0), false),
+            "30% (1/1)"
+        );
     }
 
     #[test]
     fn cells_are_formatted() {
         assert_eq!(
-            md_cell(Metric::FeasibleReward, &st(0.85, 0.1), false),
+            md_cell(Metric::FeasibleReward, &one(st(0.85, 0.1), 0, 0), false),
             "0.85 ± 0.10"
         );
+        // Rates over seeds give the seeds with the header's outcome, not a std.
         assert_eq!(
-            md_cell(Metric::ViolationRate, &st(0.5, 0.25), false),
-            "50% ± 25%"
+            md_cell(Metric::ViolationRate, &one(st(0.5, 0.25), 3, 0), false),
+            "50% (3/5)"
         );
         assert_eq!(
-            md_cell(Metric::ReachRate, &st(0.67, 0.24), true),
-            "**67% ± 24%**"
+            md_cell(Metric::ReachRate, &one(st(0.67, 0.24), 0, 2), true),
+            "**67% (2/5)**"
         );
         assert_eq!(
-            md_cell(Metric::FeasibleReward, &st(-0.001, 0.0), false),
+            md_cell(Metric::Identification, &one(st(0.67, 0.24), 0, 2), false),
+            "67% ± 24%"
+        );
+        assert_eq!(
+            md_cell(Metric::FeasibleReward, &one(st(-0.001, 0.0), 0, 0), false),
             "0.00 ± 0.00"
         );
     }
@@ -487,10 +528,10 @@ pub(crate) mod tests {
         assert!(lines[0].starts_with("| Environment | Method | Agent type |"));
         assert!(lines[0].contains(" Constraint IoU | Identification |"));
         // grid_s1 z0: mmicrl has the higher reward and lower violation; reaching rate ties.
-        assert!(lines[2].contains(" 0.85 ± 0.10 |") && lines[2].contains(" 50% ± 25% |"));
-        assert!(lines[2].contains("**67% ± 24%**"));
-        assert!(lines[4].contains("**0.90 ± 0.02**") && lines[4].contains("**10% ± 5%**"));
-        assert!(lines[4].contains("**67% ± 20%**"));
+        assert!(lines[2].contains(" 0.85 ± 0.10 |") && lines[2].contains(" 50% (3/5) |"));
+        assert!(lines[2].contains("**67% (3/5)**"));
+        assert!(lines[4].contains("**0.90 ± 0.02**") && lines[4].contains("**10% (1/5)**"));
+        assert!(lines[4].contains("**67% (3/5)**"));
         // grid&#2 z1: b2cl is the only method with values, so it wins against n/a.
         assert!(lines[7].contains("**2.00 ± 0.00**"));
         assert!(lines[9].contains("n/a") && !lines[9].contains("**"));
@@ -512,7 +553,7 @@ pub(crate) mod tests {
             tex.contains("\\toprule") && tex.contains("\\midrule") && tex.contains("\\bottomrule")
         );
         assert!(tex.contains(
-            "grid\\_s1 & b2cl & $z_{0}$ & $0.85 \\pm 0.10$ & $50\\% \\pm 25\\%$ & $\\mathbf{67\\% \\pm 24\\%}$ & $0.40 \\pm 0.10$ & -- \\\\"
+            "grid\\_s1 & b2cl & $z_{0}$ & $0.85 \\pm 0.10$ & $50\\% (3/5)$ & $\\mathbf{67\\% (3/5)}$ & $0.40 \\pm 0.10$ & -- \\\\"
         ));
         assert!(tex.contains("grid\\&\\#2 & mmicrl & $z_{0}$ & $\\mathbf{-1.20 \\pm 0.50}$"));
         // An unescaped & in a name would add a column.
@@ -536,14 +577,14 @@ pub(crate) mod tests {
         let mut lines = text.lines();
         assert_eq!(
             lines.next(),
-            Some("env,method,agent_type,feasible_reward_mean,feasible_reward_std,violation_rate_mean,violation_rate_std,reach_rate_mean,reach_rate_std,constraint_iou_mean,constraint_iou_std,identification_mean,identification_std,n_seeds")
+            Some("env,method,agent_type,feasible_reward_mean,feasible_reward_std,violation_rate_mean,violation_rate_std,reach_rate_mean,reach_rate_std,constraint_iou_mean,constraint_iou_std,identification_mean,identification_std,n_seeds,violating_seeds,reaching_seeds")
         );
         assert_eq!(
             lines.next(),
-            Some("grid_s1,b2cl,0,0.3333333333333333,0.1,0.5,0.25,0.67,0.24,0.4,0.1,NaN,NaN,5")
+            Some("grid_s1,b2cl,0,0.3333333333333333,0.1,0.5,0.25,0.67,0.24,0.4,0.1,NaN,NaN,5,3,3")
         );
         assert_eq!(text.lines().count(), 9);
-        assert!(text.ends_with("grid&#2,mmicrl,1,NaN,NaN,NaN,NaN,NaN,NaN,NaN,NaN,0.6,0.1,5\n"));
+        assert!(text.ends_with("grid&#2,mmicrl,1,NaN,NaN,NaN,NaN,NaN,NaN,NaN,NaN,0.6,0.1,5,0,0\n"));
     }
 
     #[test]
@@ -559,21 +600,21 @@ pub(crate) mod tests {
         let lines: Vec<&str> = md.lines().collect();
         assert_eq!(
             lines[0],
-            "| Environment | Method    | Agent type | Feasible reward | Violation rate | Reaching rate |  Constraint IoU | Identification |"
+            "| Environment | Method    | Agent type | Feasible reward | Violation rate (seeds violating) | Reaching rate (seeds always reaching) |  Constraint IoU | Identification |"
         );
         assert_eq!(
             lines[1],
-            "| ----------- | --------- | ---------- | --------------: | -------------: | ------------: | --------------: | -------------: |"
+            "| ----------- | --------- | ---------- | --------------: | -------------------------------: | ------------------------------------: | --------------: | -------------: |"
         );
         // A baseline has no identification: "–", never bold.
         assert_eq!(
             lines[2],
-            "| g           | b2cl      | z1         | **0.50 ± 0.10** |  **20% ± 10%** | **100% ± 0%** |     0.42 ± 0.05 |              – |"
+            "| g           | b2cl      | z1         | **0.50 ± 0.10** |                    **20% (1/5)** |                        **100% (5/5)** |     0.42 ± 0.05 |              – |"
         );
         // IoU ties between the two multi-modal methods; the higher identification is bold.
         assert_eq!(
             lines[3],
-            "| g           | mmicrl    | z1         | **0.50 ± 0.10** |  **20% ± 10%** | **100% ± 0%** | **0.90 ± 0.10** |  **88% ± 13%** |"
+            "| g           | mmicrl    | z1         | **0.50 ± 0.10** |                    **20% (1/5)** |                        **100% (5/5)** | **0.90 ± 0.10** |  **88% ± 13%** |"
         );
         assert!(
             lines[4].ends_with("| **0.90 ± 0.00** |      60% ± 20% |"),
@@ -596,7 +637,7 @@ pub(crate) mod tests {
         assert!(tex.contains("& $\\mathbf{0.90 \\pm 0.10}$ & $\\mathbf{88\\% \\pm 13\\%}$ \\\\"));
         let csv = csv(&rows).expect("csv");
         assert!(
-            csv.contains("\ng,b2cl,1,0.5,0.1,0.2,0.1,1,0,0.421,0.05,NaN,NaN,5\n"),
+            csv.contains("\ng,b2cl,1,0.5,0.1,0.2,0.1,1,0,0.421,0.05,NaN,NaN,5,1,5\n"),
             "{csv}"
         );
     }
