@@ -2,6 +2,8 @@
 //! violation rate, the feasible cumulative reward (the sum of rewards strictly
 //! before the first violating step) and the destination-reaching rate.
 
+pub mod oracle;
+
 use crate::envs::gridworld::{GridMap, N_ACTIONS};
 use crate::experts::{rollout, Trajectory};
 use crate::rl::tabular;
