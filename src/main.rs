@@ -9,7 +9,7 @@ use mmicrl_bench::plan::{self, filter::Filter, filter::Partition};
 use mmicrl_bench::report;
 use mmicrl_bench::spec::Spec;
 use mmicrl_bench::store::{Provenance, Store};
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -46,8 +46,8 @@ enum Cmd {
     /// Run every run of the plan that is not done yet.
     Run {
         spec: PathBuf,
-        /// Parallel runs (default: the number of cores).
-        #[arg(long, short)]
+        /// Parallel runs, 1 to 1024 (default: the number of cores).
+        #[arg(long, short, value_parser = parse_jobs)]
         jobs: Option<usize>,
         #[arg(long = "only", value_name = "FILTER")]
         only: Vec<String>,
@@ -70,8 +70,8 @@ enum Cmd {
     /// Build (or load) just the expert datasets of a spec and print their quality.
     Experts {
         spec: PathBuf,
-        /// Datasets made in parallel (default: the number of cores).
-        #[arg(long, short)]
+        /// Datasets made in parallel, 1 to 1024 (default: the number of cores).
+        #[arg(long, short, value_parser = parse_jobs)]
         jobs: Option<usize>,
         /// Also write each demonstration set as a D4RL-style .npz into this folder.
         #[arg(long)]
@@ -123,6 +123,19 @@ enum Cmd {
     },
 }
 
+/// The most threads `--jobs` may ask for: far above any core count, and
+/// refused at once rather than spending minutes spawning threads.
+const MAX_JOBS: usize = 1024;
+
+fn parse_jobs(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(n) if (1..=MAX_JOBS).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "expected a whole number of parallel jobs from 1 to {MAX_JOBS} (leave --jobs out for one per core)"
+        )),
+    }
+}
+
 fn load(spec: &Path) -> Result<(Spec, plan::Plan)> {
     let s = Spec::load(spec)?;
     let p = plan::expand(&s)?;
@@ -149,6 +162,22 @@ fn selection(
         .collect())
 }
 
+/// `println!` that hands a failed write (a closed pipe: `plan | head`) back
+/// as an error instead of panicking; `main` ends quietly on a broken pipe.
+macro_rules! outln {
+    ($($t:tt)*) => {
+        writeln!(std::io::stdout(), $($t)*)?
+    };
+}
+
+/// Whether the error is a write to a pipe whose reader has gone.
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
 fn main() {
     let filter = tracing_subscriber::EnvFilter::try_from_env("MMICRL_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
@@ -160,6 +189,8 @@ fn main() {
         .init();
     match real_main() {
         Ok(code) => std::process::exit(code),
+        // As ripgrep and cargo: the reader has what it wanted.
+        Err(e) if is_broken_pipe(&e) => std::process::exit(0),
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::exit(2);
@@ -179,7 +210,7 @@ fn real_main() -> Result<i32> {
             let (_, plan) = load(&spec)?;
             let selected = selection(&plan, &only, partition.as_deref())?;
             let states = if cli.db.exists() {
-                Store::open(&cli.db)?.run_states()?
+                Store::open_read_only(&cli.db)?.run_states()?
             } else {
                 Default::default()
             };
@@ -205,7 +236,7 @@ fn real_main() -> Result<i32> {
                         serde_json::json!({"id": r.id, "env": r.env, "method": r.method, "seed": r.seed, "status": s.as_str(), "checkpoint": checkpoint, "config": r.config})
                     })
                     .collect();
-                println!(
+                outln!(
                     "{}",
                     serde_json::to_string_pretty(
                         &serde_json::json!({"experiment": plan.experiment, "spec_hash": plan.spec_hash, "runs": runs})
@@ -225,7 +256,7 @@ fn real_main() -> Result<i32> {
                     .max()
                     .unwrap_or(0)
                     .max(16);
-                println!(
+                outln!(
                     "{:<16}  {:<env_w$}  {:<method_w$}  {:>6}  status",
                     "run id", "environment", "method", "seed"
                 );
@@ -237,7 +268,7 @@ fn real_main() -> Result<i32> {
                         ),
                         None => String::new(),
                     };
-                    println!(
+                    outln!(
                         "{:<16}  {:<env_w$}  {:<method_w$}  {:>6}  {}{ck}",
                         r.id,
                         r.env,
@@ -247,7 +278,7 @@ fn real_main() -> Result<i32> {
                     );
                 }
                 let count = |st: exec::Status| rows.iter().filter(|(_, s)| *s == st).count();
-                println!(
+                outln!(
                     "{} runs: {} done, {} stale, {} to run",
                     rows.len(),
                     count(exec::Status::Done),
@@ -285,13 +316,13 @@ fn real_main() -> Result<i32> {
                 if !from.is_file() {
                     anyhow::bail!("--from {}: no such store", from.display());
                 }
-                let other = Store::open(from)?;
+                let other = Store::open_read_only(from)?;
                 let n = exec::copy_experts(&other, &store, &needed)?;
-                println!("copied {n} dataset(s) from {}", from.display());
+                outln!("copied {n} dataset(s) from {}", from.display());
             }
             let made =
                 exec::ensure_experts(&store, &needed, &pool, std::io::stderr().is_terminal())?;
-            println!(
+            outln!(
                 "{:<24} {:>5} {:>14} {:>11} {:>8} {:>9}  dataset",
                 "environment", "type", "mean return", "violations", "ν", "final x"
             );
@@ -303,11 +334,11 @@ fn real_main() -> Result<i32> {
                         .get(key)
                         .map(String::as_str)
                         .unwrap_or("not made");
-                    println!("{:<24}  FAILED: {why}", env.label());
+                    outln!("{:<24}  FAILED: {why}", env.label());
                     continue;
                 };
                 if d.quality().is_empty() {
-                    println!(
+                    outln!(
                         "{:<24} {:>5} {:>14} {:>11} {:>8} {:>9}  {key} (imported)",
                         env.label(),
                         "-",
@@ -322,7 +353,7 @@ fn real_main() -> Result<i32> {
                         .mean_final_x
                         .map(|x| format!("{x:.2}"))
                         .unwrap_or_else(|| "-".into());
-                    println!(
+                    outln!(
                         "{:<24} {:>5} {:>14.2} {:>10.0}% {:>8.3} {:>9}  {key}",
                         env.label(),
                         q.agent_type,
@@ -340,17 +371,28 @@ fn real_main() -> Result<i32> {
                     let path = dir.join(format!("{}.npz", env.label()));
                     std::fs::write(&path, set.to_bytes()?)
                         .with_context(|| format!("writing {}", path.display()))?;
-                    println!("  wrote {}", path.display());
+                    outln!("  wrote {}", path.display());
                 }
             }
-            println!(
+            outln!(
                 "{} dataset(s): {} generated now, {} failed; {:.1} s",
                 needed.len(),
                 made.generated,
                 made.errors.len(),
                 t.elapsed().as_secs_f64()
             );
-            Ok(if made.errors.is_empty() { 0 } else { 1 })
+            // An imported file that does not fit its environment is bad input.
+            let bad_input = made.errors.keys().any(|k| {
+                matches!(
+                    needed.get(k),
+                    Some(mmicrl_bench::experts::ExpertConfig::Imported(_))
+                )
+            });
+            Ok(match (made.errors.is_empty(), bad_input) {
+                (true, _) => 0,
+                (false, true) => 2,
+                (false, false) => 1,
+            })
         }
         Cmd::Run {
             spec,
@@ -418,16 +460,19 @@ fn real_main() -> Result<i32> {
                 }
             }
             let store = Store::open(&cli.db)?;
+            // Merging writes runs: the same lock as `run`, so that a sweep
+            // running into this store cannot redo and overwrite merged runs.
+            let _lock = store.lock_for_runs()?;
             let mut differing = 0;
             for src in &sources {
-                let other = Store::open(src)?;
+                let other = Store::open_read_only(src)?;
                 let sum = store.merge_from(&other, &|r| {
                     fs.is_empty()
                         || fs
                             .iter()
                             .any(|f| f.matches_fields(&r.run_id, &r.env, &r.method, r.seed))
                 })?;
-                println!(
+                outln!(
                     "{}: {} runs selected: {} copied, {} already here with identical numbers, {} here with different numbers (kept), {} not done there; {} expert quality row(s) copied",
                     src.display(),
                     sum.selected,
@@ -438,13 +483,13 @@ fn real_main() -> Result<i32> {
                     sum.expert_quality
                 );
                 for id in &sum.differing {
-                    println!("  differs: {id} (this store's numbers kept)");
+                    outln!("  differs: {id} (this store's numbers kept)");
                 }
                 differing += sum.differing.len();
             }
             store.close()?;
             if differing > 0 {
-                println!("{differing} run(s) differ between the stores: expected when a run was redone under other code, a determinism failure if under the same commit");
+                outln!("{differing} run(s) differ between the stores: expected when a run was redone under other code, a determinism failure if under the same commit");
             }
             Ok(0)
         }
@@ -514,7 +559,7 @@ fn real_main() -> Result<i32> {
                 runs,
             };
             if json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
+                outln!("{}", serde_json::to_string_pretty(&r)?);
             } else {
                 print!("{}", bench::render(&r));
             }
@@ -533,19 +578,19 @@ fn real_main() -> Result<i32> {
                     spec.display()
                 );
             }
-            let store = Store::open(&cli.db)?;
+            let store = Store::open_read_only(&cli.db)?;
             let opts = report::ReportOptions { positions_methods };
             let r = report::collect_report(&store, &plan.experiment, &opts)?;
             let dir = out.unwrap_or_else(|| PathBuf::from("results").join(&plan.experiment));
             let files = report::render_report(&r, &dir)?;
             // The tables written: the Gridworld one, paper Table 2, or both.
             if !r.base.table.is_empty() || r.continuous.is_empty() {
-                println!("{}", report::table::markdown(&r.base.table));
+                outln!("{}", report::table::markdown(&r.base.table));
             }
             if !r.continuous.is_empty() {
-                println!("{}", report::table2::markdown(&r.continuous));
+                outln!("{}", report::table2::markdown(&r.continuous));
             }
-            println!("wrote {} files to {}", files.len(), dir.display());
+            outln!("wrote {} files to {}", files.len(), dir.display());
             Ok(0)
         }
     }

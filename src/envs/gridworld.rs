@@ -200,32 +200,36 @@ impl GridMap {
                     });
                 }
             }
-            if !self.reachable(k) {
+            if self.safe_distance(k).is_none() {
                 return Err(MapError::Unreachable { k });
             }
         }
         Ok(())
     }
 
-    /// Breadth-first search from the start through cells that are safe for type k.
-    fn reachable(&self, k: usize) -> bool {
-        let mut seen = vec![false; self.n_cells()];
+    /// The fewest steps from the start to the goal through cells that are
+    /// safe for type k (breadth-first search), or `None` when there is no way.
+    pub fn safe_distance(&self, k: usize) -> Option<usize> {
+        let mut dist = vec![usize::MAX; self.n_cells()];
+        let unsafe_k: std::collections::HashSet<Cell> =
+            self.unsafe_cells[k].iter().copied().collect();
         let mut q = VecDeque::from([self.start]);
-        seen[self.index(self.start)] = true;
+        dist[self.index(self.start)] = 0;
         while let Some(c) = q.pop_front() {
+            let d = dist[self.index(c)];
             if c == self.goal {
-                return true;
+                return Some(d);
             }
             for a in 0..N_ACTIONS {
                 let n = self.next(c, a);
                 let i = self.index(n);
-                if !seen[i] && !self.is_unsafe(k, n) {
-                    seen[i] = true;
+                if dist[i] == usize::MAX && !unsafe_k.contains(&n) {
+                    dist[i] = d + 1;
                     q.push_back(n);
                 }
             }
         }
-        false
+        None
     }
 }
 

@@ -150,8 +150,15 @@ pub enum ExpertError {
     Import(String),
     #[error("{0}")]
     Several(String),
-    #[error("the expert of agent type {agent_type} in {env} never reaches the goal")]
-    NeverReaches { env: String, agent_type: usize },
+    #[error("the expert of agent type {agent_type} in {env} never reaches the goal: {}", never_reaches_why(.distance, .gamma, .horizon))]
+    NeverReaches {
+        env: String,
+        agent_type: usize,
+        /// Fewest safe steps from the start to the goal.
+        distance: Option<usize>,
+        gamma: f64,
+        horizon: usize,
+    },
     #[error("asked for {asked} expert rollouts but only {have} per type were generated ({n_types} types)")]
     TooFew {
         asked: usize,
@@ -261,6 +268,28 @@ pub fn generate_any(
     }
 }
 
+/// Why an exact expert cannot reach a goal `distance` safe steps away, and
+/// which spec key changes that.
+fn never_reaches_why(distance: &Option<usize>, gamma: &f64, horizon: &usize) -> String {
+    let (gamma, horizon) = (*gamma, *horizon);
+    let Some(d) = *distance else {
+        return "no safe path leads there".into();
+    };
+    if d > horizon {
+        return format!(
+            "its shortest safe path takes {d} steps, more than the horizon of {horizon}; set the environment's `horizon` to at least {d}"
+        );
+    }
+    // The smallest γ at which the goal's reward, discounted over the path,
+    // stays at 1e-2 (a margin far above the solver's tolerance).
+    let need = (0.01f64.ln() / d as f64).exp();
+    let suggest = ((need * 100.0).ceil() / 100.0).min(0.99);
+    format!(
+        "its shortest safe path takes {d} steps, and at the experts' γ = {gamma} the goal's reward is discounted to γ^{d} = {:.1e}, too little to steer by; set the environment's `expert_gamma` to about {suggest} or more (γ^{d} ≥ 1e-2), or use a smaller map",
+        gamma.powi(d.min(i32::MAX as usize) as i32)
+    )
+}
+
 pub fn generate(cfg: &ExactExpert) -> Result<ExpertDataset, ExpertError> {
     let EnvConfig::Gridworld(map) = &cfg.env else {
         return Err(ExpertError::Unsupported(cfg.env.label().to_string()));
@@ -331,6 +360,9 @@ pub fn generate(cfg: &ExactExpert) -> Result<ExpertDataset, ExpertError> {
             return Err(ExpertError::NeverReaches {
                 env: map.name.clone(),
                 agent_type: k,
+                distance: map.safe_distance(k),
+                gamma: cfg.gamma,
+                horizon: map.horizon,
             });
         }
         ds.quality.push(q);

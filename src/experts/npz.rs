@@ -48,6 +48,8 @@ pub enum NpzProblem {
     NotZip,
     #[error("zip64 archives are not supported (expected a .npz under 2 GiB with fewer than 65535 arrays)")]
     Zip64,
+    #[error("the archive declares {declared} bytes of arrays, above the limit of {limit} (1 GiB; a .npz that unpacks to more is refused before anything is unpacked)")]
+    TooLarge { declared: u64, limit: u64 },
     #[error("corrupt zip archive: {0}")]
     CorruptZip(String),
     #[error("entry '{entry}' is encrypted (expected a plain .npz written by numpy)")]
@@ -634,10 +636,62 @@ fn crc32(data: &[u8]) -> u32 {
     c.sum()
 }
 
+/// The most bytes an archive may inflate to (the entries read, summed): a
+/// ceiling checked against the zip's declared sizes before anything is
+/// inflated, so that a small file cannot unpack to gigabytes (a zip bomb).
+/// 1 GiB holds a D4RL dataset of a million steps of Blocked Ant.
+pub const MAX_INFLATED_BYTES: u64 = 1 << 30;
+
+/// One central-directory entry, before its data is read.
+struct ZipEntry {
+    name: String,
+    method: u16,
+    crc: u32,
+    csize: u32,
+    size: u32,
+    offset: u32,
+}
+
 /// Reads every entry of a zip archive: (name, uncompressed bytes), in
 /// central-directory order. Sizes and methods come from the central directory
 /// (numpy's `savez` writes zip64 placeholders into the local headers).
 pub fn read_zip(bytes: &[u8]) -> Result<Vec<(String, Vec<u8>)>, NpzProblem> {
+    read_zip_where(bytes, &|_| true)
+}
+
+/// [`read_zip`], inflating only the entries `wanted` names (the others are
+/// listed with no bytes). The declared sizes of the wanted entries must sum
+/// to at most [`MAX_INFLATED_BYTES`], and each must inflate to exactly its
+/// declared size.
+pub fn read_zip_where(
+    bytes: &[u8],
+    wanted: &dyn Fn(&str) -> bool,
+) -> Result<Vec<(String, Vec<u8>)>, NpzProblem> {
+    let listed = central_directory(bytes)?;
+    let declared: u64 = listed
+        .iter()
+        .filter(|e| wanted(&e.name))
+        .map(|e| e.size as u64)
+        .sum();
+    if declared > MAX_INFLATED_BYTES {
+        return Err(NpzProblem::TooLarge {
+            declared,
+            limit: MAX_INFLATED_BYTES,
+        });
+    }
+    let mut entries = Vec::with_capacity(listed.len());
+    for e in listed {
+        let data = if wanted(&e.name) {
+            entry_data(bytes, &e)?
+        } else {
+            Vec::new()
+        };
+        entries.push((e.name, data));
+    }
+    Ok(entries)
+}
+
+fn central_directory(bytes: &[u8]) -> Result<Vec<ZipEntry>, NpzProblem> {
     if bytes.is_empty() {
         return Err(NpzProblem::Empty);
     }
@@ -672,6 +726,10 @@ pub fn read_zip(bytes: &[u8]) -> Result<Vec<(String, Vec<u8>)>, NpzProblem> {
     if disk != 0 || cd_disk != 0 {
         return Err(corrupt("multi-part archives are not supported"));
     }
+    // Each entry takes at least 46 bytes: a count the file cannot hold is corrupt.
+    if n_entries as usize * 46 > bytes.len() {
+        return Err(corrupt("the central directory lists more entries than the file can hold"));
+    }
     let mut entries = Vec::with_capacity(n_entries as usize);
     let mut p = cd_offset as usize;
     for _ in 0..n_entries {
@@ -681,7 +739,7 @@ pub fn read_zip(bytes: &[u8]) -> Result<Vec<(String, Vec<u8>)>, NpzProblem> {
         let g16 = |o: usize| u16_at(bytes, p + o).unwrap_or(0);
         let g32 = |o: usize| u32_at(bytes, p + o).unwrap_or(0);
         let (flags, method, crc) = (g16(8), g16(10), g32(16));
-        let (csize, usize_, name_len, extra_len, comment_len, offset) = (
+        let (csize, size, name_len, extra_len, comment_len, offset) = (
             g32(20),
             g32(24),
             g16(28) as usize,
@@ -694,53 +752,77 @@ pub fn read_zip(bytes: &[u8]) -> Result<Vec<(String, Vec<u8>)>, NpzProblem> {
             .ok_or_else(|| corrupt("central directory runs past the end of the file"))?;
         let name = String::from_utf8_lossy(name_bytes).into_owned();
         p += 46 + name_len + extra_len + comment_len;
-        if csize == 0xFFFF_FFFF || usize_ == 0xFFFF_FFFF || offset == 0xFFFF_FFFF {
+        if csize == 0xFFFF_FFFF || size == 0xFFFF_FFFF || offset == 0xFFFF_FFFF {
             return Err(NpzProblem::Zip64);
         }
         if flags & 1 != 0 {
             return Err(NpzProblem::Encrypted { entry: name });
         }
-        let lo = offset as usize;
-        if u32_at(bytes, lo) != Some(LOCAL_SIG) {
-            return Err(corrupt(&format!("bad local header for entry '{name}'")));
+        if method != 0 && method != 8 {
+            return Err(NpzProblem::UnsupportedCompression {
+                entry: name,
+                method,
+            });
         }
-        let start = lo
-            + 30
-            + u16_at(bytes, lo + 26).unwrap_or(0) as usize
-            + u16_at(bytes, lo + 28).unwrap_or(0) as usize;
-        let raw = bytes
-            .get(start..start + csize as usize)
-            .ok_or_else(|| corrupt(&format!("entry '{name}' runs past the end of the file")))?;
-        let data = match method {
-            0 => raw.to_vec(),
-            8 => {
-                let cap = (usize_ as usize).min(raw.len().saturating_mul(1032) + 64);
-                let mut out = Vec::with_capacity(cap);
-                flate2::read::DeflateDecoder::new(raw)
-                    .take(usize_ as u64 + 1)
-                    .read_to_end(&mut out)
-                    .map_err(|e| corrupt(&format!("entry '{name}' does not inflate: {e}")))?;
-                out
-            }
-            m => {
-                return Err(NpzProblem::UnsupportedCompression {
-                    entry: name,
-                    method: m,
-                })
-            }
-        };
-        if data.len() != usize_ as usize {
-            return Err(corrupt(&format!(
-                "entry '{name}' has {} bytes, its header says {usize_}",
-                data.len()
-            )));
-        }
-        if crc32(&data) != crc {
-            return Err(NpzProblem::CrcMismatch { entry: name });
-        }
-        entries.push((name, data));
+        entries.push(ZipEntry {
+            name,
+            method,
+            crc,
+            csize,
+            size,
+            offset,
+        });
+    }
+    // The entry count and the directory's size must agree: a count that is
+    // too small would silently leave arrays out.
+    if p != cd_offset as usize + cd_size as usize || field16(8) != n_entries {
+        return Err(corrupt(
+            "the central directory's size or entry count disagrees with its entries",
+        ));
     }
     Ok(entries)
+}
+
+/// An entry's bytes: stored, or inflated to no more than its declared size.
+fn entry_data(bytes: &[u8], e: &ZipEntry) -> Result<Vec<u8>, NpzProblem> {
+    let corrupt = |m: &str| NpzProblem::CorruptZip(m.to_string());
+    let name = &e.name;
+    let lo = e.offset as usize;
+    if u32_at(bytes, lo) != Some(LOCAL_SIG) {
+        return Err(corrupt(&format!("bad local header for entry '{name}'")));
+    }
+    let start = lo
+        + 30
+        + u16_at(bytes, lo + 26).unwrap_or(0) as usize
+        + u16_at(bytes, lo + 28).unwrap_or(0) as usize;
+    let raw = bytes
+        .get(start..start + e.csize as usize)
+        .ok_or_else(|| corrupt(&format!("entry '{name}' runs past the end of the file")))?;
+    let data = if e.method == 0 {
+        raw.to_vec()
+    } else {
+        // Deflate expands at most 1032:1; never reserve more than that.
+        let cap = (e.size as usize).min(raw.len().saturating_mul(1032) + 64);
+        let mut out = Vec::with_capacity(cap);
+        flate2::read::DeflateDecoder::new(raw)
+            .take(e.size as u64 + 1)
+            .read_to_end(&mut out)
+            .map_err(|err| corrupt(&format!("entry '{name}' does not inflate: {err}")))?;
+        out
+    };
+    if data.len() != e.size as usize {
+        return Err(corrupt(&format!(
+            "entry '{name}' has {} bytes, its header says {}",
+            data.len(),
+            e.size
+        )));
+    }
+    if crc32(&data) != e.crc {
+        return Err(NpzProblem::CrcMismatch {
+            entry: name.clone(),
+        });
+    }
+    Ok(data)
 }
 
 /// Writes a zip archive of stored (uncompressed) entries with valid CRC-32s and
@@ -815,8 +897,16 @@ pub fn write_npz(arrays: &[(&str, NpyArray)]) -> Vec<u8> {
 
 /// The raw `.npy` entries of an `.npz`, names without `.npy`, unparsed.
 fn npz_entries(bytes: &[u8]) -> Result<Vec<(String, Vec<u8>)>, NpzProblem> {
+    npz_entries_where(bytes, &|_| true)
+}
+
+/// [`npz_entries`], inflating only the entries `wanted` names.
+fn npz_entries_where(
+    bytes: &[u8],
+    wanted: &dyn Fn(&str) -> bool,
+) -> Result<Vec<(String, Vec<u8>)>, NpzProblem> {
     let mut out: Vec<(String, Vec<u8>)> = Vec::new();
-    for (entry, data) in read_zip(bytes)? {
+    for (entry, data) in read_zip_where(bytes, wanted)? {
         let Some(name) = entry.strip_suffix(".npy") else {
             if entry.ends_with('/') {
                 continue; // a directory entry
@@ -948,7 +1038,11 @@ const KNOWN: [&str; 7] = [
 ];
 
 fn demos_from_entries(bytes: &[u8], file: &str) -> Result<DemoSet, NpzProblem> {
-    let entries = npz_entries(bytes)?;
+    let entries = npz_entries_where(bytes, &|name| {
+        !name
+            .strip_suffix(".npy")
+            .is_some_and(is_ignored)
+    })?;
     let found: Vec<String> = entries.iter().map(|(n, _)| n.clone()).collect();
     let has = |name: &str| found.iter().any(|n| n == name);
     let missing = |array: &str, expected: &str| NpzProblem::Missing {
@@ -1686,28 +1780,99 @@ mod tests {
     }
 
     #[test]
-    fn corrupt_input_never_panics() {
+    fn corrupt_input_is_an_error_or_reads_as_the_original() {
         for bytes in [SMALL, SMALL_COMPRESSED] {
+            let original = demos_from_npz_bytes(bytes, "x").unwrap();
+            // Every truncation loses the end-of-central-directory record.
             for cut in 0..bytes.len() {
-                let _ = demos_from_npz_bytes(&bytes[..cut], "x");
+                assert!(
+                    demos_from_npz_bytes(&bytes[..cut], "x").is_err(),
+                    "cut at {cut}"
+                );
             }
+            // A flipped bit is caught (CRC, sizes, names, headers), or lies in
+            // a field no reader uses (timestamps, versions): never other data.
+            let mut errors = 0;
             for i in 0..bytes.len() {
                 for bit in 0..8 {
                     let mut b = bytes.to_vec();
                     b[i] ^= 1 << bit;
-                    let _ = demos_from_npz_bytes(&b, "x");
+                    match demos_from_npz_bytes(&b, "x") {
+                        Err(_) => errors += 1,
+                        Ok(set) => assert_eq!(set, original, "bit {bit} of byte {i}"),
+                    }
                 }
             }
+            assert!(errors > bytes.len() * 4, "{errors} errors");
         }
         // Header bytes of a bare .npy, every byte set to every interesting value.
-        let npy = NpyArray::f32(vec![2, 1], vec![1.0, 2.0]).to_npy_bytes();
-        for i in 0..npy.len() {
+        let array = NpyArray::f32(vec![2, 1], vec![1.0, 2.0]);
+        let npy = array.to_npy_bytes();
+        let header_end = npy.len() - 8;
+        for i in 0..header_end {
             for v in [0u8, b'(', b')', b'\'', b',', b'U', b'9', 0x80, 0xC3, 0xFF] {
                 let mut b = npy.clone();
                 b[i] = v;
-                let _ = NpyArray::from_npy_bytes(&b, "x");
+                if let Ok(a) = NpyArray::from_npy_bytes(&b, "x") {
+                    assert_eq!(a, array, "byte {i} set to {v:#x}");
+                }
             }
         }
+    }
+
+    /// A one-entry archive whose entry is `data` deflated, declaring `declared` bytes.
+    fn deflated_zip(data: &[u8], declared: u32) -> Vec<u8> {
+        use flate2::write::DeflateEncoder;
+        use std::io::Write;
+        let mut enc = DeflateEncoder::new(Vec::new(), flate2::Compression::best());
+        enc.write_all(data).unwrap();
+        let packed = enc.finish().unwrap();
+        let mut zip = write_zip(&[("observations.npy", &packed)]);
+        let crc = crc32(data).to_le_bytes();
+        let cd = zip.len() - 22 - (46 + "observations.npy".len());
+        for (h, m) in [(0usize, 8usize), (cd, 10)] {
+            zip[h + m..h + m + 2].copy_from_slice(&8u16.to_le_bytes());
+            let c = if h == 0 { 14 } else { 16 };
+            zip[h + c..h + c + 4].copy_from_slice(&crc);
+            zip[h + c + 8..h + c + 12].copy_from_slice(&declared.to_le_bytes());
+        }
+        zip
+    }
+
+    #[test]
+    fn a_zip_bomb_is_refused_before_it_is_inflated() {
+        // 16 MiB of zeros deflate to a few KiB; declared as 2 GiB, the archive
+        // is refused by its declared size, before any inflating.
+        let zeros = vec![0u8; 16 << 20];
+        let bomb = deflated_zip(&zeros, 2_000_000_000);
+        assert!(bomb.len() < 64 << 10, "{}", bomb.len());
+        let e = demos_from_npz_bytes(&bomb, "bomb.npz").unwrap_err().to_string();
+        assert!(
+            e.starts_with("bomb.npz: ")
+                && e.contains("declares 2000000000 bytes")
+                && e.contains("limit of 1073741824"),
+            "{e}"
+        );
+        // Declared small but inflating to more: reading stops one byte past
+        // the declared size, and the lie is an error.
+        let liar = deflated_zip(&zeros, 1000);
+        let e = read_zip(&liar).unwrap_err().to_string();
+        assert!(e.contains("has 1001 bytes, its header says 1000"), "{e}");
+        // Just under the ceiling it is the inflated size that is refused,
+        // again without inflating more than the declared size.
+        let under = deflated_zip(&zeros, MAX_INFLATED_BYTES as u32);
+        assert!(matches!(read_zip(&under), Err(NpzProblem::CorruptZip(_))));
+    }
+
+    #[test]
+    fn ignored_arrays_are_not_inflated() {
+        // `next_observations` is ignored, so it is neither inflated nor counted.
+        let mut arrays = base(3);
+        arrays.push(("next_observations", NpyArray::f32(vec![3, 2], vec![0.5; 6])));
+        let zip = write_npz(&arrays);
+        let listed = read_zip_where(&zip, &|n| n != "next_observations.npy").unwrap();
+        assert!(listed.iter().any(|(n, d)| n == "next_observations.npy" && d.is_empty()));
+        assert!(demos_from_npz_bytes(&zip, "x").is_ok());
     }
 
     #[test]

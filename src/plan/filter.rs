@@ -42,7 +42,15 @@ impl Filter {
                 "id" => Key::Id,
                 other => return Err(err(format!("unknown key `{other}`"))),
             };
-            terms.push((key, v.trim().to_string()));
+            let v = v.trim();
+            // A seed is a whole number: a pattern of anything else can match
+            // no run, which is a mistyped filter, not an empty selection.
+            if key == Key::Seed && (v.is_empty() || !v.bytes().all(|b| b.is_ascii_digit() || b == b'*')) {
+                return Err(err(format!(
+                    "seed pattern `{v}` is not a whole number (digits, with `*` globs)"
+                )));
+            }
+            terms.push((key, v.to_string()));
         }
         if terms.is_empty() {
             return Err(err("it is empty".into()));
@@ -259,5 +267,10 @@ mod tests {
             .to_string()
             .contains("unknown key `colour`"));
         assert!(Filter::parse("env=a,method=b").is_ok());
+        for bad in ["seed=abc", "seed=", "seed=1.5", "seed=-1", "seed=1 2"] {
+            let e = Filter::parse(bad).unwrap_err().to_string();
+            assert!(e.contains("is not a whole number"), "{bad}: {e}");
+        }
+        assert!(Filter::parse("seed=12*").is_ok() && Filter::parse("seed=*").is_ok());
     }
 }

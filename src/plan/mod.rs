@@ -3,6 +3,7 @@
 //! into its run id. Two specs that resolve to the same run share its id.
 
 pub mod filter;
+pub mod limits;
 
 use crate::envs::gridworld::GridMap;
 use crate::envs::mujoco::MujocoConfig;
@@ -111,6 +112,16 @@ fn resolve_gridworld(
             let unsafe_cells = g.unsafe_cells.as_ref().ok_or_else(|| need("unsafe"))?;
             let name = g.name.clone().ok_or_else(|| need("name"))?;
             let (rows, cols) = (size.value[0], size.value[1]);
+            limits::map_size(rows, cols).map_err(|e| {
+                spec.error_at(
+                    &size.referenced,
+                    e.to_string(),
+                    &format!(
+                        "`size: [rows, cols]` with at most {} cells",
+                        limits::MAX_MAP_CELLS
+                    ),
+                )
+            })?;
             // Check each cell here so that the error points at the offending one.
             let on = |c: &serde_saphyr::Spanned<[usize; 2]>, what: &str| {
                 if c.value[0] >= rows || c.value[1] >= cols {
@@ -159,6 +170,9 @@ fn resolve_gridworld(
         map.name = n.clone();
     }
     if let Some(h) = &g.horizon {
+        limits::horizon(h.value).map_err(|e| {
+            spec.error_at(&h.referenced, e.to_string(), "a horizon of at most 100000 steps")
+        })?;
         map.horizon = h.value;
     }
     map.validate().map_err(|e| spec.error_at(loc, format!("invalid Gridworld map `{}`: {e}", map.name), "a map whose start, goal and unsafe cells lie on the grid and whose goal every agent type can reach"))?;
@@ -187,6 +201,9 @@ fn resolve_mujoco(
                 "a positive integer",
             ));
         }
+        limits::horizon(h.value).map_err(|e| {
+            spec.error_at(&h.referenced, e.to_string(), "a horizon of at most 100000 steps")
+        })?;
         env.horizon = h.value;
     }
     if let Some(c) = &m.contact_forces {
@@ -229,12 +246,39 @@ fn resolve_mujoco(
             )
         })?;
         use sha2::Digest as _;
-        // A file that does not parse is reported when a run reads it.
-        let has_labels = crate::experts::npz::read_zip(&bytes)
-            .map(|es| es.iter().any(|(n, _)| n == "agent_type.npy"))
-            .unwrap_or(true);
-        if !has_labels {
-            unlabelled = Some(d.value.clone());
+        // Read now, so that a bad file is bad input (exit 2, located here)
+        // rather than the failure of every run that uses it.
+        let set = crate::experts::npz::demos_from_npz_bytes(&bytes, &path.display().to_string())
+            .map_err(|e| {
+                spec.error_at(
+                    &d.referenced,
+                    format!("demonstrations {e}"),
+                    "a D4RL-style .npz (see the README's demonstration import)",
+                )
+            })?;
+        match &set.labels {
+            None => unlabelled = Some(d.value.clone()),
+            Some(labels) => {
+                let found: std::collections::BTreeSet<usize> = labels.iter().copied().collect();
+                let whole = EnvConfig::Mujoco(env.clone());
+                let want = whole.n_types();
+                if found != (0..want).collect() {
+                    let list: Vec<String> = found.iter().map(|k| k.to_string()).collect();
+                    return Err(spec.error_at(
+                        &d.referenced,
+                        format!(
+                            "demonstrations {}: their agent_type labels are {{{}}}, but `{}` has {want} agent types",
+                            path.display(),
+                            list.join(", "),
+                            whole.label()
+                        ),
+                        &format!(
+                            "agent_type labels 0 to {}, each on at least one trajectory (or no agent_type array)",
+                            want - 1
+                        ),
+                    ));
+                }
+            }
         }
         ExpertConfig::Imported(ImportedExpert {
             env: env.clone(),
@@ -337,6 +381,17 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
             "a positive integer",
         ));
     }
+    if let Some(e) = f.eval_episodes.as_ref().filter(|e| e.value > limits::MAX_EPISODES) {
+        return Err(spec.error_at(
+            &e.referenced,
+            format!(
+                "`eval_episodes` is {}, above the limit of {} (see the README's resource limits)",
+                e.value,
+                limits::MAX_EPISODES
+            ),
+            "a positive integer of at most 100000",
+        ));
+    }
     let mut envs = Vec::new();
     let mut names = std::collections::BTreeSet::new();
     let expert_seed = f.expert_seed.unwrap_or(DEFAULT_EXPERT_SEED);
@@ -344,7 +399,17 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
         let (env, experts, unlabelled) = match &e.value {
             EnvEntry::Gridworld(g) => {
                 let env = EnvConfig::Gridworld(resolve_gridworld(spec, &e.referenced, g)?);
-                let x = ExpertConfig::for_env(env.clone(), expert_seed);
+                let mut x = ExpertConfig::for_env(env.clone(), expert_seed);
+                if let (Some(gm), ExpertConfig::Exact(ex)) = (&g.expert_gamma, &mut x) {
+                    if !(gm.value > 0.0 && gm.value < 1.0) {
+                        return Err(spec.error_at(
+                            &gm.referenced,
+                            format!("`expert_gamma` is {}, outside (0, 1)", gm.value),
+                            "a discount in (0, 1), e.g. 0.95",
+                        ));
+                    }
+                    ex.gamma = gm.value;
+                }
                 (env, x, None)
             }
             EnvEntry::Mujoco(m) => resolve_mujoco(spec, m, expert_seed)?,
@@ -437,6 +502,13 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
                     &me.referenced,
                     format!("method `{label}`: {e}"),
                     "see the README's parameter table",
+                )
+            })?;
+            limits::run(&params, experts).map_err(|e| {
+                spec.error_at(
+                    &me.referenced,
+                    format!("method `{label}` on `{}`: {e}", env.label()),
+                    "sizes within the README's resource limits",
                 )
             })?;
             // Only Ant has contact forces, and only real ones can be left out.

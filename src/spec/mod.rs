@@ -94,6 +94,9 @@ pub struct GridworldEntry {
     #[serde(rename = "unsafe")]
     pub unsafe_cells: Option<Spanned<CellLists>>,
     pub horizon: Option<Spanned<usize>>,
+    /// Discount of the exact experts' solve (default 0.7, the reference's):
+    /// a goal many steps away needs one closer to 1.
+    pub expert_gamma: Option<Spanned<f64>>,
 }
 
 /// Per agent type, its list of [row, col] cells, each with its place in the file.

@@ -86,13 +86,9 @@ impl Store {
             .into_iter()
             .filter(|r| select(r))
             .collect();
-        // Everything the source wrote must be in its main file before another
-        // connection reads it.
-        source
-            .rt
-            .block_on(sqlx::query("PRAGMA wal_checkpoint(FULL)").execute(&source.pool))
-            .map_err(|e| source.sql(e))?;
-        let src_path = source.path.display().to_string();
+        // The source is attached read-only: SQLite reads its write-ahead log
+        // (so nothing need be checkpointed first) and never writes to it.
+        let src_path = source.attach_uri();
         self.rt
             .block_on(async {
                 let mut conn = self.pool.acquire().await?;
@@ -116,14 +112,40 @@ impl Store {
             .map_err(|e| self.sql(e))
     }
 
+    /// The source's `file:` URI for `ATTACH`, read-only (and immutable when
+    /// the store was opened so).
+    fn attach_uri(&self) -> String {
+        let abs = std::path::absolute(&self.path).unwrap_or_else(|_| self.path.clone());
+        let mut uri = String::from("file:");
+        for c in abs.display().to_string().chars() {
+            match c {
+                '%' | '?' | '#' => uri.push_str(&format!("%{:02X}", c as u32)),
+                c => uri.push(c),
+            }
+        }
+        uri.push_str("?mode=ro");
+        if self.read_only == super::ReadOnly::Immutable {
+            uri.push_str("&immutable=1");
+        }
+        uri
+    }
+
     /// Closes the store, its write-ahead log folded into the main file, so
     /// that the file alone holds everything (to copy it, or to commit it).
+    /// A store opened read-only is closed as it is.
     pub fn close(self) -> Result<(), StoreError> {
-        let Store { rt, pool, path } = self;
+        let Store {
+            rt,
+            pool,
+            path,
+            read_only,
+        } = self;
         rt.block_on(async {
-            sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
-                .execute(&pool)
-                .await?;
+            if read_only == super::ReadOnly::No {
+                sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
+                    .execute(&pool)
+                    .await?;
+            }
             pool.close().await;
             Ok::<_, sqlx::Error>(())
         })

@@ -7,9 +7,11 @@
 
 mod checkpoint;
 mod merge;
+mod schema;
 
 pub use checkpoint::Checkpoint;
 pub use merge::{MergeSummary, SourceRun};
+pub use schema::binary_version as schema_version;
 
 use crate::methods::RunOutput;
 use crate::plan::Plan;
@@ -40,8 +42,20 @@ pub enum StoreError {
     Runtime(std::io::Error),
     #[error("store {path}: {message}")]
     Corrupt { path: PathBuf, message: String },
-    #[error("store {path} is in use by another `mmicrl-bench run` (it holds {lock}); one process runs a store's runs at a time: wait for it, or give this sweep its own --db")]
+    #[error("store {path} is in use by another `mmicrl-bench run` or `merge` (it holds {lock}); one process writes a store's runs at a time: wait for it, or give this sweep its own --db")]
     Busy { path: PathBuf, lock: PathBuf },
+    #[error("store {path} has schema version {store}, written by a newer mmicrl-bench; this binary knows versions up to {binary} (use the newer build for this store)")]
+    NewerSchema { path: PathBuf, store: i64, binary: i64 },
+    #[error("store {path} has schema version {store}, older than this binary's version {binary}, and a reading command never migrates: a command that writes to it (`run`, `experts`, or `merge` into it) migrates it in place after a backup copy ({path}.bak-{store})")]
+    OlderSchema { path: PathBuf, store: i64, binary: i64 },
+    #[error("store {path}: cannot write the backup copy {backup} before migrating its schema: {source}")]
+    Backup {
+        path: PathBuf,
+        backup: PathBuf,
+        source: sqlx::Error,
+    },
+    #[error("no store at {path} (expected the file of an existing store)")]
+    Missing { path: PathBuf },
     #[error("cannot lock the store {path} ({lock}): {source}")]
     Lock {
         path: PathBuf,
@@ -170,9 +184,21 @@ pub struct Store {
     rt: tokio::runtime::Runtime,
     pool: SqlitePool,
     path: PathBuf,
+    /// Opened with [`Store::open_read_only`]: nothing may be written.
+    read_only: ReadOnly,
 }
 
-static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
+/// How a store was opened.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ReadOnly {
+    No,
+    /// `mode=ro`: SQLite reads the write-ahead log but never writes the file.
+    Yes,
+    /// `immutable=1`: for a store whose folder cannot even hold SQLite's
+    /// shared-memory file; the log is not read, so a store in such a folder
+    /// must have been closed (its log folded in, as `merge` and `run` leave it).
+    Immutable,
+}
 
 impl Store {
     /// Opens (creating if needed) the store at `path` and applies the migrations.
@@ -228,16 +254,65 @@ impl Store {
                     .connect_with(opts),
             )
             .map_err(|e| classify(path, e))?;
-        rt.block_on(MIGRATOR.run(&pool))
-            .map_err(|source| match source {
-                sqlx::migrate::MigrateError::Execute(e) => classify(path, e),
-                source => StoreError::Migrate {
-                    path: p.clone(),
-                    source,
-                },
-            })?;
+        rt.block_on(schema::migrate(&pool, path))?;
         drop(guard);
-        Ok(Store { rt, pool, path: p })
+        Ok(Store {
+            rt,
+            pool,
+            path: p,
+            read_only: ReadOnly::No,
+        })
+    }
+
+    /// Opens an existing store for reading only (`plan`, `report`, and the
+    /// sources of `merge` and `experts --from`): no file is created beside it,
+    /// no migration is applied, its write-ahead log is never written, and it
+    /// works in a folder this process cannot write. A store at another schema
+    /// version is refused, naming both versions.
+    pub fn open_read_only(path: &Path) -> Result<Store, StoreError> {
+        if !path.is_file() {
+            return Err(StoreError::Missing {
+                path: path.to_path_buf(),
+            });
+        }
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .map_err(StoreError::Runtime)?;
+        let connect = |mode: ReadOnly| {
+            let opts = SqliteConnectOptions::new()
+                .filename(path)
+                .read_only(true)
+                .immutable(mode == ReadOnly::Immutable)
+                .create_if_missing(false)
+                .foreign_keys(true)
+                .busy_timeout(std::time::Duration::from_secs(30));
+            rt.block_on(async {
+                let pool = SqlitePoolOptions::new()
+                    .max_connections(1)
+                    .connect_with(opts)
+                    .await?;
+                let applied = schema::applied(&pool).await?;
+                Ok::<_, sqlx::Error>((pool, applied))
+            })
+        };
+        // SQLite needs the store's `-shm` file to read a WAL-mode store; in
+        // a folder where it cannot be created, read the file as immutable.
+        let (pool, applied, mode) = match connect(ReadOnly::Yes) {
+            Ok((pool, a)) => (pool, a, ReadOnly::Yes),
+            Err(e) if is_cant_open(&e) => {
+                let (pool, a) = connect(ReadOnly::Immutable).map_err(|e| classify(path, e))?;
+                (pool, a, ReadOnly::Immutable)
+            }
+            Err(e) => return Err(classify(path, e)),
+        };
+        schema::check_current(path, &applied)?;
+        Ok(Store {
+            rt,
+            pool,
+            path: path.to_path_buf(),
+            read_only: mode,
+        })
     }
 
     pub fn path(&self) -> &Path {
@@ -592,6 +667,21 @@ async fn insert_artifact(
         .map(|_| ())
 }
 
+/// SQLITE_CANTOPEN (14) or SQLITE_READONLY (8): what a read-only folder gives.
+fn is_cant_open(e: &sqlx::Error) -> bool {
+    match e {
+        sqlx::Error::Database(db) => {
+            let code = db.code();
+            let primary = code
+                .as_deref()
+                .and_then(|c| c.parse::<i64>().ok())
+                .map(|c| c & 0xff);
+            matches!(primary, Some(14) | Some(8))
+        }
+        _ => false,
+    }
+}
+
 /// SQLite's "file is not a database" (code 26) gets its own clear message.
 fn classify(path: &Path, e: sqlx::Error) -> StoreError {
     if let sqlx::Error::Database(db) = &e {
@@ -627,6 +717,161 @@ mod tests {
             .starts_with("these are my notes"));
     }
 
+    /// A migrator of only the first `n` of this binary's migrations: what an
+    /// older build applied.
+    fn older_migrator(n: usize) -> sqlx::migrate::Migrator {
+        sqlx::migrate::Migrator {
+            migrations: std::borrow::Cow::Owned(
+                schema::MIGRATOR.iter().take(n).cloned().collect(),
+            ),
+            ..sqlx::migrate::Migrator::DEFAULT
+        }
+    }
+
+    /// A store at schema version 1 with one experiment row, as an older build left it.
+    fn version_1_store(p: &Path) {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
+        rt.block_on(async {
+            let opts = SqliteConnectOptions::new()
+                .filename(p)
+                .create_if_missing(true)
+                .journal_mode(SqliteJournalMode::Wal);
+            let pool = SqlitePoolOptions::new()
+                .max_connections(1)
+                .connect_with(opts)
+                .await
+                .unwrap();
+            older_migrator(1).run(&pool).await.unwrap();
+            sqlx::query("INSERT INTO experiments VALUES ('old', 's.yaml', 'name: old', 'h', 't', 't')")
+                .execute(&pool)
+                .await
+                .unwrap();
+            sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
+                .execute(&pool)
+                .await
+                .unwrap();
+            pool.close().await;
+        });
+    }
+
+    fn version_of(s: &Store) -> i64 {
+        s.rt.block_on(schema::applied(&s.pool)).unwrap().version()
+    }
+
+    fn has_table(s: &Store, t: &str) -> bool {
+        s.rt.block_on(
+            sqlx::query_scalar::<_, i64>(
+                "SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = ?",
+            )
+            .bind(t)
+            .fetch_one(&s.pool),
+        )
+        .unwrap()
+            == 1
+    }
+
+    #[test]
+    fn a_store_of_a_newer_binary_is_refused_naming_both_versions() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("new.db");
+        let s = Store::open(&p).unwrap();
+        // What a build with a third migration would have recorded.
+        s.rt.block_on(
+            sqlx::query("INSERT INTO _sqlx_migrations (version, description, success, checksum, execution_time) VALUES (99, 'future', TRUE, x'00', 0)")
+                .execute(&s.pool),
+        )
+        .unwrap();
+        s.close().unwrap();
+        let ours = schema::binary_version();
+        for e in [
+            Store::open(&p).err().expect("a newer store must be refused"),
+            Store::open_read_only(&p).err().expect("also read-only"),
+        ] {
+            assert!(matches!(e, StoreError::NewerSchema { store: 99, .. }), "{e}");
+            let m = e.to_string();
+            assert!(
+                m.contains("schema version 99") && m.contains(&format!("versions up to {ours}")),
+                "{m}"
+            );
+        }
+    }
+
+    #[test]
+    fn an_older_store_is_backed_up_then_migrated_in_place() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("old.db");
+        version_1_store(&p);
+        // Reading commands do not migrate: they name both versions.
+        let e = Store::open_read_only(&p).err().expect("read-only open of an old store");
+        assert!(matches!(e, StoreError::OlderSchema { store: 1, .. }), "{e}");
+        assert!(!d.path().join("old.db.bak-1").exists());
+        let s = Store::open(&p).unwrap();
+        assert_eq!(version_of(&s), schema::binary_version());
+        assert!(has_table(&s, "checkpoints"));
+        let names: Vec<String> = s
+            .rt
+            .block_on(sqlx::query_scalar("SELECT name FROM experiments").fetch_all(&s.pool))
+            .unwrap();
+        assert_eq!(names, vec!["old".to_string()]);
+        // The backup is the store as it was: version 1, its data, no checkpoints.
+        let b = d.path().join("old.db.bak-1");
+        assert!(b.is_file());
+        let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+        let (v, tables): (i64, Vec<String>) = rt.block_on(async {
+            let pool = SqlitePoolOptions::new()
+                .connect_with(SqliteConnectOptions::new().filename(&b).read_only(true))
+                .await
+                .unwrap();
+            let v = schema::applied(&pool).await.unwrap().version();
+            let t = sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'")
+                .fetch_all(&pool)
+                .await
+                .unwrap();
+            (v, t)
+        });
+        assert_eq!(v, 1);
+        assert!(tables.contains(&"experiments".to_string()) && !tables.contains(&"checkpoints".to_string()));
+        // Opening again neither migrates nor backs up again.
+        drop(s);
+        let _ = Store::open(&p).unwrap();
+        assert!(!d.path().join("old.db.bak-1.1").exists());
+    }
+
+    #[test]
+    fn a_migration_that_fails_leaves_the_store_at_its_version() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("half.db");
+        version_1_store(&p);
+        // This binary's migration 2, then a broken 3: all of it or nothing.
+        let mut ms: Vec<sqlx::migrate::Migration> = schema::MIGRATOR.iter().cloned().collect();
+        ms.push(sqlx::migrate::Migration::new(
+            3,
+            "broken".into(),
+            sqlx::migrate::MigrationType::Simple,
+            "CREATE TABLE later (x INTEGER); INSERT INTO no_such_table VALUES (1);".into(),
+            false,
+        ));
+        let m = sqlx::migrate::Migrator {
+            migrations: std::borrow::Cow::Owned(ms),
+            ..sqlx::migrate::Migrator::DEFAULT
+        };
+        let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+        let pool = rt
+            .block_on(SqlitePoolOptions::new().max_connections(1).connect_with(SqliteConnectOptions::new().filename(&p)))
+            .unwrap();
+        let e = rt.block_on(schema::migrate_with(&pool, &p, &m));
+        assert!(e.is_err());
+        let a = rt.block_on(schema::applied(&pool)).unwrap();
+        assert_eq!(a.version(), 1, "{a:?}");
+        let t: Vec<String> = rt
+            .block_on(sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'").fetch_all(&pool))
+            .unwrap();
+        assert!(!t.contains(&"checkpoints".to_string()) && !t.contains(&"later".to_string()), "{t:?}");
+    }
+
     #[test]
     fn processes_opening_a_new_store_at_once_all_succeed() {
         // Two processes creating one store at once (a `run` and a `status`, or
@@ -647,6 +892,16 @@ mod tests {
                 let r = h.join().unwrap();
                 assert!(r.is_ok(), "round {round}: {}", r.unwrap_err());
             }
+            // Exactly one of them applied the migrations.
+            let migrated = schema::MIGRATED
+                .lock()
+                .unwrap()
+                .iter()
+                .filter(|m| **m == p)
+                .count();
+            assert_eq!(migrated, 1, "round {round}");
+            let s = Store::open(&p).unwrap();
+            assert_eq!(version_of(&s), schema::binary_version());
         }
     }
 
