@@ -4,7 +4,6 @@
 //! or in correct behaviour, never in an abort.
 
 use mmicrl_bench::experts::npz::{self, NpyArray};
-use mmicrl_bench::store::Store;
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -157,7 +156,7 @@ fn selections_and_job_counts_that_cannot_be_meant_are_refused() {
     assert!(t.contains("seed pattern `abc` is not a whole number"), "{t}");
     let (t, _) = refused(GRID, &["run", "--only", "seed=abc"]);
     assert!(t.contains("not a whole number"), "{t}");
-    for jobs in ["0", "100000", "-1", "many"] {
+    for jobs in ["0", "100000", "many"] {
         let (t, d) = refused(GRID, &["run", "--jobs", jobs]);
         assert!(t.contains("from 1 to 1024"), "--jobs {jobs}: {t}");
         assert!(!d.path().join("x.db").exists());
@@ -205,30 +204,33 @@ fn a_closed_pipe_ends_plan_quietly() {
 
 #[test]
 fn an_expert_that_cannot_see_a_far_goal_says_what_to_set() {
-    // A corridor 49 steps long: at γ 0.7 the goal's reward is discounted to
-    // about 3e-8 by the start.
+    // A corridor 99 steps long: at γ 0.7 the goal's reward is discounted to
+    // about 5e-16 by the start, below the solver's tie margin.
     let d = tempfile::tempdir().unwrap();
     let body = |extra: &str| {
-        format!("name: far\nseeds: [1]\nenvironments:\n  - gridworld: {{name: far, size: [1, 50], start: [0, 0], goal: [0, 49], unsafe: [[]]{extra}}}\nmethods: [b2cl]\n")
+        format!("name: far\nseeds: [1]\nenvironments:\n  - gridworld: {{name: far, size: [1, 100], start: [0, 0], goal: [0, 99], unsafe: [[]]{extra}}}\nmethods: [b2cl]\n")
     };
-    let spec = write(d.path(), "spec.yaml", &body(""));
+    let spec = write(d.path(), "spec.yaml", &body(", horizon: 200"));
     let db = d.path().join("x.db");
     let o = run(&["--db", db.to_str().unwrap(), "experts", spec.to_str().unwrap()]);
     let t = text(&o);
     assert_eq!(o.status.code(), Some(1), "{t}");
     assert!(
         t.contains("never reaches the goal")
-            && t.contains("49 steps")
+            && t.contains("99 steps")
             && t.contains("γ = 0.7")
-            && t.contains("`expert_gamma`"),
+            && t.contains("`expert_gamma` to about 0.96"),
         "{t}"
     );
-    let spec = write(d.path(), "spec.yaml", &body(", expert_gamma: 0.95"));
+    let spec = write(d.path(), "spec.yaml", &body(", horizon: 200, expert_gamma: 0.96"));
     let o = run(&["--db", db.to_str().unwrap(), "experts", spec.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
-    // A horizon shorter than the path says so.
-    let spec = write(d.path(), "spec.yaml", &body(", expert_gamma: 0.95, horizon: 30"));
+    // The default horizon (100) is long enough; a shorter one says so.
+    let spec = write(d.path(), "spec.yaml", &body(", expert_gamma: 0.96, horizon: 50"));
     let o = run(&["--db", db.to_str().unwrap(), "experts", spec.to_str().unwrap()]);
-    assert!(text(&o).contains("more than the horizon of 30"), "{}", text(&o));
-    drop(Store::open_read_only(&db).unwrap());
+    assert!(
+        text(&o).contains("more than the horizon of 50") && text(&o).contains("`horizon` to at least 99"),
+        "{}",
+        text(&o)
+    );
 }

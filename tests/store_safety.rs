@@ -110,9 +110,10 @@ fn reading_commands_never_write_to_the_store_they_read() {
     perms.set_readonly(false);
     std::fs::set_permissions(&ro, perms).unwrap();
     let after = snapshot(&ro);
-    // SQLite's shared-memory index of the log may appear; nothing else.
+    // SQLite's shared-memory index of the log may appear, and an empty log
+    // where the store had none; nothing else.
     let mut added: Vec<&String> = after.keys().filter(|k| !before.contains_key(*k)).collect();
-    added.retain(|k| !k.ends_with("-shm"));
+    added.retain(|k| !(k.ends_with("-shm") || (k.ends_with("-wal") && after[*k].is_empty())));
     assert!(added.is_empty(), "reading created {added:?}");
     for (name, bytes) in &before {
         if !name.ends_with("-shm") {
@@ -144,22 +145,29 @@ fn a_storm_of_kills_loses_and_duplicates_nothing() {
     let d = tempfile::tempdir().unwrap();
     let spec = write_spec(
         d.path(),
-        "name: storm\nseeds: [1, 2, 3, 4, 5, 6, 7, 8]\nexpert_rollouts: 10\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 2}\nmethods: [b2cl]\noverrides:\n  b2cl: {iterations: 3, epochs: 15, sample_rollouts: 4}\n",
+        "name: storm\nseeds: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]\nexpert_rollouts: 10\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 2}\nmethods: [b2cl]\noverrides:\n  b2cl: {iterations: 10, epochs: 100, sample_rollouts: 10}\n",
     );
     let spec_s = spec.to_str().unwrap();
     let calm = d.path().join("calm.db");
+    let t0 = std::time::Instant::now();
     ok(&["--db", calm.to_str().unwrap(), "run", spec_s, "--jobs", "2"]);
+    // Each kill lands within a third of an uninterrupted sweep's time, so
+    // that a dozen come before the sweep can finish, most of them mid-run.
+    let whole = t0.elapsed().as_millis().max(200) as u64;
     let db = d.path().join("storm.db");
     let db_s = db.to_str().unwrap();
     // Random moments, from a fixed seed so that a failure can be replayed.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20231210);
     let mut kills = 0;
-    for _ in 0..40 {
+    for _ in 0..60 {
         let mut child = bin()
             .args(["--db", db_s, "run", spec_s, "--jobs", "2"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        std::thread::sleep(std::time::Duration::from_millis(rng.gen_range(20..700)));
+        let wait = rng.gen_range(whole / 20..whole / 3);
+        std::thread::sleep(std::time::Duration::from_millis(wait));
         if child.try_wait().unwrap().is_none() {
             child.kill().unwrap(); // SIGKILL: no chance to clean up
             kills += 1;
@@ -170,19 +178,26 @@ fn a_storm_of_kills_loses_and_duplicates_nothing() {
         }
     }
     assert!(kills >= 10, "only {kills} kills landed");
+    let s = Store::open_read_only(&db).unwrap();
+    let states = s.run_states().unwrap();
+    let done_before = states.values().filter(|r| r.status == "done").count();
+    let restarted = states.values().filter(|r| r.attempts > 1).count();
+    eprintln!("{kills} kills: {done_before} runs done, {restarted} started more than once");
+    assert!(restarted > 0, "no kill landed mid-run");
+    drop(s);
     let t = ok(&["--db", db_s, "run", spec_s]);
     assert!(!t.contains("failed") || t.contains("0 failed"), "{t}");
     let s = Store::open_read_only(&db).unwrap();
     let runs = s.experiment_runs("storm").unwrap();
-    assert_eq!(runs.len(), 8);
+    assert_eq!(runs.len(), 12);
     assert!(runs.iter().all(|r| r.status == "done"), "{runs:?}");
     // Each run's final evaluation written exactly once: 2 types × 2 episodes.
     let evals = s.final_evals("storm").unwrap();
-    assert_eq!(evals.len(), 8 * 2);
+    assert_eq!(evals.len(), 12 * 2);
     assert!(evals.iter().all(|e| e.episodes == 2), "{evals:?}");
     drop(s);
     let (a, b) = (all_metrics(&calm, "storm"), all_metrics(&db, "storm"));
-    assert_eq!(a.len(), 8);
+    assert_eq!(a.len(), 12);
     assert!(a.values().all(|m| !m.is_empty()));
     assert_eq!(a, b, "the killed sweep's numbers differ from the uninterrupted one's");
 }
