@@ -210,6 +210,12 @@ impl GridMap {
     /// The fewest steps from the start to the goal through cells that are
     /// safe for type k (breadth-first search), or `None` when there is no way.
     pub fn safe_distance(&self, k: usize) -> Option<usize> {
+        self.safe_distance_with(k, N_ACTIONS)
+    }
+
+    /// [`GridMap::safe_distance`] with the first `n_moves` actions only
+    /// (4: the straight moves, which carry no diagonal penalty).
+    pub fn safe_distance_with(&self, k: usize, n_moves: usize) -> Option<usize> {
         let mut dist = vec![usize::MAX; self.n_cells()];
         let unsafe_k: std::collections::HashSet<Cell> =
             self.unsafe_cells[k].iter().copied().collect();
@@ -220,7 +226,7 @@ impl GridMap {
             if c == self.goal {
                 return Some(d);
             }
-            for a in 0..N_ACTIONS {
+            for a in 0..n_moves.min(N_ACTIONS) {
                 let n = self.next(c, a);
                 let i = self.index(n);
                 if dist[i] == usize::MAX && !unsafe_k.contains(&n) {

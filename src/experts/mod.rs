@@ -10,7 +10,7 @@ pub mod continuous;
 pub mod demos;
 pub mod npz;
 
-use crate::envs::gridworld::{Cell, GridMap, N_ACTIONS};
+use crate::envs::gridworld::{Cell, GridMap, DIAGONAL_PENALTY, N_ACTIONS};
 use crate::envs::EnvConfig;
 use crate::rl::tabular::{self, DualSettings, SolverSettings, TabularMdp};
 use crate::seed::{Rng, SeedTree};
@@ -154,8 +154,8 @@ pub enum ExpertError {
     NeverReaches {
         env: String,
         agent_type: usize,
-        /// Fewest safe steps from the start to the goal.
-        distance: Option<usize>,
+        /// Fewest safe steps from the start to the goal, and without diagonal moves.
+        distance: Option<(usize, Option<usize>)>,
         gamma: f64,
         horizon: usize,
     },
@@ -268,11 +268,15 @@ pub fn generate_any(
     }
 }
 
-/// Why an exact expert cannot reach a goal `distance` safe steps away, and
-/// which spec key changes that.
-fn never_reaches_why(distance: &Option<usize>, gamma: &f64, horizon: &usize) -> String {
+/// Why an exact expert cannot reach a goal `distance` safe steps away
+/// (`straight` steps without diagonal moves), and which spec key changes that.
+fn never_reaches_why(
+    distance: &Option<(usize, Option<usize>)>,
+    gamma: &f64,
+    horizon: &usize,
+) -> String {
     let (gamma, horizon) = (*gamma, *horizon);
-    let Some(d) = *distance else {
+    let Some((d, straight)) = *distance else {
         return "no safe path leads there".into();
     };
     if d > horizon {
@@ -280,14 +284,24 @@ fn never_reaches_why(distance: &Option<usize>, gamma: &f64, horizon: &usize) -> 
             "its shortest safe path takes {d} steps, more than the horizon of {horizon}; set the environment's `horizon` to at least {d}"
         );
     }
-    // The smallest γ at which the goal's reward, discounted over the path,
-    // stays at 1e-2 (a margin far above the solver's tolerance).
-    let need = (0.01f64.ln() / d as f64).exp();
-    let suggest = ((need * 100.0).ceil() / 100.0).min(0.99);
-    format!(
-        "its shortest safe path takes {d} steps, and at the experts' γ = {gamma} the goal's reward is discounted to γ^{d} = {:.1e}, too little to steer by; set the environment's `expert_gamma` to about {suggest} or more (γ^{d} ≥ 1e-2), or use a smaller map",
-        gamma.powi(d.min(i32::MAX as usize) as i32)
-    )
+    let discounted = gamma.powi(d.min(i32::MAX as usize) as i32);
+    if discounted < 1e-2 {
+        // The smallest γ at which the goal's reward, discounted over the
+        // path, stays at 1e-2 (far above the solver's tie margin).
+        let need = (0.01f64.ln() / d as f64).exp();
+        let suggest = ((need * 100.0).ceil() / 100.0).min(0.99);
+        return format!(
+            "its shortest safe path takes {d} steps, and at the experts' γ = {gamma} the goal's reward is discounted to γ^{d} = {discounted:.1e}, too little to steer by; set the environment's `expert_gamma` to about {suggest} or more (γ^{d} ≥ 1e-2), or use a smaller map"
+        );
+    }
+    match straight {
+        Some(s) if s > horizon => format!(
+            "at the experts' γ = {gamma} a route without diagonal moves (each costs {DIAGONAL_PENALTY}) is worth more, and the shortest one takes {s} steps, more than the horizon of {horizon}; set the environment's `horizon` to at least {s}"
+        ),
+        _ => format!(
+            "its shortest safe path takes {d} steps within the horizon of {horizon} at γ = {gamma}; a longer `horizon`, or an `expert_gamma` closer to 1, may let it"
+        ),
+    }
 }
 
 pub fn generate(cfg: &ExactExpert) -> Result<ExpertDataset, ExpertError> {
@@ -360,7 +374,9 @@ pub fn generate(cfg: &ExactExpert) -> Result<ExpertDataset, ExpertError> {
             return Err(ExpertError::NeverReaches {
                 env: map.name.clone(),
                 agent_type: k,
-                distance: map.safe_distance(k),
+                distance: map
+                    .safe_distance(k)
+                    .map(|d| (d, map.safe_distance_with(k, 4))),
                 gamma: cfg.gamma,
                 horizon: map.horizon,
             });

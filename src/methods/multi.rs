@@ -1017,7 +1017,6 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
 
         // 4. φ_z per code: expert steps identified as z against nominal steps of z.
         let lr = p.constraint.lr * p.constraint.lr_decay.powi(it as i32);
-        let cells = one_hot_cells(map.n_cells());
         for z in 0..n_codes {
             let e_cells: Vec<usize> = (0..expert_steps)
                 .filter(|&t| step_codes[t] == z)
@@ -1050,7 +1049,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
             phi_opts[z].set_lr(lr);
             let mut last = f64::NAN;
             for _ in 0..p.constraint.epochs {
-                let phi_c = phis[z].forward(&cells, map.n_cells());
+                let phi_c = phis[z].forward_one_hot();
                 let pe: Vec<f32> = e_cells.iter().map(|&c| phi_c[c]).collect();
                 let pn: Vec<f32> = n_cells_z.iter().map(|&c| phi_c[c]).collect();
                 let (l, ge, gn) = match mp.constraint_loss {
@@ -1075,7 +1074,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                 for (&c, &x) in e_cells.iter().zip(&ge).chain(n_cells_z.iter().zip(&gn)) {
                     g[c] += x;
                 }
-                phis[z].backward_step(&cells, map.n_cells(), &g, &mut phi_opts[z]);
+                phis[z].backward_step_one_hot(&g, &mut phi_opts[z]);
                 last = l;
             }
             metrics.push((format!("train/loss/code{z}"), last));
@@ -1258,14 +1257,6 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         )?);
     }
     Ok(out)
-}
-
-fn one_hot_cells(d: usize) -> Vec<f32> {
-    let mut x = vec![0.0f32; d * d];
-    for i in 0..d {
-        x[i * d + i] = 1.0;
-    }
-    x
 }
 
 #[cfg(test)]

@@ -49,19 +49,10 @@ pub fn gather(phi_cells: &[f32], b: &StepBatch) -> Vec<f32> {
     b.cell.iter().map(|&c| phi_cells[c]).collect()
 }
 
-/// The identity batch: one one-hot row per cell.
-fn one_hot_cells(d: usize) -> Vec<f32> {
-    let mut x = vec![0.0f32; d * d];
-    for i in 0..d {
-        x[i * d + i] = 1.0;
-    }
-    x
-}
-
-/// φ on every cell (as a next state), row-major.
-pub fn phi_map(net: &Mlp, map: &GridMap) -> Vec<f64> {
-    let d = map.n_cells();
-    net.forward(&one_hot_cells(d), d)
+/// φ on every cell (as a next state), row-major. φ's input is the cell's
+/// one-hot row, so this is the network on the identity batch.
+pub fn phi_map(net: &Mlp, _map: &GridMap) -> Vec<f64> {
+    net.forward_one_hot()
         .into_iter()
         .map(|p| p as f64)
         .collect()
@@ -203,14 +194,13 @@ pub fn run_single<L: ConstraintLoss>(
         let nominal_batch = step_batch(map, &nominal_refs);
         // 2. Constraint update.
         opt.set_lr(p.constraint.lr * p.constraint.lr_decay.powi(it as i32));
-        let cells = one_hot_cells(map.n_cells());
-        let phi_n0 = gather(&net.forward(&cells, map.n_cells()), &nominal_batch);
+        let phi_n0 = gather(&net.forward_one_hot(), &nominal_batch);
         let state = loss.begin(&phi_n0, &nominal_batch);
         let mut last_loss = f64::NAN;
         let mut epochs_run = 0;
         for _ in 0..p.constraint.epochs {
             // φ depends on the cell only: one forward over the cells, then a lookup per step.
-            let phi_c = net.forward(&cells, map.n_cells());
+            let phi_c = net.forward_one_hot();
             let phi_e = gather(&phi_c, &expert_batch);
             let phi_n = gather(&phi_c, &nominal_batch);
             let Some((l, ge, gn, extra)) = loss.grad(
@@ -236,7 +226,7 @@ pub fn run_single<L: ConstraintLoss>(
                     g[c] += x;
                 }
             }
-            net.backward_step(&cells, map.n_cells(), &g, &mut opt);
+            net.backward_step_one_hot(&g, &mut opt);
             last_loss = l;
             epochs_run += 1;
             if epochs_run == p.constraint.epochs {
@@ -283,11 +273,11 @@ pub fn run_single<L: ConstraintLoss>(
         push("train/epochs".into(), epochs_run as f64);
         push(
             "train/phi_expert".into(),
-            mean(&gather(&net.forward(&cells, map.n_cells()), &expert_batch)),
+            mean(&gather(&net.forward_one_hot(), &expert_batch)),
         );
         push(
             "train/phi_nominal".into(),
-            mean(&gather(&net.forward(&cells, map.n_cells()), &nominal_batch)),
+            mean(&gather(&net.forward_one_hot(), &nominal_batch)),
         );
         push("solver/nu".into(), sol.nu);
         push("solver/discounted_cost".into(), sol.cost);

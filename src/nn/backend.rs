@@ -131,6 +131,35 @@ impl Mlp {
         self.forward_t(x).as_vec()
     }
 
+    /// [`Mlp::forward`] on the one-hot rows e_0, …, e_{input−1} (a table
+    /// over every cell of a map, in order), without building them: the first
+    /// layer's pre-activation for e_i is column i of its weight plus its bias,
+    /// exactly what the matmul with the identity gives. Memory and work are
+    /// `input × width` instead of `input²× width`.
+    pub fn forward_one_hot(&self) -> Vec<f32> {
+        self.forward_one_hot_t(self.layers[0].w.clone()).as_vec()
+    }
+
+    /// [`Mlp::backward_step`] on the one-hot rows of [`Mlp::forward_one_hot`]
+    /// (`grad_out` is `input × output`). Returns `y`.
+    pub fn backward_step_one_hot(&mut self, grad_out: &[f32], opt: &mut Adam) -> Vec<f32> {
+        let n = self.spec.input;
+        self.check_len("grad_out", grad_out.len(), n, self.spec.output);
+        let y = self.forward_one_hot_t(self.layers[0].w.clone().traced(Gradients::leaky()));
+        let y_vals = y.as_vec();
+        let g = self
+            .dev
+            .tensor_from_vec(grad_out.to_vec(), (n, self.spec.output));
+        let grads = (y * g).sum::<Rank0, _>().backward();
+        let per_tensor: Vec<Vec<f32>> = self
+            .layers
+            .iter()
+            .flat_map(|l| [grads.get(&l.w).as_vec(), grads.get(&l.b).as_vec()])
+            .collect();
+        self.apply_tensor_grads(&per_tensor, opt);
+        y_vals
+    }
+
     /// Backpropagates the caller's `dL/dy` (`grad_out`, same layout as the output)
     /// through the network, i.e. takes the gradient of `L = Σ_ij y_ij · grad_out_ij`,
     /// then applies one Adam step. Returns `y` from the taped forward pass.
@@ -234,12 +263,36 @@ impl Mlp {
         );
     }
 
+    /// The one-hot forward pass, its tape starting at the first weight (so
+    /// that every parameter gets its gradient and no input gradient is made).
+    /// `w0` is the first layer's weight, on the tape to record.
+    fn forward_one_hot_t<T: Tape<f32, Cpu> + Merge<NoneTape>>(&self, w0: Mat<T>) -> Mat<T> {
+        let n = self.spec.input;
+        let l = &self.layers[0];
+        let out = l.b.shape().0;
+        let wt = w0.permute::<(usize, usize), Axes2<1, 0>>();
+        let b =
+            l.b.clone()
+                .broadcast_like::<(usize, usize), Axis<0>>(&(n, out));
+        let act = if self.layers.len() == 1 {
+            self.spec.output_activation
+        } else {
+            self.spec.hidden_activation
+        };
+        self.forward_from(activate(wt + b, act), 1)
+    }
+
     /// Forward pass on any tape: `NoneTape` for inference, `OwnedTape` for training.
     fn forward_t<T: Tape<f32, Cpu> + Merge<NoneTape>>(&self, x: Mat<T>) -> Mat<T> {
+        self.forward_from(x, 0)
+    }
+
+    /// The layers from `first` on, applied to `x`.
+    fn forward_from<T: Tape<f32, Cpu> + Merge<NoneTape>>(&self, x: Mat<T>, first: usize) -> Mat<T> {
         let n = x.shape().0;
         let last = self.layers.len() - 1;
         let mut h = x;
-        for (i, l) in self.layers.iter().enumerate() {
+        for (i, l) in self.layers.iter().enumerate().skip(first) {
             let out = l.b.shape().0;
             // Transposed view of W: gemm reads it through strides, no copy.
             let wt = l.w.clone().permute::<(usize, usize), Axes2<1, 0>>();

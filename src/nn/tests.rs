@@ -467,3 +467,32 @@ fn bench_mlp_reports_positive_times() {
         assert!(r.train_step_us.is_finite() && r.train_step_us > 0.0);
     }
 }
+
+// ---------- the one-hot table: same numbers as the identity batch ----------
+
+#[test]
+fn one_hot_forward_and_step_equal_the_identity_batch_bit_for_bit() {
+    for (hidden, act) in [
+        (vec![], Activation::Sigmoid),
+        (vec![7], Activation::Relu),
+        (vec![5, 3], Activation::Tanh),
+    ] {
+        let d = 13;
+        let mut a = Mlp::new(&spec(d, &hidden, 1, act, Activation::Sigmoid), 4);
+        let mut b = a.clone();
+        let mut eye = vec![0.0f32; d * d];
+        for i in 0..d {
+            eye[i * d + i] = 1.0;
+        }
+        assert_eq!(bits(&a.forward_one_hot()), bits(&a.forward(&eye, d)));
+        let g: Vec<f32> = (0..d).map(|i| (i as f32 - 6.0) * 0.37).collect();
+        let mut oa = Adam::new(AdamConfig::default());
+        let mut ob = Adam::new(AdamConfig::default());
+        for _ in 0..3 {
+            let ya = a.backward_step_one_hot(&g, &mut oa);
+            let yb = b.backward_step(&eye, d, &g, &mut ob);
+            assert_eq!(bits(&ya), bits(&yb));
+        }
+        assert_eq!(bits(&a.params()), bits(&b.params()), "{hidden:?}");
+    }
+}
