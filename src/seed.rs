@@ -72,10 +72,32 @@ mod tests {
     }
 
     #[test]
-    fn chacha_stream_is_portable() {
-        // Pinned value: if this changes, every stored run's numbers change with it.
-        let v: u64 = Rng::seed_from_u64(42).gen();
-        assert_eq!(v, Rng::seed_from_u64(42).gen::<u64>());
-        assert_eq!(SeedTree::new(0).seed(""), SeedTree::new(0).seed(""));
+    fn chacha_stream_and_seed_tree_are_pinned() {
+        // Literal values: if one changes, every stored run's numbers change
+        // with it (the stream, the child seeds, the normal draw).
+        let mut r = Rng::seed_from_u64(42);
+        let v: Vec<u64> = (0..3).map(|_| r.next_u64()).collect();
+        assert_eq!(
+            v,
+            [12578764544318200737, 17529487244874322312, 7886285670807131020]
+        );
+        assert_eq!(SeedTree::new(0).seed(""), 8794265229978523055);
+        assert_eq!(SeedTree::new(123).seed("expert/type0"), 379799887946229560);
+        let mut r = SeedTree::new(7).rng("method/phi");
+        assert_eq!(standard_normal(&mut r).to_bits(), 4604978591251517658);
+    }
+
+    #[test]
+    fn a_run_id_is_pinned() {
+        // The id of setting 1 × b2cl × seed 1 under the default profile: it
+        // changes only when a default (or the config's JSON form) does.
+        let spec = crate::spec::Spec::parse(
+            std::path::Path::new("s.yaml"),
+            "name: t\nseeds: [1]\nenvironments:\n  - gridworld: {setting: 1}\nmethods: [b2cl]\n"
+                .to_string(),
+        )
+        .unwrap();
+        let p = crate::plan::expand(&spec).unwrap();
+        assert_eq!(p.runs[0].id, "ab5b2e87e064ad68");
     }
 }

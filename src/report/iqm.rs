@@ -131,6 +131,19 @@ mod tests {
     }
 
     #[test]
+    fn the_interval_is_the_bootstraps_2_5_and_97_5_percentiles() {
+        // For these 8 scores, the bootstrap distribution of the IQM has its
+        // 2.5th and 97.5th percentiles at 2.0 and 19.0, and its 5th and 95th
+        // at 2.75 and 17.25 (an independent Python run of 400 000 resamples).
+        // 2000 resamples land near the former and away from the latter.
+        let scores = vec![vec![0.0, 1.0, 3.0, 6.0, 10.0, 15.0, 21.0, 28.0]];
+        let i = iqm_interval(&scores, RESAMPLES, &mut bootstrap_rng("k")).expect("interval");
+        assert_eq!(i.iqm, 8.5);
+        assert!((1.5..2.5).contains(&i.low), "{i:?}");
+        assert!((18.0..=20.0).contains(&i.high), "{i:?}");
+    }
+
+    #[test]
     fn strata_are_resampled_apart() {
         // Two tasks on separate scales: every resample keeps 4 scores of each, so its
         // middle half is the top 2 of the first and the bottom 2 of the second: an IQM
