@@ -535,19 +535,32 @@ mod tests {
         let expected: [&[usize]; 4] = [&[8, 15], &[8, 10], &[8, 15], &[8, 9, 12]];
         for (i, exp) in expected.iter().enumerate() {
             let ds = dataset(i as u8 + 1);
+            let map = GridMap::setting(i as u8 + 1).unwrap();
+            assert_eq!(ds.n_types, exp.len(), "setting {}", i + 1);
+            assert_eq!(ds.quality.len(), exp.len(), "setting {}", i + 1);
             for (k, &e) in exp.iter().enumerate() {
-                let lens: Vec<usize> = ds
+                let trajs: Vec<&Trajectory> = ds
                     .trajectories
                     .iter()
                     .zip(&ds.labels)
                     .filter(|(_, &l)| l == k)
-                    .map(|(t, _)| t.cells.len())
+                    .map(|(t, _)| t)
                     .collect();
-                assert!(
-                    lens.iter().all(|&l| l == e),
-                    "setting {} type {k}: lengths {lens:?}, expected {e}",
-                    i + 1
-                );
+                // Every type has its 70 trajectories, each of the expected length,
+                // and each one feasible: no unsafe cell of its own type, the goal reached.
+                assert_eq!(trajs.len(), 70, "setting {} type {k}", i + 1);
+                for t in &trajs {
+                    assert_eq!(t.cells.len(), e, "setting {} type {k}", i + 1);
+                    assert!(
+                        t.cells.iter().all(|&c| !map.is_unsafe(k, c)),
+                        "setting {} type {k} enters an unsafe cell: {:?}",
+                        i + 1,
+                        t.cells
+                    );
+                    assert_eq!(t.cells.last(), Some(&map.goal));
+                }
+                let q = &ds.quality[k];
+                assert_eq!((q.agent_type, q.violation_rate, q.reach_rate), (k, 0.0, 1.0));
             }
         }
     }

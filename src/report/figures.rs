@@ -1283,5 +1283,28 @@ pub(crate) mod tests {
             2
         ];
         map_figure(&wide, &dir.join("map3.png")).expect("map3 png");
+        map_figure(&wide, &dir.join("map3.svg")).expect("map3 svg");
+        // What was drawn: each PNG at its planned size, each SVG with its text.
+        let png = |name: &str| png_size(&std::fs::read(dir.join(name)).expect("read png"));
+        let svg = |name: &str| std::fs::read_to_string(dir.join(name)).expect("read svg");
+        assert_eq!(png("map.png"), MapPlan::new(&fig).expect("plan").size());
+        assert_eq!(png("map3.png"), MapPlan::new(&wide).expect("plan").size());
+        assert_eq!(png("curve.png"), CurvePlan::new(&plot).size());
+        // The wide map: two panels of 12 columns of ≥ 8 px cells.
+        assert!(png("map3.png").0 > 2 * 12 * 8, "{:?}", png("map3.png"));
+        let (w, h) = png("robustness.png");
+        assert!(w > 0 && h > 0);
+        let m = svg("map.svg");
+        for t in ["ground truth", "b2cl", "mmicrl", "agent type z0", "agent type z1"] {
+            assert!(m.contains(t), "map.svg lacks {t}");
+        }
+        let m3 = svg("map3.svg");
+        assert!(m3.contains("agent type z2"), "the third type's legend");
+        assert!(svg("curve.svg").contains("eval/feasible_reward/type0"));
+        let r = svg("robustness.svg");
+        assert!(
+            r.contains("mmicrl-mislabel") && r.contains("violation rate, agent type z0"),
+            "robustness.svg"
+        );
     }
 }

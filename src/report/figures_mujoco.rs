@@ -506,5 +506,20 @@ pub(crate) mod tests {
         .expect("positions");
         learning_figure(&sample_learning("blocked-ant"), &dir.join("learning.png"))
             .expect("learning");
+        positions_figure(
+            &sample_positions("blocked-half-cheetah"),
+            &dir.join("positions.svg"),
+        )
+        .expect("positions svg");
+        learning_figure(&sample_learning("blocked-ant"), &dir.join("learning.svg"))
+            .expect("learning svg");
+        // Real images, and the environments they name.
+        for f in ["positions.png", "learning.png"] {
+            let b = std::fs::read(dir.join(f)).expect("read");
+            assert!(b.starts_with(b"\x89PNG\r\n\x1a\n") && b.len() > 1000, "{f}");
+        }
+        let svg = |f: &str| std::fs::read_to_string(dir.join(f)).expect("read svg");
+        assert!(svg("positions.svg").contains("Blocked Half-Cheetah") || svg("positions.svg").contains("blocked-half-cheetah"));
+        assert!(svg("learning.svg").contains("Blocked Ant") || svg("learning.svg").contains("blocked-ant"));
     }
 }
