@@ -513,16 +513,31 @@ fn meicrl_and_mmicrl_learn_a_single_type_constraint_end_to_end() {
             e.seed
         );
     }
-    // The wall's cells are learned as unsafe (IoU of cost > 0.5 with the true wall).
-    let iou: Vec<f64> = s
-        .metrics("single", "recovery/iou/type0")
-        .unwrap()
-        .iter()
-        .filter(|m| m.iteration == 20)
-        .map(|m| m.value)
-        .collect();
-    assert_eq!(iou.len(), 6);
-    assert!(iou.iter().all(|&v| v > 0.0), "{iou:?}");
+    // Every wall cell is learned as unsafe (cost 1 − φ > 0.5). The learned set
+    // is larger than the wall, since cells no trajectory visits keep a high
+    // cost, so the IoU with the wall is low (about 0.2); it must be exactly
+    // |wall| / |learned set| as the stored constraint map gives it.
+    let wall = [(2usize, 0usize), (2, 1), (2, 2)];
+    let iou = s.metrics("single", "recovery/iou/type0").unwrap();
+    let finals: Vec<_> = iou.iter().filter(|m| m.iteration == 20).collect();
+    assert_eq!(finals.len(), 6);
+    for m in finals {
+        let bytes = s.run_artifact(&m.run_id, "constraint_map").unwrap().unwrap();
+        let map: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        let cost: Vec<f64> = map["cost"][0]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(cost.len(), 25);
+        let learned: Vec<usize> = (0..25).filter(|&i| cost[i] > 0.5).collect();
+        for (r, c) in wall {
+            assert!(cost[r * 5 + c] > 0.5, "{} seed {}: wall cell ({r}, {c}) has cost {}", m.method, m.seed, cost[r * 5 + c]);
+        }
+        let expected = wall.len() as f64 / learned.len() as f64;
+        assert!((m.value - expected).abs() < 1e-12, "{} seed {}: IoU {} for {} learned cells", m.method, m.seed, m.value, learned.len());
+    }
 }
 
 #[test]
