@@ -5,7 +5,7 @@ DB    ?= results/mmicrl.db
 JOBS  ?=
 BIN   := target/release/mmicrl-bench
 
-.PHONY: run test build plan report fmt lint clean-results mujoco sweep-report
+.PHONY: run test fuzz build plan report fmt lint clean-results mujoco sweep-report
 
 # MuJoCo's C library and the standard MJCF models, from the PyPI wheels of the
 # exact versions mujoco-rs pins (nothing else is downloaded, nothing installed
@@ -28,6 +28,14 @@ build: mujoco
 ## The whole test suite (CI runs exactly this).
 test: mujoco
 	$(CARGO) test --locked --all-targets
+
+## A longer run of the fuzzing harness (tests/fuzz.rs): FUZZ_SECONDS per
+## target from a fresh seed (printed; rerun a failure with MMICRL_FUZZ_SEED).
+FUZZ_SECONDS ?= 300
+fuzz: mujoco
+	@seed=$$(od -An -N4 -tu4 /dev/urandom | tr -d ' '); echo "fuzz seed $$seed"; \
+	MMICRL_FUZZ_SECONDS=$(FUZZ_SECONDS) MMICRL_FUZZ_SEED=$$seed \
+	  $(CARGO) test --locked --test fuzz -- --nocapture
 
 mujoco: $(MJ_LIB) $(MJ_MODELS)
 
