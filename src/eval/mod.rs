@@ -244,6 +244,13 @@ pub fn matching_by_constraints(judged: &[Vec<Summary>], n_types: usize) -> Vec<u
 }
 
 /// Intersection over union of two cell masks (1 when both are empty).
+/// The constraint IoU of `recovery/iou/type{k}`: the cells whose learned cost
+/// 1 − φ exceeds 0.5, against the true unsafe mask.
+pub fn constraint_iou(phi: &[f64], truth: &[bool]) -> f64 {
+    let learned: Vec<bool> = phi.iter().map(|&f| 1.0 - f > 0.5).collect();
+    iou(&learned, truth)
+}
+
 pub fn iou(a: &[bool], b: &[bool]) -> f64 {
     let inter = a.iter().zip(b).filter(|(&x, &y)| x && y).count();
     let union = a.iter().zip(b).filter(|(&x, &y)| x || y).count();
@@ -381,6 +388,25 @@ mod tests {
             (s[1].violation_rate, s[1].reach_rate, s[1].episodes),
             (1.0, 0.0, 0)
         );
+    }
+
+    #[test]
+    fn the_iou_pipeline_on_a_hand_set_phi() {
+        // Setting 1: type 0's unsafe cell is (3, 0), type 1's the wall (3, 0..=4).
+        // φ = 0 on the wall (cost 1), 0.4 at (0, 6) (cost 0.6: unsafe), exactly
+        // 0.5 at (6, 6) (cost 0.5: not above 0.5, so safe), 1 elsewhere.
+        let map = crate::envs::gridworld::GridMap::setting(1).unwrap();
+        let mut phi = vec![1.0; map.n_cells()];
+        for c in 0..5 {
+            phi[map.index((3, c))] = 0.0;
+        }
+        phi[map.index((0, 6))] = 0.4;
+        phi[map.index((6, 6))] = 0.5;
+        // Learned: the wall and (0, 6), 6 cells. Type 1: 5 of 6; type 0: 1 of 6.
+        assert_eq!(constraint_iou(&phi, &map.unsafe_mask(1)), 5.0 / 6.0);
+        assert_eq!(constraint_iou(&phi, &map.unsafe_mask(0)), 1.0 / 6.0);
+        // φ = 1 everywhere learns nothing: IoU 0 with any non-empty truth.
+        assert_eq!(constraint_iou(&vec![1.0; 49], &map.unsafe_mask(0)), 0.0);
     }
 
     #[test]

@@ -1192,10 +1192,9 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
             metrics.push((format!("eval/feasible_reward/type{k}"), s.feasible_reward));
             metrics.push((format!("eval/reach_rate/type{k}"), s.reach_rate));
             let ph = phi_map(&phis[agent_for_type[k]], map);
-            let learned: Vec<bool> = ph.iter().map(|&f| 1.0 - f > 0.5).collect();
             metrics.push((
                 format!("recovery/iou/type{k}"),
-                eval::iou(&learned, &map.unsafe_mask(k)),
+                eval::constraint_iou(&ph, &map.unsafe_mask(k)),
             ));
         }
         out.metrics

@@ -263,10 +263,9 @@ pub fn run_single<L: ConstraintLoss>(
             push(format!("eval/violation_rate/type{k}"), s.violation_rate);
             push(format!("eval/feasible_reward/type{k}"), s.feasible_reward);
             push(format!("eval/reach_rate/type{k}"), s.reach_rate);
-            let learned: Vec<bool> = phi.iter().map(|&f| 1.0 - f > 0.5).collect();
             push(
                 format!("recovery/iou/type{k}"),
-                eval::iou(&learned, &map.unsafe_mask(k)),
+                eval::constraint_iou(&phi, &map.unsafe_mask(k)),
             );
         }
         push("train/loss".into(), last_loss);

@@ -383,6 +383,59 @@ mod tests {
     }
 
     #[test]
+    fn a_positive_budget_is_met_at_the_brute_force_constrained_optimum() {
+        // 0 → 1 → 2 (terminal) whatever the action; at each of 0 and 1, a0 is
+        // safe (reward 0, cost 0) and a1 risky: reward 1, cost 1 at state 0;
+        // reward 0.9, cost 0.3 at state 1. With γ = 0.9 and ε = 0.27 only the
+        // risky step at state 1 (discounted cost 0.27) fits the budget.
+        let m = TabularMdp {
+            n_states: 3,
+            n_actions: 2,
+            next: vec![1, 1, 2, 2, 2, 2],
+            terminal: vec![false, false, true],
+            start: 0,
+        };
+        let r = vec![0.0, 1.0, 0.0, 0.9, 0.0, 0.0];
+        let c = vec![0.0, 1.0, 0.0, 0.3, 0.0, 0.0];
+        let s = SolverSettings {
+            gamma: 0.9,
+            ..Default::default()
+        };
+        let budget = 0.27;
+        // Brute force over the deterministic policies of states 0 and 1.
+        let mut best = f64::NEG_INFINITY;
+        for a0 in 0..2 {
+            for a1 in 0..2 {
+                let mut p = vec![0.0; 6];
+                p[a0] = 1.0;
+                p[2 + a1] = 1.0;
+                p[4] = 1.0;
+                let jc = m.evaluate(&p, &c, s.gamma, 0.0, &s)[0];
+                let jr = m.evaluate(&p, &r, s.gamma, 0.0, &s)[0];
+                if jc <= budget + 1e-12 {
+                    best = best.max(jr);
+                }
+            }
+        }
+        assert!((best - 0.81).abs() < 1e-12, "{best}");
+        for stop_when_feasible in [true, false] {
+            let d = DualSettings {
+                nu_init: 0.0,
+                nu_lr: 0.05,
+                budget,
+                steps: 2000,
+                stop_when_feasible,
+            };
+            let sol = lagrangian(&m, &r, &c, &s, &d, None);
+            // The cost settles at ε (or below), at the constrained optimum's value.
+            assert!(sol.cost <= budget + 1e-9, "{sol:?}");
+            assert!((sol.value - best).abs() < 1e-9, "{sol:?}");
+            // ν past the risky step 0's price (1) and below step 1's (3).
+            assert!(sol.nu > 1.0 && sol.nu < 3.0, "{sol:?}");
+        }
+    }
+
+    #[test]
     fn greedy_spreads_over_ties_and_sampling_follows_probs() {
         let g = greedy(&[0.4, 0.4, 0.2], 3);
         assert_eq!(g, vec![0.5, 0.5, 0.0]);
