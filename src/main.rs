@@ -258,7 +258,10 @@ fn real_main() -> Result<i32> {
                     .max(16);
                 outln!(
                     "{:<16}  {:<env_w$}  {:<method_w$}  {:>6}  status",
-                    "run id", "environment", "method", "seed"
+                    "run id",
+                    "environment",
+                    "method",
+                    "seed"
                 );
                 for (r, s) in &rows {
                     let ck = match note(r) {
@@ -324,7 +327,12 @@ fn real_main() -> Result<i32> {
                 exec::ensure_experts(&store, &needed, &pool, std::io::stderr().is_terminal())?;
             outln!(
                 "{:<24} {:>5} {:>14} {:>11} {:>8} {:>9}  dataset",
-                "environment", "type", "mean return", "violations", "ν", "final x"
+                "environment",
+                "type",
+                "mean return",
+                "violations",
+                "ν",
+                "final x"
             );
             for (key, cfg) in &needed {
                 let env = cfg.env();

@@ -43,11 +43,15 @@ fn refused(body: &str, args: &[&str]) -> (String, tempfile::TempDir) {
     let o = run(&all);
     assert_eq!(o.status.code(), Some(2), "must exit 2: {}", text(&o));
     let t = text(&o);
-    assert!(!t.contains("panicked") && !t.contains("memory allocation"), "{t}");
+    assert!(
+        !t.contains("panicked") && !t.contains("memory allocation"),
+        "{t}"
+    );
     (t, d)
 }
 
-const GRID: &str = "name: t\nseeds: [1]\nenvironments:\n  - gridworld: {setting: 1}\nmethods: [b2cl]\n";
+const GRID: &str =
+    "name: t\nseeds: [1]\nenvironments:\n  - gridworld: {setting: 1}\nmethods: [b2cl]\n";
 
 #[test]
 fn sizes_that_would_allocate_gigabytes_are_refused_at_plan_time() {
@@ -57,21 +61,28 @@ fn sizes_that_would_allocate_gigabytes_are_refused_at_plan_time() {
     );
     let (t, _) = refused(&huge_map, &["plan"]);
     assert!(
-        t.contains("spec.yaml:4:")
-            && t.contains("100000 × 100000")
-            && t.contains("limit of 10000"),
+        t.contains("spec.yaml:4:") && t.contains("100000 × 100000") && t.contains("limit of 10000"),
         "{t}"
     );
     // A network: refused at plan, so `run` never starts it (nor leaves a row `running`).
     let wide = GRID.replace("[b2cl]", "[{method: b2cl, hidden: [100000, 100000]}]");
     let (t, _) = refused(&wide, &["plan"]);
-    assert!(t.contains("spec.yaml:5:") && t.contains("`hidden`") && t.contains("limit of 4096"), "{t}");
+    assert!(
+        t.contains("spec.yaml:5:") && t.contains("`hidden`") && t.contains("limit of 4096"),
+        "{t}"
+    );
     let (t, d) = refused(&wide, &["run"]);
     assert!(t.contains("limit of 4096"), "{t}");
-    assert!(!d.path().join("x.db").exists(), "a refused spec creates no store");
+    assert!(
+        !d.path().join("x.db").exists(),
+        "a refused spec creates no store"
+    );
     let long = GRID.replace("{setting: 1}", "{setting: 1, horizon: 1000000000}");
     let (t, _) = refused(&long, &["plan"]);
-    assert!(t.contains("`horizon`") && t.contains("limit of 100000"), "{t}");
+    assert!(
+        t.contains("`horizon`") && t.contains("limit of 100000"),
+        "{t}"
+    );
     let evals = GRID.replace("seeds: [1]", "seeds: [1]\neval_episodes: 1000000000");
     let (t, _) = refused(&evals, &["plan"]);
     assert!(t.contains("`eval_episodes`") && t.contains("100000"), "{t}");
@@ -87,7 +98,10 @@ fn labelled_npz(dir: &Path, labels: &[i64]) -> PathBuf {
         types.extend([l, l]);
     }
     let bytes = npz::write_npz(&[
-        ("observations", NpyArray::f32(vec![n, 18], vec![0.1; 18 * n])),
+        (
+            "observations",
+            NpyArray::f32(vec![n, 18], vec![0.1; 18 * n]),
+        ),
         ("actions", NpyArray::f32(vec![n, 6], vec![0.0; 6 * n])),
         ("terminals", NpyArray::bool(vec![n], term)),
         ("agent_type", NpyArray::i64(vec![n], types)),
@@ -126,7 +140,12 @@ fn a_label_file_with_the_wrong_number_of_types_is_a_located_plan_error() {
     // Both types present: planned.
     let npz = labelled_npz(d.path(), &[0, 1, 0, 1]);
     let spec = write(d.path(), "ok.yaml", &imported(&npz));
-    let o = run(&["--db", d.path().join("ok.db").to_str().unwrap(), "plan", spec.to_str().unwrap()]);
+    let o = run(&[
+        "--db",
+        d.path().join("ok.db").to_str().unwrap(),
+        "plan",
+        spec.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
 }
 
@@ -134,7 +153,11 @@ fn a_label_file_with_the_wrong_number_of_types_is_a_located_plan_error() {
 fn a_bad_or_bomb_npz_is_bad_input() {
     let d = tempfile::tempdir().unwrap();
     let junk = d.path().join("junk.npz");
-    std::fs::write(&junk, b"PK\x03\x04 not really a zip at all, just some bytes").unwrap();
+    std::fs::write(
+        &junk,
+        b"PK\x03\x04 not really a zip at all, just some bytes",
+    )
+    .unwrap();
     for cmd in ["plan", "experts"] {
         let (t, _) = refused(&imported(&junk), &[cmd]);
         assert!(t.contains("junk.npz") && t.contains("spec.yaml:4:"), "{t}");
@@ -147,13 +170,19 @@ fn a_bad_or_bomb_npz_is_bad_input() {
     let bomb = d.path().join("bomb.npz");
     std::fs::write(&bomb, zip).unwrap();
     let (t, _) = refused(&imported(&bomb), &["experts"]);
-    assert!(t.contains("bomb.npz") && t.contains("limit of 1073741824"), "{t}");
+    assert!(
+        t.contains("bomb.npz") && t.contains("limit of 1073741824"),
+        "{t}"
+    );
 }
 
 #[test]
 fn selections_and_job_counts_that_cannot_be_meant_are_refused() {
     let (t, _) = refused(GRID, &["plan", "--only", "seed=abc"]);
-    assert!(t.contains("seed pattern `abc` is not a whole number"), "{t}");
+    assert!(
+        t.contains("seed pattern `abc` is not a whole number"),
+        "{t}"
+    );
     let (t, _) = refused(GRID, &["run", "--only", "seed=abc"]);
     assert!(t.contains("not a whole number"), "{t}");
     for jobs in ["0", "100000", "many"] {
@@ -195,7 +224,12 @@ fn a_closed_pipe_ends_plan_quietly() {
         out.read_exact(&mut first).unwrap();
         drop(out);
         let mut err = String::new();
-        child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut err)
+            .unwrap();
         let st = child.wait().unwrap();
         assert_eq!(st.code(), Some(0), "json {json}: {err}");
         assert!(err.is_empty(), "json {json}: {err}");
@@ -212,7 +246,12 @@ fn an_expert_that_cannot_see_a_far_goal_says_what_to_set() {
     };
     let spec = write(d.path(), "spec.yaml", &body(", horizon: 200"));
     let db = d.path().join("x.db");
-    let o = run(&["--db", db.to_str().unwrap(), "experts", spec.to_str().unwrap()]);
+    let o = run(&[
+        "--db",
+        db.to_str().unwrap(),
+        "experts",
+        spec.to_str().unwrap(),
+    ]);
     let t = text(&o);
     assert_eq!(o.status.code(), Some(1), "{t}");
     assert!(
@@ -222,14 +261,33 @@ fn an_expert_that_cannot_see_a_far_goal_says_what_to_set() {
             && t.contains("`expert_gamma` to about 0.96"),
         "{t}"
     );
-    let spec = write(d.path(), "spec.yaml", &body(", horizon: 200, expert_gamma: 0.96"));
-    let o = run(&["--db", db.to_str().unwrap(), "experts", spec.to_str().unwrap()]);
+    let spec = write(
+        d.path(),
+        "spec.yaml",
+        &body(", horizon: 200, expert_gamma: 0.96"),
+    );
+    let o = run(&[
+        "--db",
+        db.to_str().unwrap(),
+        "experts",
+        spec.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     // The default horizon (100) is long enough; a shorter one says so.
-    let spec = write(d.path(), "spec.yaml", &body(", expert_gamma: 0.96, horizon: 50"));
-    let o = run(&["--db", db.to_str().unwrap(), "experts", spec.to_str().unwrap()]);
+    let spec = write(
+        d.path(),
+        "spec.yaml",
+        &body(", expert_gamma: 0.96, horizon: 50"),
+    );
+    let o = run(&[
+        "--db",
+        db.to_str().unwrap(),
+        "experts",
+        spec.to_str().unwrap(),
+    ]);
     assert!(
-        text(&o).contains("more than the horizon of 50") && text(&o).contains("`horizon` to at least 99"),
+        text(&o).contains("more than the horizon of 50")
+            && text(&o).contains("`horizon` to at least 99"),
         "{}",
         text(&o)
     );

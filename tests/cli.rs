@@ -522,7 +522,10 @@ fn meicrl_and_mmicrl_learn_a_single_type_constraint_end_to_end() {
     let finals: Vec<_> = iou.iter().filter(|m| m.iteration == 20).collect();
     assert_eq!(finals.len(), 6);
     for m in finals {
-        let bytes = s.run_artifact(&m.run_id, "constraint_map").unwrap().unwrap();
+        let bytes = s
+            .run_artifact(&m.run_id, "constraint_map")
+            .unwrap()
+            .unwrap();
         let map: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
         let cost: Vec<f64> = map["cost"][0]
             .as_array()
@@ -533,10 +536,23 @@ fn meicrl_and_mmicrl_learn_a_single_type_constraint_end_to_end() {
         assert_eq!(cost.len(), 25);
         let learned: Vec<usize> = (0..25).filter(|&i| cost[i] > 0.5).collect();
         for (r, c) in wall {
-            assert!(cost[r * 5 + c] > 0.5, "{} seed {}: wall cell ({r}, {c}) has cost {}", m.method, m.seed, cost[r * 5 + c]);
+            assert!(
+                cost[r * 5 + c] > 0.5,
+                "{} seed {}: wall cell ({r}, {c}) has cost {}",
+                m.method,
+                m.seed,
+                cost[r * 5 + c]
+            );
         }
         let expected = wall.len() as f64 / learned.len() as f64;
-        assert!((m.value - expected).abs() < 1e-12, "{} seed {}: IoU {} for {} learned cells", m.method, m.seed, m.value, learned.len());
+        assert!(
+            (m.value - expected).abs() < 1e-12,
+            "{} seed {}: IoU {} for {} learned cells",
+            m.method,
+            m.seed,
+            m.value,
+            learned.len()
+        );
     }
 }
 

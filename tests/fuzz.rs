@@ -108,14 +108,22 @@ fn edits() -> impl Strategy<Value = Vec<(f64, u8, char)>> {
 }
 
 fn spec_input() -> impl Strategy<Value = String> {
-    let structured = (0usize..TEMPLATES.len(), proptest::collection::vec(number(), 40), edits())
+    let structured = (
+        0usize..TEMPLATES.len(),
+        proptest::collection::vec(number(), 40),
+        edits(),
+    )
         .prop_map(|(t, nums, edits)| {
             let mut it = nums.into_iter();
             let mut s: String = TEMPLATES[t]
                 .split('#')
                 .enumerate()
                 .flat_map(|(i, part)| {
-                    let hole = if i == 0 { String::new() } else { it.next().unwrap_or_default() };
+                    let hole = if i == 0 {
+                        String::new()
+                    } else {
+                        it.next().unwrap_or_default()
+                    };
                     [hole, part.to_string()]
                 })
                 .collect();
@@ -145,12 +153,18 @@ fn check_spec(text: String) -> Result<(), TestCaseError> {
     match Spec::parse(Path::new("fuzz.yaml"), text.clone()) {
         Err(e) => {
             let m = e.to_string();
-            prop_assert!(m.contains("fuzz.yaml"), "a spec error must name the file: {m}");
+            prop_assert!(
+                m.contains("fuzz.yaml"),
+                "a spec error must name the file: {m}"
+            );
         }
         Ok(spec) => match plan::expand(&spec) {
             Err(e) => {
                 let m = e.to_string();
-                prop_assert!(m.contains("fuzz.yaml"), "a plan error must name the file: {m}");
+                prop_assert!(
+                    m.contains("fuzz.yaml"),
+                    "a plan error must name the file: {m}"
+                );
             }
             Ok(p) => {
                 for r in &p.runs {
@@ -183,8 +197,12 @@ fn fixtures() -> Vec<Vec<u8>> {
     ["d4rl_small.npz", "d4rl_small_compressed.npz"]
         .iter()
         .map(|f| {
-            std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(f))
-                .expect("fixture")
+            std::fs::read(
+                Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("tests/data")
+                    .join(f),
+            )
+            .expect("fixture")
         })
         .collect()
 }
@@ -193,11 +211,21 @@ fn fixtures() -> Vec<Vec<u8>> {
 /// boundary value, a cut, an insertion.
 fn npz_input() -> impl Strategy<Value = Vec<u8>> {
     let base = fixtures();
-    let edit = (0.0f64..1.0, 0u8..4, any::<u8>(), prop_oneof![
-        Just(0u32), Just(1), Just(u32::MAX), Just(0x7FFF_FFFF), Just(0xFFFF), any::<u32>()
-    ]);
-    let mutated = (0usize..base.len(), proptest::collection::vec(edit, 1..8)).prop_map(
-        move |(b, edits)| {
+    let edit = (
+        0.0f64..1.0,
+        0u8..4,
+        any::<u8>(),
+        prop_oneof![
+            Just(0u32),
+            Just(1),
+            Just(u32::MAX),
+            Just(0x7FFF_FFFF),
+            Just(0xFFFF),
+            any::<u32>()
+        ],
+    );
+    let mutated =
+        (0usize..base.len(), proptest::collection::vec(edit, 1..8)).prop_map(move |(b, edits)| {
             let mut v = base[b].clone();
             for (at, kind, byte, word) in edits {
                 let i = ((at * v.len() as f64) as usize).min(v.len().saturating_sub(1));
@@ -209,8 +237,7 @@ fn npz_input() -> impl Strategy<Value = Vec<u8>> {
                 }
             }
             v
-        },
-    );
+        });
     prop_oneof![6 => mutated, 1 => proptest::collection::vec(any::<u8>(), 0..512)]
 }
 
@@ -247,8 +274,25 @@ fn fuzz_npz_reader() {
 
 fn selection_input() -> impl Strategy<Value = String> {
     let piece = proptest::sample::select(vec![
-        "env=", "method=", "seed=", "id=", "count:", "hash:", ",", "/", "*", "=", ":", " ", "0",
-        "1", "3", "18446744073709551616", "gridworld-setting1", "b2cl", "é",
+        "env=",
+        "method=",
+        "seed=",
+        "id=",
+        "count:",
+        "hash:",
+        ",",
+        "/",
+        "*",
+        "=",
+        ":",
+        " ",
+        "0",
+        "1",
+        "3",
+        "18446744073709551616",
+        "gridworld-setting1",
+        "b2cl",
+        "é",
     ]);
     prop_oneof![
         4 => proptest::collection::vec(piece, 0..10).prop_map(|v| v.concat()),
@@ -261,7 +305,9 @@ fn check_selection(s: String) -> Result<(), TestCaseError> {
         Ok(f) => {
             let _ = f.matches_fields("00ab", "gridworld-setting1", "b2cl", 3);
         }
-        Err(e) => prop_assert!(e.to_string().contains("expected comma-separated key=pattern")),
+        Err(e) => prop_assert!(e
+            .to_string()
+            .contains("expected comma-separated key=pattern")),
     }
     match filter::Partition::parse(&s) {
         Ok(p) => {

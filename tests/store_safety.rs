@@ -49,7 +49,12 @@ fn a_merge_into_a_store_that_a_run_holds_is_refused() {
     let dst = d.path().join("dst.db");
     let held = Store::open(&dst).unwrap();
     let lock = held.lock_for_runs().unwrap();
-    let o = run(&["--db", dst.to_str().unwrap(), "merge", src.to_str().unwrap()]);
+    let o = run(&[
+        "--db",
+        dst.to_str().unwrap(),
+        "merge",
+        src.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(
         text(&o).contains("is in use by another `mmicrl-bench run` or `merge`")
@@ -63,7 +68,12 @@ fn a_merge_into_a_store_that_a_run_holds_is_refused() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("is in use by another `mmicrl-bench run` or `merge`"));
     drop(lock);
-    let t = ok(&["--db", dst.to_str().unwrap(), "merge", src.to_str().unwrap()]);
+    let t = ok(&[
+        "--db",
+        dst.to_str().unwrap(),
+        "merge",
+        src.to_str().unwrap(),
+    ]);
     assert!(t.contains("2 copied"), "{t}");
 }
 
@@ -92,23 +102,36 @@ fn reading_commands_never_write_to_the_store_they_read() {
     // Its lock files are left from the run; what matters is what reading adds.
     let before = snapshot(&ro);
     // Where this process may not write (not as root), the folder is made read-only too.
-    let mut perms = std::fs::metadata(&ro).unwrap().permissions();
-    perms.set_readonly(true);
-    std::fs::set_permissions(&ro, perms.clone()).unwrap();
+    use std::os::unix::fs::PermissionsExt as _;
+    let mode = std::fs::metadata(&ro).unwrap().permissions().mode();
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
     let s = src.to_str().unwrap();
     let t = ok(&["--db", s, "plan", spec.to_str().unwrap()]);
     assert!(t.contains("2 runs: 2 done"), "{t}");
     ok(&["--db", s, "plan", "--json", spec.to_str().unwrap()]);
     let out = d.path().join("report");
-    ok(&["--db", s, "report", spec.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    ok(&[
+        "--db",
+        s,
+        "report",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let dst = d.path().join("dst.db");
     let t = ok(&["--db", dst.to_str().unwrap(), "merge", s]);
     assert!(t.contains("2 copied"), "{t}");
     let exp = d.path().join("exp.db");
-    let t = ok(&["--db", exp.to_str().unwrap(), "experts", spec.to_str().unwrap(), "--from", s]);
+    let t = ok(&[
+        "--db",
+        exp.to_str().unwrap(),
+        "experts",
+        spec.to_str().unwrap(),
+        "--from",
+        s,
+    ]);
     assert!(t.contains("copied 1 dataset(s)"), "{t}");
-    perms.set_readonly(false);
-    std::fs::set_permissions(&ro, perms).unwrap();
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(mode)).unwrap();
     let after = snapshot(&ro);
     // SQLite's shared-memory index of the log may appear, and an empty log
     // where the store had none; nothing else.
@@ -199,5 +222,8 @@ fn a_storm_of_kills_loses_and_duplicates_nothing() {
     let (a, b) = (all_metrics(&calm, "storm"), all_metrics(&db, "storm"));
     assert_eq!(a.len(), 12);
     assert!(a.values().all(|m| !m.is_empty()));
-    assert_eq!(a, b, "the killed sweep's numbers differ from the uninterrupted one's");
+    assert_eq!(
+        a, b,
+        "the killed sweep's numbers differ from the uninterrupted one's"
+    );
 }

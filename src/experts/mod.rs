@@ -560,7 +560,10 @@ mod tests {
                     assert_eq!(t.cells.last(), Some(&map.goal));
                 }
                 let q = &ds.quality[k];
-                assert_eq!((q.agent_type, q.violation_rate, q.reach_rate), (k, 0.0, 1.0));
+                assert_eq!(
+                    (q.agent_type, q.violation_rate, q.reach_rate),
+                    (k, 0.0, 1.0)
+                );
             }
         }
     }

@@ -728,7 +728,9 @@ fn central_directory(bytes: &[u8]) -> Result<Vec<ZipEntry>, NpzProblem> {
     }
     // Each entry takes at least 46 bytes: a count the file cannot hold is corrupt.
     if n_entries as usize * 46 > bytes.len() {
-        return Err(corrupt("the central directory lists more entries than the file can hold"));
+        return Err(corrupt(
+            "the central directory lists more entries than the file can hold",
+        ));
     }
     let mut entries = Vec::with_capacity(n_entries as usize);
     let mut p = cd_offset as usize;
@@ -1039,9 +1041,7 @@ const KNOWN: [&str; 7] = [
 
 fn demos_from_entries(bytes: &[u8], file: &str) -> Result<DemoSet, NpzProblem> {
     let entries = npz_entries_where(bytes, &|name| {
-        !name
-            .strip_suffix(".npy")
-            .is_some_and(is_ignored)
+        !name.strip_suffix(".npy").is_some_and(is_ignored)
     })?;
     let found: Vec<String> = entries.iter().map(|(n, _)| n.clone()).collect();
     let has = |name: &str| found.iter().any(|n| n == name);
@@ -1846,7 +1846,9 @@ mod tests {
         let zeros = vec![0u8; 16 << 20];
         let bomb = deflated_zip(&zeros, 2_000_000_000);
         assert!(bomb.len() < 64 << 10, "{}", bomb.len());
-        let e = demos_from_npz_bytes(&bomb, "bomb.npz").unwrap_err().to_string();
+        let e = demos_from_npz_bytes(&bomb, "bomb.npz")
+            .unwrap_err()
+            .to_string();
         assert!(
             e.starts_with("bomb.npz: ")
                 && e.contains("declares 2000000000 bytes")
@@ -1871,7 +1873,9 @@ mod tests {
         arrays.push(("next_observations", NpyArray::f32(vec![3, 2], vec![0.5; 6])));
         let zip = write_npz(&arrays);
         let listed = read_zip_where(&zip, &|n| n != "next_observations.npy").unwrap();
-        assert!(listed.iter().any(|(n, d)| n == "next_observations.npy" && d.is_empty()));
+        assert!(listed
+            .iter()
+            .any(|(n, d)| n == "next_observations.npy" && d.is_empty()));
         assert!(demos_from_npz_bytes(&zip, "x").is_ok());
     }
 

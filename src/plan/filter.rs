@@ -45,7 +45,9 @@ impl Filter {
             let v = v.trim();
             // A seed is a whole number: a pattern of anything else can match
             // no run, which is a mistyped filter, not an empty selection.
-            if key == Key::Seed && (v.is_empty() || !v.bytes().all(|b| b.is_ascii_digit() || b == b'*')) {
+            if key == Key::Seed
+                && (v.is_empty() || !v.bytes().all(|b| b.is_ascii_digit() || b == b'*'))
+            {
                 return Err(err(format!(
                     "seed pattern `{v}` is not a whole number (digits, with `*` globs)"
                 )));

@@ -77,10 +77,7 @@ pub fn network(key: &str, hidden: &[usize]) -> Result<(), LimitError> {
             "units of one layer",
         )?;
     }
-    let params: u128 = hidden
-        .windows(2)
-        .map(|p| p[0] as u128 * p[1] as u128)
-        .sum();
+    let params: u128 = hidden.windows(2).map(|p| p[0] as u128 * p[1] as u128).sum();
     at_most(
         &format!("the weight count between the hidden layers of `{key}`"),
         params,
@@ -164,7 +161,9 @@ mod tests {
             "{e}"
         );
         assert!(map_size(100, 100).is_ok() && map_size(101, 100).is_err());
-        let e = network("hidden", &[100_000, 100_000]).unwrap_err().to_string();
+        let e = network("hidden", &[100_000, 100_000])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("`hidden`") && e.contains("4096"), "{e}");
         assert!(network("hidden", &[4096, 4096]).is_ok());
         assert!(network("hidden", &[4096, 4096, 4096]).is_err());

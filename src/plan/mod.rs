@@ -171,7 +171,11 @@ fn resolve_gridworld(
     }
     if let Some(h) = &g.horizon {
         limits::horizon(h.value).map_err(|e| {
-            spec.error_at(&h.referenced, e.to_string(), "a horizon of at most 100000 steps")
+            spec.error_at(
+                &h.referenced,
+                e.to_string(),
+                "a horizon of at most 100000 steps",
+            )
         })?;
         map.horizon = h.value;
     }
@@ -202,7 +206,11 @@ fn resolve_mujoco(
             ));
         }
         limits::horizon(h.value).map_err(|e| {
-            spec.error_at(&h.referenced, e.to_string(), "a horizon of at most 100000 steps")
+            spec.error_at(
+                &h.referenced,
+                e.to_string(),
+                "a horizon of at most 100000 steps",
+            )
         })?;
         env.horizon = h.value;
     }
@@ -381,7 +389,11 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
             "a positive integer",
         ));
     }
-    if let Some(e) = f.eval_episodes.as_ref().filter(|e| e.value > limits::MAX_EPISODES) {
+    if let Some(e) = f
+        .eval_episodes
+        .as_ref()
+        .filter(|e| e.value > limits::MAX_EPISODES)
+    {
         return Err(spec.error_at(
             &e.referenced,
             format!(

@@ -1295,7 +1295,13 @@ pub(crate) mod tests {
         let (w, h) = png("robustness.png");
         assert!(w > 0 && h > 0);
         let m = svg("map.svg");
-        for t in ["ground truth", "b2cl", "mmicrl", "agent type z0", "agent type z1"] {
+        for t in [
+            "ground truth",
+            "b2cl",
+            "mmicrl",
+            "agent type z0",
+            "agent type z1",
+        ] {
             assert!(m.contains(t), "map.svg lacks {t}");
         }
         let m3 = svg("map3.svg");

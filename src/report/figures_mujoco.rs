@@ -519,7 +519,13 @@ pub(crate) mod tests {
             assert!(b.starts_with(b"\x89PNG\r\n\x1a\n") && b.len() > 1000, "{f}");
         }
         let svg = |f: &str| std::fs::read_to_string(dir.join(f)).expect("read svg");
-        assert!(svg("positions.svg").contains("Blocked Half-Cheetah") || svg("positions.svg").contains("blocked-half-cheetah"));
-        assert!(svg("learning.svg").contains("Blocked Ant") || svg("learning.svg").contains("blocked-ant"));
+        assert!(
+            svg("positions.svg").contains("Blocked Half-Cheetah")
+                || svg("positions.svg").contains("blocked-half-cheetah")
+        );
+        assert!(
+            svg("learning.svg").contains("Blocked Ant")
+                || svg("learning.svg").contains("blocked-ant")
+        );
     }
 }

@@ -45,10 +45,20 @@ pub enum StoreError {
     #[error("store {path} is in use by another `mmicrl-bench run` or `merge` (it holds {lock}); one process writes a store's runs at a time: wait for it, or give this sweep its own --db")]
     Busy { path: PathBuf, lock: PathBuf },
     #[error("store {path} has schema version {store}, written by a newer mmicrl-bench; this binary knows versions up to {binary} (use the newer build for this store)")]
-    NewerSchema { path: PathBuf, store: i64, binary: i64 },
+    NewerSchema {
+        path: PathBuf,
+        store: i64,
+        binary: i64,
+    },
     #[error("store {path} has schema version {store}, older than this binary's version {binary}, and a reading command never migrates: a command that writes to it (`run`, `experts`, or `merge` into it) migrates it in place after a backup copy ({path}.bak-{store})")]
-    OlderSchema { path: PathBuf, store: i64, binary: i64 },
-    #[error("store {path}: cannot write the backup copy {backup} before migrating its schema: {source}")]
+    OlderSchema {
+        path: PathBuf,
+        store: i64,
+        binary: i64,
+    },
+    #[error(
+        "store {path}: cannot write the backup copy {backup} before migrating its schema: {source}"
+    )]
     Backup {
         path: PathBuf,
         backup: PathBuf,
@@ -721,9 +731,7 @@ mod tests {
     /// older build applied.
     fn older_migrator(n: usize) -> sqlx::migrate::Migrator {
         sqlx::migrate::Migrator {
-            migrations: std::borrow::Cow::Owned(
-                schema::MIGRATOR.iter().take(n).cloned().collect(),
-            ),
+            migrations: std::borrow::Cow::Owned(schema::MIGRATOR.iter().take(n).cloned().collect()),
             ..sqlx::migrate::Migrator::DEFAULT
         }
     }
@@ -745,10 +753,12 @@ mod tests {
                 .await
                 .unwrap();
             older_migrator(1).run(&pool).await.unwrap();
-            sqlx::query("INSERT INTO experiments VALUES ('old', 's.yaml', 'name: old', 'h', 't', 't')")
-                .execute(&pool)
-                .await
-                .unwrap();
+            sqlx::query(
+                "INSERT INTO experiments VALUES ('old', 's.yaml', 'name: old', 'h', 't', 't')",
+            )
+            .execute(&pool)
+            .await
+            .unwrap();
             sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
                 .execute(&pool)
                 .await
@@ -787,10 +797,15 @@ mod tests {
         s.close().unwrap();
         let ours = schema::binary_version();
         for e in [
-            Store::open(&p).err().expect("a newer store must be refused"),
+            Store::open(&p)
+                .err()
+                .expect("a newer store must be refused"),
             Store::open_read_only(&p).err().expect("also read-only"),
         ] {
-            assert!(matches!(e, StoreError::NewerSchema { store: 99, .. }), "{e}");
+            assert!(
+                matches!(e, StoreError::NewerSchema { store: 99, .. }),
+                "{e}"
+            );
             let m = e.to_string();
             assert!(
                 m.contains("schema version 99") && m.contains(&format!("versions up to {ours}")),
@@ -805,21 +820,25 @@ mod tests {
         let p = d.path().join("old.db");
         version_1_store(&p);
         // Reading commands do not migrate: they name both versions.
-        let e = Store::open_read_only(&p).err().expect("read-only open of an old store");
+        let e = Store::open_read_only(&p)
+            .err()
+            .expect("read-only open of an old store");
         assert!(matches!(e, StoreError::OlderSchema { store: 1, .. }), "{e}");
         assert!(!d.path().join("old.db.bak-1").exists());
         let s = Store::open(&p).unwrap();
         assert_eq!(version_of(&s), schema::binary_version());
         assert!(has_table(&s, "checkpoints"));
-        let names: Vec<String> = s
-            .rt
-            .block_on(sqlx::query_scalar("SELECT name FROM experiments").fetch_all(&s.pool))
-            .unwrap();
+        let names: Vec<String> =
+            s.rt.block_on(sqlx::query_scalar("SELECT name FROM experiments").fetch_all(&s.pool))
+                .unwrap();
         assert_eq!(names, vec!["old".to_string()]);
         // The backup is the store as it was: version 1, its data, no checkpoints.
         let b = d.path().join("old.db.bak-1");
         assert!(b.is_file());
-        let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
         let (v, tables): (i64, Vec<String>) = rt.block_on(async {
             let pool = SqlitePoolOptions::new()
                 .connect_with(SqliteConnectOptions::new().filename(&b).read_only(true))
@@ -833,7 +852,10 @@ mod tests {
             (v, t)
         });
         assert_eq!(v, 1);
-        assert!(tables.contains(&"experiments".to_string()) && !tables.contains(&"checkpoints".to_string()));
+        assert!(
+            tables.contains(&"experiments".to_string())
+                && !tables.contains(&"checkpoints".to_string())
+        );
         // Opening again neither migrates nor backs up again.
         drop(s);
         let _ = Store::open(&p).unwrap();
@@ -858,18 +880,31 @@ mod tests {
             migrations: std::borrow::Cow::Owned(ms),
             ..sqlx::migrate::Migrator::DEFAULT
         };
-        let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .unwrap();
         let pool = rt
-            .block_on(SqlitePoolOptions::new().max_connections(1).connect_with(SqliteConnectOptions::new().filename(&p)))
+            .block_on(
+                SqlitePoolOptions::new()
+                    .max_connections(1)
+                    .connect_with(SqliteConnectOptions::new().filename(&p)),
+            )
             .unwrap();
         let e = rt.block_on(schema::migrate_with(&pool, &p, &m));
         assert!(e.is_err());
         let a = rt.block_on(schema::applied(&pool)).unwrap();
         assert_eq!(a.version(), 1, "{a:?}");
         let t: Vec<String> = rt
-            .block_on(sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'").fetch_all(&pool))
+            .block_on(
+                sqlx::query_scalar("SELECT name FROM sqlite_master WHERE type = 'table'")
+                    .fetch_all(&pool),
+            )
             .unwrap();
-        assert!(!t.contains(&"checkpoints".to_string()) && !t.contains(&"later".to_string()), "{t:?}");
+        assert!(
+            !t.contains(&"checkpoints".to_string()) && !t.contains(&"later".to_string()),
+            "{t:?}"
+        );
     }
 
     #[test]

@@ -50,11 +50,10 @@ pub(super) async fn applied(pool: &SqlitePool) -> Result<Applied, sqlx::Error> {
             .await?;
     let mut versions = Vec::new();
     if tables.iter().any(|t| t == "_sqlx_migrations") {
-        let rows = sqlx::query(
-            "SELECT version, checksum, success FROM _sqlx_migrations ORDER BY version",
-        )
-        .fetch_all(pool)
-        .await?;
+        let rows =
+            sqlx::query("SELECT version, checksum, success FROM _sqlx_migrations ORDER BY version")
+                .fetch_all(pool)
+                .await?;
         for r in rows {
             if !r.get::<bool, _>(2) {
                 // sqlx's migrator leaves such a row after a failed migration;
