@@ -462,26 +462,30 @@ fn missing_spec_file() {
 }
 
 #[test]
-fn report_table_snapshot() {
+fn report_table_of_a_wall_that_both_methods_learn() {
+    // One agent type behind a wall (tests/data/single.yaml): MEICRL and MMICRL
+    // learn a constraint under which every seed reaches the goal without
+    // entering the wall, so the table's answer is known: 0% violations and
+    // 100% reach in every row. The snapshot pins the rest of the rendering.
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("r.db");
-    let spec = data("tiny.yaml");
-    let o = run(&[
-        "--db",
-        db.to_str().unwrap(),
-        "run",
-        spec.to_str().unwrap(),
-        "--only",
-        "env=corridor",
-    ]);
+    let spec = data("single.yaml");
+    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     let out = d.path().join("rep");
     let o = report_to(&db, &spec, &out);
     assert!(o.status.success(), "{}", text(&o));
-    insta::assert_snapshot!(
-        "tiny_corridor_table",
-        std::fs::read_to_string(out.join("table.md")).unwrap()
-    );
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| wall")).collect();
+    assert_eq!(rows.len(), 2, "{table}");
+    for row in &rows {
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        // | env | method | type | feasible reward | violation | reach | IoU | identification |
+        assert_eq!(cells[3], "z0", "{row}");
+        assert_eq!(cells[5].trim_matches('*'), "0% ± 0%", "{row}");
+        assert_eq!(cells[6].trim_matches('*'), "100% ± 0%", "{row}");
+    }
+    insta::assert_snapshot!("single_wall_table", table);
 }
 
 #[test]
@@ -1112,9 +1116,11 @@ fn every_method_runs_an_outer_iteration_on_every_mujoco_environment() {
         let density = multi && r.method != "infogail-icrl";
         for rule in ["sum", "votes"] {
             let key = format!("ident/accuracy_if/{rule}");
+            // An accuracy over the 6 demonstrations under the best one-to-one
+            // matching of 2 codes: k/6 with k from 3 (chance) to 6.
+            let whole = |v: f64| (3..=6).any(|k| (v - k as f64 / 6.0).abs() < 1e-12);
             assert_eq!(
-                m.iter()
-                    .any(|(_, n, v)| *n == key && (0.5..=1.0).contains(v)),
+                m.iter().any(|(_, n, v)| *n == key && whole(*v)),
                 density,
                 "{} {}: {key}",
                 r.env,

@@ -178,6 +178,9 @@ fn check_spec(text: String) -> Result<(), TestCaseError> {
 
 /// Inputs that once failed a property, run first.
 const SPEC_REGRESSIONS: &[&str] = &[
+    // `expert_rollout` × `expert_envs` overflowed before the limits were checked.
+    "name: f\nseeds: [0]\nenvironments:\n  - mujoco: {task: blocked-half-cheetah, horizon: ~, expert_envs: 100000000000000000, expert_rollout: 185, expert_steps: 1000000000000000}\nmethods:\n  - {method: mmicrl, forward_envs: ~, forward_rollout: 1000000000000000000, identifier_batch: 0, classifier_hidden: [10000000000000000000]}\n",
+    "name: f\nseeds: [0]\nenvironments:\n  - mujoco: {task: blocked-half-cheetah, expert_envs: 100000000000000000, expert_rollout: 185}\nmethods: [b2cl]\n",
     "name: f\nseeds: [1]\nenvironments:\n  - gridworld: {name: m, size: [100000, 100000], start: [0, 0], goal: [0, 1], unsafe: [[]]}\nmethods: [b2cl]\n",
     "name: f\nseeds: [1]\nenvironments:\n  - gridworld: {setting: 1}\nmethods: [{method: b2cl, hidden: [100000, 100000]}]\n",
     "name: f\nseeds: [1]\nenvironments:\n  - gridworld: {name: m, size: [18446744073709551615, 2], start: [0, 0], goal: [0, 1], unsafe: [[]]}\nmethods: [b2cl]\n",

@@ -325,7 +325,7 @@ fn resolve_mujoco(
                 ));
             }
             l.ppo.n_steps = r.value;
-            l.ppo.batch_size = l.ppo.batch_size.min(r.value * l.n_envs);
+            l.ppo.batch_size = l.ppo.batch_size.min(r.value.saturating_mul(l.n_envs));
         }
         if let Some(lr) = &m.expert_lr {
             if !(lr.value > 0.0 && lr.value.is_finite()) {
