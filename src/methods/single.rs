@@ -245,7 +245,7 @@ pub fn run_single<L: ConstraintLoss>(
         // 4. Evaluate for every true type with the one model.
         let (episodes, trajs) = eval::evaluate(
             map,
-            &[sol.solution.probs.clone()],
+            std::slice::from_ref(&sol.solution.probs),
             &single,
             ctx.eval_episodes,
             ctx.eval_deterministic,
@@ -334,3 +334,82 @@ pub fn mean(v: &[f32]) -> f64 {
 
 /// Clamp for logs of probabilities.
 pub const EPS: f32 = 1e-6;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experts::{generate, ExactExpert};
+    use crate::seed::SeedTree;
+
+    #[test]
+    fn the_true_unsafe_mask_as_phi_gives_no_violation_and_the_experts_return() {
+        // φ = 1 off type k's unsafe cells and 0 on them: the learners' forward
+        // solve (B2CL's solver settings, its soft cost 1 − φ) and the
+        // evaluation must behave as the expert of type k does.
+        let sp = crate::methods::lookup("b2cl")
+            .unwrap()
+            .defaults(
+                crate::spec::Profile::default(),
+                &EnvConfig::Gridworld(GridMap::setting(1).unwrap()),
+            )
+            .solver
+            .unwrap();
+        for setting in 1..=4 {
+            let map = GridMap::setting(setting).unwrap();
+            let env = EnvConfig::Gridworld(map.clone());
+            let experts = generate(&ExactExpert::for_env(env, 123)).unwrap();
+            let tables = grid_tables(&map);
+            for k in 0..map.n_types() {
+                let phi: Vec<f64> = map
+                    .unsafe_mask(k)
+                    .iter()
+                    .map(|&u| if u { 0.0 } else { 1.0 })
+                    .collect();
+                let cost: Vec<f64> = tables
+                    .mdp
+                    .next
+                    .iter()
+                    .map(|&s2| sp.cost.cost(phi[s2]))
+                    .collect();
+                let dual = DualSettings {
+                    nu_init: sp.nu_init,
+                    nu_lr: sp.nu_lr,
+                    budget: sp.budget,
+                    steps: 1000,
+                    stop_when_feasible: true,
+                };
+                let sol = tabular::lagrangian(
+                    &tables.mdp,
+                    &tables.reward,
+                    &cost,
+                    &solver_settings(&sp),
+                    &dual,
+                    None,
+                );
+                let mut who = vec![None; map.n_types()];
+                who[k] = Some(0);
+                let mut rng = SeedTree::new(1).rng("eval");
+                let (episodes, _) = eval::evaluate(
+                    &map,
+                    std::slice::from_ref(&sol.solution.probs),
+                    &who,
+                    10,
+                    true,
+                    &mut rng,
+                );
+                let s = eval::summarize(&episodes, map.n_types())[k];
+                let expert = experts.quality[k].mean_return;
+                assert_eq!(
+                    (s.violation_rate, s.reach_rate),
+                    (0.0, 1.0),
+                    "setting {setting} type {k}: {s:?}"
+                );
+                assert!(
+                    (s.feasible_reward - expert).abs() < 1e-9,
+                    "setting {setting} type {k}: {} against the expert's {expert}",
+                    s.feasible_reward
+                );
+            }
+        }
+    }
+}

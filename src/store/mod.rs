@@ -33,11 +33,6 @@ pub enum StoreError {
     },
     #[error("store {path}: {source}")]
     Sql { path: PathBuf, source: sqlx::Error },
-    #[error("store {path}: schema migration failed: {source}")]
-    Migrate {
-        path: PathBuf,
-        source: sqlx::migrate::MigrateError,
-    },
     #[error("cannot start the store's runtime: {0}")]
     Runtime(std::io::Error),
     #[error("store {path}: {message}")]
