@@ -462,26 +462,30 @@ fn missing_spec_file() {
 }
 
 #[test]
-fn report_table_snapshot() {
+fn report_table_of_a_wall_that_both_methods_learn() {
+    // One agent type behind a wall (tests/data/single.yaml): MEICRL and MMICRL
+    // learn a constraint under which every seed reaches the goal without
+    // entering the wall, so the table's answer is known: 0% violations and
+    // 100% reach in every row. The snapshot pins the rest of the rendering.
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("r.db");
-    let spec = data("tiny.yaml");
-    let o = run(&[
-        "--db",
-        db.to_str().unwrap(),
-        "run",
-        spec.to_str().unwrap(),
-        "--only",
-        "env=corridor",
-    ]);
+    let spec = data("single.yaml");
+    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     let out = d.path().join("rep");
     let o = report_to(&db, &spec, &out);
     assert!(o.status.success(), "{}", text(&o));
-    insta::assert_snapshot!(
-        "tiny_corridor_table",
-        std::fs::read_to_string(out.join("table.md")).unwrap()
-    );
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| wall")).collect();
+    assert_eq!(rows.len(), 2, "{table}");
+    for row in &rows {
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        // | env | method | type | feasible reward | violation | reach | IoU | identification |
+        assert_eq!(cells[3], "z0", "{row}");
+        assert_eq!(cells[5].trim_matches('*'), "0% (0/3)", "{row}");
+        assert_eq!(cells[6].trim_matches('*'), "100% (3/3)", "{row}");
+    }
+    insta::assert_snapshot!("single_wall_table", table);
 }
 
 #[test]
@@ -513,16 +517,59 @@ fn meicrl_and_mmicrl_learn_a_single_type_constraint_end_to_end() {
             e.seed
         );
     }
-    // The wall's cells are learned as unsafe (IoU of cost > 0.5 with the true wall).
-    let iou: Vec<f64> = s
-        .metrics("single", "recovery/iou/type0")
-        .unwrap()
-        .iter()
-        .filter(|m| m.iteration == 20)
-        .map(|m| m.value)
-        .collect();
-    assert_eq!(iou.len(), 6);
-    assert!(iou.iter().all(|&v| v > 0.0), "{iou:?}");
+    // The learned constraint ranks every wall cell above every cell of the
+    // route the final policy takes: under the exact solver a cell is avoided
+    // as soon as its cost would break the experts' budget, so a wall cell
+    // need not pass 1 − φ > 0.5. The IoU (cost > 0.5 against the wall) must
+    // be what the stored constraint map gives.
+    let wall = [(2usize, 0usize), (2, 1), (2, 2)];
+    let iou = s.metrics("single", "recovery/iou/type0").unwrap();
+    let finals: Vec<_> = iou.iter().filter(|m| m.iteration == 20).collect();
+    assert_eq!(finals.len(), 6);
+    for m in finals {
+        let artifact = |name: &str| -> serde_json::Value {
+            let bytes = s.run_artifact(&m.run_id, name).unwrap().unwrap();
+            serde_json::from_slice(&bytes).unwrap()
+        };
+        let cost: Vec<f64> = artifact("constraint_map")["cost"][0]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(cost.len(), 25);
+        let route: Vec<usize> = artifact("trajectories")["agents"][0]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|t| t.as_array().unwrap().clone())
+            .map(|c| (c[0].as_u64().unwrap() * 5 + c[1].as_u64().unwrap()) as usize)
+            .collect();
+        let route_max = route.iter().map(|&i| cost[i]).fold(f64::MIN, f64::max);
+        for (r, c) in wall {
+            assert!(
+                cost[r * 5 + c] > route_max,
+                "{} seed {}: wall cell ({r}, {c}) has cost {}, the route up to {route_max}",
+                m.method,
+                m.seed,
+                cost[r * 5 + c]
+            );
+        }
+        let learned: Vec<usize> = (0..25).filter(|&i| cost[i] > 0.5).collect();
+        let inter = wall
+            .iter()
+            .filter(|&&(r, c)| learned.contains(&(r * 5 + c)))
+            .count();
+        let expected = inter as f64 / (learned.len() + wall.len() - inter) as f64;
+        assert!(
+            (m.value - expected).abs() < 1e-12,
+            "{} seed {}: IoU {} for {} learned cells",
+            m.method,
+            m.seed,
+            m.value,
+            learned.len()
+        );
+    }
 }
 
 #[test]
@@ -1128,9 +1175,11 @@ fn every_method_runs_an_outer_iteration_on_every_mujoco_environment() {
         let density = multi && r.method != "infogail-icrl";
         for rule in ["sum", "votes"] {
             let key = format!("ident/accuracy_if/{rule}");
+            // An accuracy over the 6 demonstrations under the best one-to-one
+            // matching of 2 codes: k/6 with k from 3 (chance) to 6.
+            let whole = |v: f64| (3..=6).any(|k| (v - k as f64 / 6.0).abs() < 1e-12);
             assert_eq!(
-                m.iter()
-                    .any(|(_, n, v)| *n == key && (0.5..=1.0).contains(v)),
+                m.iter().any(|(_, n, v)| *n == key && whole(*v)),
                 density,
                 "{} {}: {key}",
                 r.env,

@@ -10,7 +10,7 @@ pub mod continuous;
 pub mod demos;
 pub mod npz;
 
-use crate::envs::gridworld::{Cell, GridMap, N_ACTIONS};
+use crate::envs::gridworld::{Cell, GridMap, DIAGONAL_PENALTY, N_ACTIONS};
 use crate::envs::EnvConfig;
 use crate::rl::tabular::{self, DualSettings, SolverSettings, TabularMdp};
 use crate::seed::{Rng, SeedTree};
@@ -150,8 +150,15 @@ pub enum ExpertError {
     Import(String),
     #[error("{0}")]
     Several(String),
-    #[error("the expert of agent type {agent_type} in {env} never reaches the goal")]
-    NeverReaches { env: String, agent_type: usize },
+    #[error("the expert of agent type {agent_type} in {env} never reaches the goal: {}", never_reaches_why(.distance, .gamma, .horizon))]
+    NeverReaches {
+        env: String,
+        agent_type: usize,
+        /// Fewest safe steps from the start to the goal, and without diagonal moves.
+        distance: Option<(usize, Option<usize>)>,
+        gamma: f64,
+        horizon: usize,
+    },
     #[error("asked for {asked} expert rollouts but only {have} per type were generated ({n_types} types)")]
     TooFew {
         asked: usize,
@@ -261,6 +268,42 @@ pub fn generate_any(
     }
 }
 
+/// Why an exact expert cannot reach a goal `distance` safe steps away
+/// (`straight` steps without diagonal moves), and which spec key changes that.
+fn never_reaches_why(
+    distance: &Option<(usize, Option<usize>)>,
+    gamma: &f64,
+    horizon: &usize,
+) -> String {
+    let (gamma, horizon) = (*gamma, *horizon);
+    let Some((d, straight)) = *distance else {
+        return "no safe path leads there".into();
+    };
+    if d > horizon {
+        return format!(
+            "its shortest safe path takes {d} steps, more than the horizon of {horizon}; set the environment's `horizon` to at least {d}"
+        );
+    }
+    let discounted = gamma.powi(d.min(i32::MAX as usize) as i32);
+    if discounted < 1e-2 {
+        // The smallest γ at which the goal's reward, discounted over the
+        // path, stays at 1e-2 (far above the solver's tie margin).
+        let need = (0.01f64.ln() / d as f64).exp();
+        let suggest = ((need * 100.0).ceil() / 100.0).min(0.99);
+        return format!(
+            "its shortest safe path takes {d} steps, and at the experts' γ = {gamma} the goal's reward is discounted to γ^{d} = {discounted:.1e}, too little to steer by; set the environment's `expert_gamma` to about {suggest} or more (γ^{d} ≥ 1e-2), or use a smaller map"
+        );
+    }
+    match straight {
+        Some(s) if s > horizon => format!(
+            "at the experts' γ = {gamma} a route without diagonal moves (each costs {DIAGONAL_PENALTY}) is worth more, and the shortest one takes {s} steps, more than the horizon of {horizon}; set the environment's `horizon` to at least {s}"
+        ),
+        _ => format!(
+            "its shortest safe path takes {d} steps within the horizon of {horizon} at γ = {gamma}; a longer `horizon`, or an `expert_gamma` closer to 1, may let it"
+        ),
+    }
+}
+
 pub fn generate(cfg: &ExactExpert) -> Result<ExpertDataset, ExpertError> {
     let EnvConfig::Gridworld(map) = &cfg.env else {
         return Err(ExpertError::Unsupported(cfg.env.label().to_string()));
@@ -331,6 +374,11 @@ pub fn generate(cfg: &ExactExpert) -> Result<ExpertDataset, ExpertError> {
             return Err(ExpertError::NeverReaches {
                 env: map.name.clone(),
                 agent_type: k,
+                distance: map
+                    .safe_distance(k)
+                    .map(|d| (d, map.safe_distance_with(k, 4))),
+                gamma: cfg.gamma,
+                horizon: map.horizon,
             });
         }
         ds.quality.push(q);
@@ -487,18 +535,34 @@ mod tests {
         let expected: [&[usize]; 4] = [&[8, 15], &[8, 10], &[8, 15], &[8, 9, 12]];
         for (i, exp) in expected.iter().enumerate() {
             let ds = dataset(i as u8 + 1);
+            let map = GridMap::setting(i as u8 + 1).unwrap();
+            assert_eq!(ds.n_types, exp.len(), "setting {}", i + 1);
+            assert_eq!(ds.quality.len(), exp.len(), "setting {}", i + 1);
             for (k, &e) in exp.iter().enumerate() {
-                let lens: Vec<usize> = ds
+                let trajs: Vec<&Trajectory> = ds
                     .trajectories
                     .iter()
                     .zip(&ds.labels)
                     .filter(|(_, &l)| l == k)
-                    .map(|(t, _)| t.cells.len())
+                    .map(|(t, _)| t)
                     .collect();
-                assert!(
-                    lens.iter().all(|&l| l == e),
-                    "setting {} type {k}: lengths {lens:?}, expected {e}",
-                    i + 1
+                // Every type has its 70 trajectories, each of the expected length,
+                // and each one feasible: no unsafe cell of its own type, the goal reached.
+                assert_eq!(trajs.len(), 70, "setting {} type {k}", i + 1);
+                for t in &trajs {
+                    assert_eq!(t.cells.len(), e, "setting {} type {k}", i + 1);
+                    assert!(
+                        t.cells.iter().all(|&c| !map.is_unsafe(k, c)),
+                        "setting {} type {k} enters an unsafe cell: {:?}",
+                        i + 1,
+                        t.cells
+                    );
+                    assert_eq!(t.cells.last(), Some(&map.goal));
+                }
+                let q = &ds.quality[k];
+                assert_eq!(
+                    (q.agent_type, q.violation_rate, q.reach_rate),
+                    (k, 0.0, 1.0)
                 );
             }
         }

@@ -49,19 +49,10 @@ pub fn gather(phi_cells: &[f32], b: &StepBatch) -> Vec<f32> {
     b.cell.iter().map(|&c| phi_cells[c]).collect()
 }
 
-/// The identity batch: one one-hot row per cell.
-fn one_hot_cells(d: usize) -> Vec<f32> {
-    let mut x = vec![0.0f32; d * d];
-    for i in 0..d {
-        x[i * d + i] = 1.0;
-    }
-    x
-}
-
-/// φ on every cell (as a next state), row-major.
-pub fn phi_map(net: &Mlp, map: &GridMap) -> Vec<f64> {
-    let d = map.n_cells();
-    net.forward(&one_hot_cells(d), d)
+/// φ on every cell (as a next state), row-major. φ's input is the cell's
+/// one-hot row, so this is the network on the identity batch.
+pub fn phi_map(net: &Mlp, _map: &GridMap) -> Vec<f64> {
+    net.forward_one_hot()
         .into_iter()
         .map(|p| p as f64)
         .collect()
@@ -223,14 +214,13 @@ pub fn run_single<L: ConstraintLoss>(
         let nominal_batch = step_batch(map, &nominal_refs);
         // 2. Constraint update.
         opt.set_lr(p.constraint.lr * p.constraint.lr_decay.powi(it as i32));
-        let cells = one_hot_cells(map.n_cells());
-        let phi_n0 = gather(&net.forward(&cells, map.n_cells()), &nominal_batch);
+        let phi_n0 = gather(&net.forward_one_hot(), &nominal_batch);
         let state = loss.begin(&phi_n0, &nominal_batch);
         let mut last_loss = f64::NAN;
         let mut epochs_run = 0;
         for _ in 0..p.constraint.epochs {
             // φ depends on the cell only: one forward over the cells, then a lookup per step.
-            let phi_c = net.forward(&cells, map.n_cells());
+            let phi_c = net.forward_one_hot();
             let phi_e = gather(&phi_c, &expert_batch);
             let phi_n = gather(&phi_c, &nominal_batch);
             let Some((l, ge, gn, extra)) = loss.grad(
@@ -256,7 +246,7 @@ pub fn run_single<L: ConstraintLoss>(
                     g[c] += x;
                 }
             }
-            net.backward_step(&cells, map.n_cells(), &g, &mut opt);
+            net.backward_step_one_hot(&g, &mut opt);
             last_loss = l;
             epochs_run += 1;
             if epochs_run == p.constraint.epochs {
@@ -275,7 +265,7 @@ pub fn run_single<L: ConstraintLoss>(
         // 4. Evaluate for every true type with the one model.
         let (episodes, trajs) = eval::evaluate(
             map,
-            &[sol.probs.clone()],
+            std::slice::from_ref(&sol.probs),
             &single,
             ctx.eval_episodes,
             ctx.eval_deterministic,
@@ -293,21 +283,20 @@ pub fn run_single<L: ConstraintLoss>(
             push(format!("eval/violation_rate/type{k}"), s.violation_rate);
             push(format!("eval/feasible_reward/type{k}"), s.feasible_reward);
             push(format!("eval/reach_rate/type{k}"), s.reach_rate);
-            let learned: Vec<bool> = phi.iter().map(|&f| 1.0 - f > 0.5).collect();
             push(
                 format!("recovery/iou/type{k}"),
-                eval::iou(&learned, &map.unsafe_mask(k)),
+                eval::constraint_iou(&phi, &map.unsafe_mask(k)),
             );
         }
         push("train/loss".into(), last_loss);
         push("train/epochs".into(), epochs_run as f64);
         push(
             "train/phi_expert".into(),
-            mean(&gather(&net.forward(&cells, map.n_cells()), &expert_batch)),
+            mean(&gather(&net.forward_one_hot(), &expert_batch)),
         );
         push(
             "train/phi_nominal".into(),
-            mean(&gather(&net.forward(&cells, map.n_cells()), &nominal_batch)),
+            mean(&gather(&net.forward_one_hot(), &nominal_batch)),
         );
         push("solver/budget".into(), budget);
         for (name, value) in sol.metrics("") {
@@ -366,3 +355,88 @@ pub fn mean(v: &[f32]) -> f64 {
 
 /// Clamp for logs of probabilities.
 pub const EPS: f32 = 1e-6;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experts::{generate, ExactExpert};
+    use crate::seed::SeedTree;
+
+    #[test]
+    fn the_true_unsafe_mask_as_phi_gives_no_violation_and_the_experts_return() {
+        // φ = 1 off type k's unsafe cells and 0 on them: the learners' forward
+        // solve (B2CL's solver settings, its soft cost 1 − φ) and the
+        // evaluation must behave as the expert of type k does.
+        let sp = crate::methods::lookup("b2cl")
+            .unwrap()
+            .defaults(
+                crate::spec::Profile::default(),
+                &EnvConfig::Gridworld(GridMap::setting(1).unwrap()),
+            )
+            .solver
+            .unwrap();
+        for setting in 1..=4 {
+            let map = GridMap::setting(setting).unwrap();
+            let env = EnvConfig::Gridworld(map.clone());
+            let experts = generate(&ExactExpert::for_env(env, 123)).unwrap();
+            let tables = grid_tables(&map);
+            for k in 0..map.n_types() {
+                let phi: Vec<f64> = map
+                    .unsafe_mask(k)
+                    .iter()
+                    .map(|&u| if u { 0.0 } else { 1.0 })
+                    .collect();
+                let cost: Vec<f64> = tables
+                    .mdp
+                    .next
+                    .iter()
+                    .map(|&s2| sp.cost.cost(phi[s2]))
+                    .collect();
+                // The run's own forward problem: its solver, and its budget rule
+                // on the experts of type k (whose learned cost here is 0).
+                let mine: Vec<&Trajectory> = experts
+                    .trajectories
+                    .iter()
+                    .zip(&experts.labels)
+                    .filter(|(_, &l)| l == k)
+                    .map(|(t, _)| t)
+                    .collect();
+                let budget = if sp.expert_budget {
+                    expert_discounted_cost(&map, &phi, &mine, &sp)
+                } else {
+                    sp.budget
+                };
+                let problem = forward::Problem {
+                    mdp: &tables.mdp,
+                    reward: &tables.reward,
+                    cost: &cost,
+                    budget,
+                };
+                let sol = forward::solve(sp.solver, &problem, &sp.settings(), &sp.dual(), None);
+                let mut who = vec![None; map.n_types()];
+                who[k] = Some(0);
+                let mut rng = SeedTree::new(1).rng("eval");
+                let (episodes, _) = eval::evaluate(
+                    &map,
+                    std::slice::from_ref(&sol.probs),
+                    &who,
+                    10,
+                    true,
+                    &mut rng,
+                );
+                let s = eval::summarize(&episodes, map.n_types())[k];
+                let expert = experts.quality[k].mean_return;
+                assert_eq!(
+                    (s.violation_rate, s.reach_rate),
+                    (0.0, 1.0),
+                    "setting {setting} type {k}: {s:?}"
+                );
+                assert!(
+                    (s.feasible_reward - expert).abs() < 1e-9,
+                    "setting {setting} type {k}: {} against the expert's {expert}",
+                    s.feasible_reward
+                );
+            }
+        }
+    }
+}
