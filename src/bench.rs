@@ -359,7 +359,7 @@ pub fn runs(path: &Path, spec_text: &str) -> Result<Vec<RunRow>, String> {
             &|_, _| {},
             &cancel,
             None,
-            &|_, _| {},
+            &|_, _, _| {},
         )
         .map_err(|e| e.to_string())?;
         rows.push(RunRow {
@@ -486,4 +486,44 @@ pub fn render(r: &BenchReport) -> String {
         }
     }
     s
+}
+
+/// The cost model's rates (`plan::estimate`) from a report that timed the
+/// physics, PPO-Lagrangian training on some tasks and Gridworld runs: each
+/// task's default-config training rate and single-environment step rate,
+/// and the Gridworld runs' seconds per outer iteration.
+pub fn rates(r: &BenchReport, source: String) -> Result<crate::plan::estimate::Rates, String> {
+    use crate::plan::estimate::{Rates, TaskRate};
+    let mut mujoco = std::collections::BTreeMap::new();
+    for t in r.ppo.iter().flat_map(|p| &p.train) {
+        if t.variant != "kl-stop" {
+            continue;
+        }
+        if let Some(ph) = r.physics.iter().find(|p| p.task == t.task) {
+            mujoco.insert(
+                t.task.clone(),
+                TaskRate {
+                    train_steps_per_s: t.steps_per_s,
+                    rollout_steps_per_s: ph.env_steps_per_s,
+                },
+            );
+        }
+    }
+    let grid: Vec<&RunRow> = r
+        .runs
+        .iter()
+        .filter(|x| x.env.starts_with("gridworld"))
+        .collect();
+    let iterations: u32 = grid.iter().map(|x| x.iterations).sum();
+    if mujoco.is_empty() || iterations == 0 {
+        return Err(
+            "--save-rates needs the physics, ppo and runs sections (with Gridworld runs)".into(),
+        );
+    }
+    Ok(Rates {
+        source,
+        mujoco,
+        gridworld_seconds_per_iteration: grid.iter().map(|x| x.seconds).sum::<f64>()
+            / iterations as f64,
+    })
 }

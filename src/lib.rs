@@ -12,5 +12,6 @@ pub mod plan;
 pub mod report;
 pub mod rl;
 pub mod seed;
+pub mod slurm;
 pub mod spec;
 pub mod store;

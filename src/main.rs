@@ -1,6 +1,8 @@
 //! The `mmicrl-bench` command line: parse arguments, call the library, print,
 //! set the exit code. The work lives in the library's modules.
 
+mod cli_slurm;
+
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use mmicrl_bench::bench;
@@ -39,9 +41,15 @@ enum Cmd {
         /// Only runs matching FILTER: comma-separated key=pattern (keys env, method, seed, id; `*` globs). Repeat to OR.
         #[arg(long = "only", value_name = "FILTER")]
         only: Vec<String>,
-        /// Only one share of the selected runs: count:M/N (every N-th, in plan order) or hash:M/N (by run id), as cargo-nextest's --partition.
+        /// Only one share of the selected runs: count:M/N (every N-th, in plan order), hash:M/N (by run id), as cargo-nextest's --partition, or cost:M/N (balanced by the cost estimate).
         #[arg(long, value_name = "KIND:M/N")]
         partition: Option<String>,
+        /// Print the estimated core-hours (per environment and method, and in all) instead of the runs.
+        #[arg(long)]
+        estimate: bool,
+        /// The cost model's rates (as `bench --save-rates` writes them) instead of the built-in ones.
+        #[arg(long, value_name = "FILE")]
+        rates: Option<PathBuf>,
     },
     /// Run every run of the plan that is not done yet.
     Run {
@@ -51,7 +59,7 @@ enum Cmd {
         jobs: Option<usize>,
         #[arg(long = "only", value_name = "FILTER")]
         only: Vec<String>,
-        /// Only one share of the selected runs: count:M/N (every N-th, in plan order) or hash:M/N (by run id), as cargo-nextest's --partition.
+        /// Only one share of the selected runs: count:M/N (every N-th, in plan order), hash:M/N (by run id), as cargo-nextest's --partition, or cost:M/N (balanced by the cost estimate).
         #[arg(long, value_name = "KIND:M/N")]
         partition: Option<String>,
         /// Rerun runs that were finished under another code version.
@@ -109,7 +117,62 @@ enum Cmd {
         /// Machine-readable JSON.
         #[arg(long)]
         json: bool,
+        /// Also write the cost model's rates (for `plan --estimate --rates FILE`); needs the physics, ppo and runs sections.
+        #[arg(long, value_name = "FILE")]
+        save_rates: Option<PathBuf>,
     },
+    /// Write a Slurm submission folder for a spec's sweep: an experts job, a job array over shares of the plan (one store each), a merge-and-report job after it.
+    Slurm {
+        #[arg(required_unless_present = "resubmit")]
+        spec: Option<PathBuf>,
+        /// The submission folder (on a filesystem every node sees).
+        #[arg(long, value_name = "DIR", required_unless_present = "resubmit")]
+        out: Option<PathBuf>,
+        /// Array tasks (default: enough for --task-hours each, from the cost estimate).
+        #[arg(long)]
+        tasks: Option<usize>,
+        /// Target wall time of one task, hours, when --tasks is not given.
+        #[arg(long, default_value_t = 8.0)]
+        task_hours: f64,
+        /// How runs are shared out: cost (balanced by the estimate) or hash (by run id).
+        #[arg(long, default_value = "cost")]
+        balance: String,
+        /// CPUs of each task (its runs in parallel).
+        #[arg(long, default_value_t = 4)]
+        cpus_per_task: usize,
+        /// sbatch --partition.
+        #[arg(long)]
+        partition_name: Option<String>,
+        /// sbatch --time of an array task (e.g. 08:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// sbatch --mem.
+        #[arg(long)]
+        mem: Option<String>,
+        /// sbatch --account.
+        #[arg(long)]
+        account: Option<String>,
+        /// sbatch --qos.
+        #[arg(long)]
+        qos: Option<String>,
+        /// At most this many array tasks at once (--array=...%M).
+        #[arg(long)]
+        array_limit: Option<usize>,
+        /// One more sbatch option for every script, e.g. --sbatch-arg=--constraint=avx2 (repeatable).
+        #[arg(long = "sbatch-arg", value_name = "OPTION", allow_hyphen_values = true)]
+        sbatch_args: Vec<String>,
+        /// The cost model's rates (as `bench --save-rates` writes them).
+        #[arg(long, value_name = "FILE")]
+        rates: Option<PathBuf>,
+        /// Submit it (sbatch) once written.
+        #[arg(long)]
+        submit: bool,
+        /// Submit again the array tasks of DIR that still have work (and Slurm no longer holds), then a merge job.
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["spec", "out", "submit"])]
+        resubmit: Option<PathBuf>,
+    },
+    /// Per array task of a `slurm` folder: runs done, running (with iteration and latest metrics), failed (with the error), interrupted.
+    Status { dir: PathBuf },
     /// Render tables and figures of a spec's experiment from the store.
     Report {
         spec: PathBuf,
@@ -175,9 +238,19 @@ fn real_main() -> Result<i32> {
             json,
             only,
             partition,
+            estimate,
+            rates,
         } => {
             let (_, plan) = load(&spec)?;
             let selected = selection(&plan, &only, partition.as_deref())?;
+            if estimate {
+                cli_slurm::print_estimate(
+                    &selected,
+                    &cli_slurm::rates(rates.as_deref())?,
+                    &cli.db,
+                )?;
+                return Ok(0);
+            }
             let states = if cli.db.exists() {
                 Store::open(&cli.db)?.run_states()?
             } else {
@@ -364,15 +437,8 @@ fn real_main() -> Result<i32> {
             let store = Store::open(&cli.db)?;
             store.register(&plan, &spec, &s.text)?;
             let cancel = Arc::new(AtomicBool::new(false));
-            let c = cancel.clone();
-            ctrlc::set_handler(move || {
-                if c.swap(true, Ordering::SeqCst) {
-                    eprintln!("\nsecond interrupt: stopping now (running runs will be rerun next time)");
-                    std::process::exit(130);
-                }
-                eprintln!("\ninterrupt: finishing the current iterations, keeping finished runs (press Ctrl-C again to stop at once)");
-            })
-            .context("installing the Ctrl-C handler")?;
+            exec::signals::install(cancel.clone())
+                .context("installing the stop-signal handlers")?;
             let jobs = jobs.unwrap_or_else(|| {
                 std::thread::available_parallelism()
                     .map(|n| n.get())
@@ -405,7 +471,7 @@ fn real_main() -> Result<i32> {
             }
             if cancel.load(Ordering::SeqCst) || sum.interrupted > 0 {
                 println!("interrupted: run the same command again to finish the remaining runs");
-                return Ok(130);
+                return Ok(exec::signals::stop_exit_code());
             }
             Ok(if sum.failed.is_empty() { 0 } else { 1 })
         }
@@ -458,6 +524,7 @@ fn real_main() -> Result<i32> {
             ppo_steps,
             spec,
             json,
+            save_rates,
         } => {
             const SECTIONS: [&str; 4] = ["nn", "physics", "ppo", "runs"];
             if let Some(bad) = only.iter().find(|s| !SECTIONS.contains(&s.as_str())) {
@@ -518,8 +585,66 @@ fn real_main() -> Result<i32> {
             } else {
                 print!("{}", bench::render(&r));
             }
+            if let Some(path) = save_rates {
+                let source = format!(
+                    "mmicrl-bench bench --only physics,ppo,runs --ppo-tasks {} --ppo-steps {ppo_steps}, on {} ({} CPUs), {}",
+                    ppo_tasks.join(","),
+                    Provenance::current().host,
+                    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+                    &mmicrl_bench::store::now_rfc3339()[..10]
+                );
+                let rates = bench::rates(&r, source).map_err(anyhow::Error::msg)?;
+                std::fs::write(&path, serde_json::to_string_pretty(&rates)? + "\n")
+                    .with_context(|| format!("writing {}", path.display()))?;
+                println!("wrote the cost model's rates to {}", path.display());
+            }
             Ok(0)
         }
+        Cmd::Slurm {
+            spec,
+            out,
+            tasks,
+            task_hours,
+            balance,
+            cpus_per_task,
+            partition_name,
+            time,
+            mem,
+            account,
+            qos,
+            array_limit,
+            sbatch_args,
+            rates,
+            submit,
+            resubmit,
+        } => {
+            if let Some(dir) = resubmit {
+                return cli_slurm::resubmit(&dir);
+            }
+            let (Some(spec), Some(out)) = (spec, out) else {
+                bail!("slurm needs SPEC and --out DIR (or --resubmit DIR)");
+            };
+            let options = mmicrl_bench::slurm::SlurmOptions {
+                tasks: tasks.unwrap_or(1),
+                balance,
+                cpus_per_task,
+                partition_name,
+                time,
+                mem,
+                account,
+                qos,
+                array_limit,
+                sbatch_args,
+            };
+            let args = cli_slurm::SlurmArgs {
+                tasks,
+                task_hours,
+                options,
+                rates,
+            };
+            cli_slurm::write_folder(&spec, &out, args, submit)
+        }
+        Cmd::Status { dir } => cli_slurm::print_status(&dir),
         Cmd::Report {
             spec,
             out,

@@ -597,6 +597,23 @@ fn bench_prints_network_timings() {
 
 #[test]
 fn ctrl_c_keeps_finished_runs_and_marks_running_ones_interrupted() {
+    stop_signal_keeps_finished_runs_and_marks_running_ones_interrupted("INT", 130);
+}
+
+#[test]
+fn sigterm_stops_in_order_and_exits_143() {
+    stop_signal_keeps_finished_runs_and_marks_running_ones_interrupted("TERM", 143);
+}
+
+#[test]
+fn sigusr1_checkpoints_and_stops_and_exits_138() {
+    stop_signal_keeps_finished_runs_and_marks_running_ones_interrupted("USR1", 138);
+}
+
+/// Sends `signal` to a sweep once a run is done: the finished runs stay, no
+/// run is left `running`, the interrupted ones say which signal stopped them,
+/// the process exits `code`, and the next `run` finishes the rest.
+fn stop_signal_keeps_finished_runs_and_marks_running_ones_interrupted(signal: &str, code: i32) {
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("c.db");
     let spec = write_spec(d.path(), "name: ctrlc\nseeds: [1, 2, 3, 4, 5, 6, 7, 8]\nexpert_rollouts: 10\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 2}\nmethods: [b2cl]\noverrides:\n  b2cl: {iterations: 30, epochs: 100}\n");
@@ -629,18 +646,30 @@ fn ctrl_c_keeps_finished_runs_and_marks_running_ones_interrupted() {
         assert!(t0.elapsed().as_secs() < 120);
     }
     let st = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(st.success());
-    let code = child.wait().unwrap().code();
+    let got = child.wait().unwrap().code();
     let s = Store::open(&db).unwrap();
     let runs = s.experiment_runs("ctrlc").unwrap();
     let count = |st: &str| runs.iter().filter(|r| r.status == st).count();
     assert_eq!(count("running"), 0, "no run may be left running");
     assert!(count("done") >= 1);
     if count("done") < 8 {
-        assert_eq!(code, Some(130), "an interrupted sweep exits 130");
+        assert_eq!(
+            got,
+            Some(code),
+            "a sweep stopped by SIG{signal} exits {code}"
+        );
+        let states = s.run_states().unwrap();
+        let why = format!("interrupted by SIG{signal}");
+        assert!(
+            states
+                .values()
+                .any(|r| r.status == "interrupted" && r.error.as_deref() == Some(why.as_str())),
+            "{states:?}"
+        );
     }
     drop(s);
     // The next run picks up the rest.
@@ -1291,7 +1320,7 @@ fn a_sweep_split_by_partition_and_merged_reports_what_one_store_does() {
     let all = plan_ids(&db("none.db"), &spec, &[]);
     assert_eq!(all.len(), 8);
     // Each kind's three shares are disjoint and cover the plan, in plan order.
-    for kind in ["count", "hash"] {
+    for kind in ["count", "hash", "cost"] {
         let mut union = Vec::new();
         for m in 1..=3 {
             let p = format!("{kind}:{m}/3");
@@ -1322,7 +1351,7 @@ fn a_sweep_split_by_partition_and_merged_reports_what_one_store_does() {
     let o = run(&["plan", spec_s, "--partition", "hash:3/2"]);
     assert!(!o.status.success());
     assert!(
-        text(&o).contains("expected count:M/N or hash:M/N"),
+        text(&o).contains("expected count:M/N, hash:M/N or cost:M/N"),
         "{}",
         text(&o)
     );

@@ -2,6 +2,9 @@
 //! progress bars; one writer (this thread) puts results into the store. A
 //! failing run records its error and the sweep goes on; Ctrl-C stops cleanly.
 
+pub mod progress_line;
+pub mod signals;
+
 use crate::experts::{self, ExpertConfig, ExpertData, ExpertDataset, Mixture};
 use crate::methods::{self, MethodError, RunContext, RunOutput};
 use crate::plan::{filter, PlannedRun, RunConfig};
@@ -98,7 +101,7 @@ pub struct Summary {
 enum Event {
     Started(String),
     Progress(String, u32, u32),
-    Checkpoint(String, u32, Vec<u8>),
+    Checkpoint(String, u32, Vec<u8>, Vec<(String, f64)>),
     Finished(String, Result<RunOutput, MethodError>, f64),
     Skipped,
 }
@@ -294,7 +297,7 @@ pub fn run_one(
     progress: &(dyn Fn(u32, u32) + Sync),
     cancel: &AtomicBool,
     resume: Option<&[u8]>,
-    checkpoint: &(dyn Fn(u32, Vec<u8>) + Sync),
+    checkpoint: &methods::CheckpointSink<'_>,
 ) -> Result<RunOutput, MethodError> {
     let seeds = SeedTree::new(config.seed);
     let mut rng = seeds.rng("mixture");
@@ -391,6 +394,10 @@ pub fn execute(
         .progress_chars("=> ");
     let mut bars: BTreeMap<String, ProgressBar> = BTreeMap::new();
     let mut started_at: BTreeMap<String, Instant> = BTreeMap::new();
+    // Without bars (stderr not a terminal), one plain line per iteration and run.
+    let lines = !opts.progress;
+    let mut latest_metrics: BTreeMap<String, Vec<(String, f64)>> = BTreeMap::new();
+    let mut ended = 0usize;
     let by_id: BTreeMap<&str, &PlannedRun> = todo.iter().map(|r| (r.id.as_str(), *r)).collect();
 
     // Checkpoints of earlier attempts, read here (the store stays on this
@@ -445,11 +452,17 @@ pub fn execute(
                                 };
                                 let id = r.id.clone();
                                 let txc = std::sync::Mutex::new(tx.clone());
-                                let checkpoint = move |i: u32, state: Vec<u8>| {
-                                    if let Ok(t) = txc.lock() {
-                                        let _ = t.send(Event::Checkpoint(id.clone(), i, state));
-                                    }
-                                };
+                                let checkpoint =
+                                    move |i: u32, state: Vec<u8>, latest: Vec<(String, f64)>| {
+                                        if let Ok(t) = txc.lock() {
+                                            let _ = t.send(Event::Checkpoint(
+                                                id.clone(),
+                                                i,
+                                                state,
+                                                latest,
+                                            ));
+                                        }
+                                    };
                                 let resume = resumes.get(&r.id).map(Vec::as_slice);
                                 // A panic inside a method is that run's failure, not the sweep's.
                                 match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -496,13 +509,22 @@ pub fn execute(
                     bars.insert(id.clone(), b);
                     started_at.insert(id, Instant::now());
                 }
-                Event::Checkpoint(id, i, state) => {
-                    store.put_checkpoint(&id, i, &binary, &state)?;
+                Event::Checkpoint(id, i, state, latest) => {
+                    store.put_checkpoint(&id, i, &binary, &state, &latest)?;
+                    latest_metrics.insert(id, latest);
                 }
                 Event::Progress(id, i, n) => {
                     if let Some(b) = bars.get(&id) {
                         b.set_length(n as u64);
                         b.set_position(i as u64);
+                    }
+                    if lines {
+                        let secs = started_at
+                            .get(&id)
+                            .map_or(0.0, |t| t.elapsed().as_secs_f64());
+                        let latest = latest_metrics.get(&id).map_or(&[][..], Vec::as_slice);
+                        let line = progress_line::iteration(by_id[id.as_str()], i, n, secs, latest);
+                        tracing::info!("{line}");
                     }
                 }
                 Event::Finished(id, res, wall) => {
@@ -511,18 +533,28 @@ pub fn execute(
                         mp.remove(&b);
                     }
                     let r = by_id[id.as_str()];
+                    latest_metrics.remove(&id);
+                    ended += 1;
+                    if lines {
+                        let how = match &res {
+                            Ok(_) => "done",
+                            Err(MethodError::Interrupted) => "interrupted",
+                            Err(_) => "failed",
+                        };
+                        let line = progress_line::finished(r, how, ended, todo.len(), wall);
+                        tracing::info!("{line}");
+                    }
                     match res {
                         Ok(out) => {
                             store.finish_run(&id, &out, wall)?;
                             summary.done += 1;
                         }
                         Err(MethodError::Interrupted) => {
-                            store.mark_ended(
-                                &id,
-                                "interrupted",
-                                "interrupted by the user",
-                                wall,
-                            )?;
+                            let why = match signals::received() {
+                                Some(s) => format!("interrupted by {}", s.as_str()),
+                                None => "interrupted".to_string(),
+                            };
+                            store.mark_ended(&id, "interrupted", &why, wall)?;
                             summary.interrupted += 1;
                         }
                         Err(e) => {

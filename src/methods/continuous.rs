@@ -1324,7 +1324,13 @@ pub fn run_continuous<L: ConstraintLoss>(
             };
             let bytes = serde_json::to_vec(&st)
                 .map_err(|e| MethodError::Other(format!("checkpoint: {e}")))?;
-            (ctx.checkpoint)(iter, bytes);
+            let latest = out
+                .metrics
+                .iter()
+                .filter(|m| m.iteration == iter)
+                .map(|m| (m.name.clone(), m.value))
+                .collect();
+            (ctx.checkpoint)(iter, bytes, latest);
         }
         clock.lap("boundary+checkpoint");
         tracing::debug!("{} iteration {iter}: {}", ctx.method.name, clock.summary());
@@ -2010,7 +2016,8 @@ mod tests {
                 cancel.store(true, Ordering::SeqCst);
             }
         };
-        let checkpoint = |i: u32, b: Vec<u8>| saved.lock().unwrap().push((i, b));
+        let checkpoint =
+            |i: u32, b: Vec<u8>, _: Vec<(String, f64)>| saved.lock().unwrap().push((i, b));
         let ctx = RunContext {
             env: &env,
             method: m,

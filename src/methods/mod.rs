@@ -67,6 +67,9 @@ pub enum MethodError {
     Other(String),
 }
 
+/// Where a run's checkpoints go: (iteration, state, the iteration's metrics).
+pub type CheckpointSink<'a> = dyn Fn(u32, Vec<u8>, Vec<(String, f64)>) + Sync + 'a;
+
 /// What a run gets: its config, its seeds, the unlabeled experts, a progress
 /// callback and a cancel flag, and (for the methods that checkpoint) the state
 /// to resume from and a sink for new checkpoints. Nothing else (no store, no
@@ -82,8 +85,9 @@ pub struct RunContext<'a> {
     pub cancel: &'a AtomicBool,
     /// A checkpoint this run wrote earlier (same run id, same binary).
     pub resume: Option<&'a [u8]>,
-    /// Called with (iteration, state) after each outer iteration but the last.
-    pub checkpoint: &'a (dyn Fn(u32, Vec<u8>) + Sync),
+    /// Called with (iteration, state, that iteration's metrics) after each
+    /// outer iteration but the last.
+    pub checkpoint: &'a CheckpointSink<'a>,
 }
 
 impl RunContext<'_> {

@@ -76,7 +76,10 @@ pub fn any_matches(filters: &[Filter], r: &PlannedRun) -> bool {
 /// order starting at the M-th (even shares of each environment and method,
 /// but a share depends on the other filters); `hash:M/N` takes the runs whose
 /// id falls in share M, which depends on the run alone, so adding runs to a
-/// spec never moves an old run to another share.
+/// spec never moves an old run to another share. `cost:M/N` balances the
+/// shares' estimated core-seconds (`plan::estimate`, the built-in rates) by
+/// greedy bin-packing over the selected runs, longest first; like `count`,
+/// a share depends on the whole selection.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Partition {
     kind: PartitionKind,
@@ -89,10 +92,11 @@ pub struct Partition {
 enum PartitionKind {
     Count,
     Hash,
+    Cost,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid partition `{partition}`: {why} (expected count:M/N or hash:M/N with 1 <= M <= N, e.g. `hash:2/3`)")]
+#[error("invalid partition `{partition}`: {why} (expected count:M/N, hash:M/N or cost:M/N with 1 <= M <= N, e.g. `hash:2/3`)")]
 pub struct PartitionError {
     pub partition: String,
     pub why: String,
@@ -108,7 +112,8 @@ impl Partition {
         let kind = match kind {
             "count" => PartitionKind::Count,
             "hash" => PartitionKind::Hash,
-            _ => return Err(err("the kind is neither `count` nor `hash`")),
+            "cost" => PartitionKind::Cost,
+            _ => return Err(err("the kind is not `count`, `hash` or `cost`")),
         };
         let (m, n) = rest.split_once('/').ok_or_else(|| err("no `/`"))?;
         let m: u64 = m
@@ -129,12 +134,19 @@ impl Partition {
         })
     }
 
+    /// The number of shares (N).
+    pub fn shares(&self) -> u64 {
+        self.of
+    }
+
     /// Whether the `index`-th selected run (0-based, plan order), with run
-    /// id `id`, is in this share.
-    pub fn selects(&self, index: usize, id: &str) -> bool {
+    /// id `id`, is in this share; `None` for `cost`, whose shares depend on
+    /// every selected run's estimate (see [`select`]).
+    pub fn selects(&self, index: usize, id: &str) -> Option<bool> {
         match self.kind {
-            PartitionKind::Count => index as u64 % self.of == self.share,
-            PartitionKind::Hash => id_hash(id) % self.of == self.share,
+            PartitionKind::Count => Some(index as u64 % self.of == self.share),
+            PartitionKind::Hash => Some(id_hash(id) % self.of == self.share),
+            PartitionKind::Cost => None,
         }
     }
 }
@@ -157,10 +169,32 @@ pub fn select<'a>(
     filters: &[Filter],
     partition: Option<Partition>,
 ) -> Vec<&'a PlannedRun> {
-    runs.iter()
-        .filter(|r| any_matches(filters, r))
+    let chosen: Vec<&PlannedRun> = runs.iter().filter(|r| any_matches(filters, r)).collect();
+    let Some(p) = partition else {
+        return chosen;
+    };
+    if p.kind == PartitionKind::Cost {
+        let rates = super::estimate::Rates::builtin();
+        // A task the rates miss counts as one core-hour: still spread.
+        let costs: Vec<(&str, f64)> = chosen
+            .iter()
+            .map(|r| {
+                let c = super::estimate::core_seconds(&r.config, &rates).unwrap_or(3600.0);
+                (r.id.as_str(), c)
+            })
+            .collect();
+        let shares = super::estimate::pack(&costs, p.of as usize);
+        return chosen
+            .into_iter()
+            .zip(shares)
+            .filter(|(_, s)| *s as u64 == p.share)
+            .map(|(r, _)| r)
+            .collect();
+    }
+    chosen
+        .into_iter()
         .enumerate()
-        .filter(|(i, r)| partition.is_none_or(|p| p.selects(*i, &r.id)))
+        .filter(|(i, r)| p.selects(*i, &r.id) == Some(true))
         .map(|(_, r)| r)
         .collect()
 }
@@ -216,7 +250,7 @@ mod tests {
             for m in 1..=3 {
                 let p = Partition::parse(&format!("{kind}:{m}/3")).unwrap();
                 for (i, id) in ids.iter().enumerate() {
-                    if p.selects(i, id) {
+                    if p.selects(i, id) == Some(true) {
                         seen[i] += 1;
                     }
                 }
@@ -225,11 +259,13 @@ mod tests {
         }
         // count: round robin in order; hash: by the id's value (0xa0 = 160 = 3·53 + 1).
         let c = Partition::parse("count:2/3").unwrap();
-        assert!(c.selects(1, "x") && c.selects(4, "x") && !c.selects(2, "x"));
+        let yes = |p: &Partition, i, id| p.selects(i, id) == Some(true);
+        assert!(yes(&c, 1, "x") && yes(&c, 4, "x") && !yes(&c, 2, "x"));
         let h = Partition::parse("hash:2/3").unwrap();
-        assert!(h.selects(0, "00000000000000a0") && h.selects(9, "00000000000000a0"));
-        assert!(!h.selects(0, "00000000000000a1"));
-        assert!(Partition::parse("hash:1/1").unwrap().selects(7, "anything"));
+        assert!(yes(&h, 0, "00000000000000a0") && yes(&h, 9, "00000000000000a0"));
+        assert!(!yes(&h, 0, "00000000000000a1"));
+        assert!(yes(&Partition::parse("hash:1/1").unwrap(), 7, "anything"));
+        assert_eq!(Partition::parse("cost:1/2").unwrap().selects(0, "x"), None);
     }
 
     #[test]
@@ -244,7 +280,10 @@ mod tests {
             "hash:1/0",
         ] {
             let e = Partition::parse(bad).unwrap_err().to_string();
-            assert!(e.contains("expected count:M/N or hash:M/N"), "{bad}: {e}");
+            assert!(
+                e.contains("expected count:M/N, hash:M/N or cost:M/N"),
+                "{bad}: {e}"
+            );
         }
     }
 

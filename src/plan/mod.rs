@@ -2,6 +2,7 @@
 //! environment × method variant × seed, each hashed (canonical JSON, SHA-256)
 //! into its run id. Two specs that resolve to the same run share its id.
 
+pub mod estimate;
 pub mod filter;
 
 use crate::envs::gridworld::GridMap;

@@ -355,7 +355,7 @@ mod tests {
             &dst,
             "UPDATE runs SET status = 'failed', error = 'boom' WHERE run_id = 'b';
              DELETE FROM metrics WHERE run_id = 'b';
-             INSERT INTO checkpoints VALUES ('b', 3, 'bin', x'00', 't');",
+             INSERT INTO checkpoints (run_id, iteration, binary, state, written_at) VALUES ('b', 3, 'bin', x'00', 't');",
         );
         let sum = dst.merge_from(&src, &|_| true).unwrap();
         assert_eq!(sum.copied, 1, "{sum:?}");

@@ -7,8 +7,9 @@
 
 mod checkpoint;
 mod merge;
+mod snapshot;
 
-pub use checkpoint::Checkpoint;
+pub use checkpoint::{Checkpoint, Progress};
 pub use merge::{MergeSummary, SourceRun};
 
 use crate::methods::RunOutput;

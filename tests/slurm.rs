@@ -1,0 +1,533 @@
+//! `mmicrl-bench slurm` against a real single-node Slurm: the one that
+//! `scripts/slurm-up.sh` installs and starts (CI's `.ci/run` runs it as root
+//! before `make test`). Without a cluster these tests fail and say how to
+//! start one. They take turns (one lock), since they share the cluster's CPUs.
+
+use mmicrl_bench::store::Store;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+static CLUSTER: Mutex<()> = Mutex::new(());
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_mmicrl-bench"));
+    c.env("MMICRL_LOG", "warn");
+    c
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+/// `slurm ... --submit`: the jobs inherit its environment, and log at info.
+fn submit(args: &[&str]) -> Output {
+    bin()
+        .env("MMICRL_LOG", "info")
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn sh(cmd: &str, args: &[&str]) -> String {
+    let o = Command::new(cmd)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("{cmd}: {e}"));
+    assert!(o.status.success(), "{cmd} {args:?}: {}", text(&o));
+    String::from_utf8_lossy(&o.stdout).to_string()
+}
+
+/// Takes the cluster for one test, after checking that it answers.
+fn cluster() -> std::sync::MutexGuard<'static, ()> {
+    let guard = CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
+    let up = Command::new("sinfo")
+        .args(["-h", "-o", "%T"])
+        .output()
+        .map(|o| {
+            o.status.success()
+                && String::from_utf8_lossy(&o.stdout)
+                    .lines()
+                    .any(|l| ["idle", "mixed", "allocated"].contains(&l.trim()))
+        })
+        .unwrap_or(false);
+    assert!(
+        up,
+        "no Slurm cluster answers `sinfo`. These tests need a running single-node Slurm: start one with \
+         `sudo scripts/slurm-up.sh` (it installs Debian's slurm-wlm and munge with apt-get and starts \
+         munged, slurmctld and slurmd with a generated slurm.conf); CI's .ci/run does this before `make test`"
+    );
+    guard
+}
+
+/// The state of job `id` (`123` or an array task `123_4`).
+fn state(id: &str) -> String {
+    let out = sh("scontrol", &["show", "job", "-o", id]);
+    out.split_whitespace()
+        .find_map(|w| w.strip_prefix("JobState="))
+        .unwrap_or("UNKNOWN")
+        .to_string()
+}
+
+/// Waits (at most `secs`) until job `id` has ended; returns its final state.
+fn wait_ended(id: &str, secs: u64) -> String {
+    let t0 = Instant::now();
+    loop {
+        let s = state(id);
+        if ![
+            "PENDING",
+            "RUNNING",
+            "CONFIGURING",
+            "COMPLETING",
+            "REQUEUED",
+            "RESIZING",
+            "SUSPENDED",
+        ]
+        .contains(&s.as_str())
+        {
+            return s;
+        }
+        assert!(
+            t0.elapsed().as_secs() < secs,
+            "job {id} still {s} after {secs} s:\n{}",
+            sh("squeue", &[])
+        );
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+fn manifest(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("slurm.json")).unwrap()).unwrap()
+}
+
+fn logs(dir: &Path) -> String {
+    let mut all = String::new();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("logs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    for f in files {
+        all += &format!(
+            "== {}\n{}",
+            f.display(),
+            std::fs::read_to_string(&f).unwrap_or_default()
+        );
+    }
+    all
+}
+
+/// Every run's metrics and final evaluations, by run id: what must be
+/// identical, bit for bit, between two stores.
+type Numbers = Vec<(String, Vec<(i64, String, f64)>)>;
+
+fn numbers(db: &Path, experiment: &str) -> (Numbers, Vec<String>) {
+    let s = Store::open(db).unwrap();
+    let runs = s.experiment_runs(experiment).unwrap();
+    let mut out: Numbers = runs
+        .iter()
+        .map(|r| (r.run_id.clone(), s.run_metrics(&r.run_id).unwrap()))
+        .collect();
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut evals: Vec<String> = s
+        .final_evals(experiment)
+        .unwrap()
+        .iter()
+        .map(|e| format!("{e:?}"))
+        .collect();
+    evals.sort();
+    (out, evals)
+}
+
+fn assert_same_numbers(a: &Path, b: &Path, experiment: &str) {
+    let (ma, ea) = numbers(a, experiment);
+    let (mb, eb) = numbers(b, experiment);
+    assert_eq!(ma.len(), mb.len());
+    for ((ia, xa), (ib, xb)) in ma.iter().zip(&mb) {
+        assert_eq!(ia, ib);
+        assert!(!xa.is_empty(), "run {ia} has no metrics");
+        assert_eq!(xa.len(), xb.len(), "run {ia}");
+        for (p, q) in xa.iter().zip(xb) {
+            assert!(
+                p.0 == q.0 && p.1 == q.1 && p.2.to_bits() == q.2.to_bits(),
+                "run {ia}: {p:?} against {q:?}"
+            );
+        }
+    }
+    assert_eq!(ea, eb, "final evaluations differ");
+}
+
+/// Every run of the store done exactly once, and how many there are.
+fn assert_each_done_once(db: &Path, experiment: &str, want: usize) {
+    let s = Store::open(db).unwrap();
+    let runs = s.experiment_runs(experiment).unwrap();
+    let mut ids: Vec<&str> = runs.iter().map(|r| r.run_id.as_str()).collect();
+    ids.sort();
+    ids.dedup();
+    assert_eq!(ids.len(), want, "{runs:?}");
+    assert_eq!(runs.len(), want, "{runs:?}");
+    assert!(runs.iter().all(|r| r.status == "done"), "{runs:?}");
+}
+
+#[test]
+fn a_gridworld_sweep_over_four_array_tasks_merges_to_what_one_run_gives() {
+    let _c = cluster();
+    let t0 = Instant::now();
+    let d = tempfile::tempdir().unwrap();
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/tiny.yaml");
+    let spec_s = spec.to_str().unwrap();
+    let plain = d.path().join("plain.db");
+    let o = run(&[
+        "--db",
+        plain.to_str().unwrap(),
+        "run",
+        spec_s,
+        "--jobs",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+
+    let sub = d.path().join("sub");
+    let o = submit(&[
+        "slurm",
+        spec_s,
+        "--out",
+        sub.to_str().unwrap(),
+        "--tasks",
+        "4",
+        "--balance",
+        "hash",
+        "--cpus-per-task",
+        "1",
+        "--time",
+        "00:10:00",
+        "--submit",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("4 array tasks of 1 CPUs (hash:K/4)"),
+        "{}",
+        text(&o)
+    );
+    let m = manifest(&sub);
+    let (runs, merge) = (
+        m["submissions"][0]["runs"].as_str().unwrap().to_string(),
+        m["submissions"][0]["merge"].as_str().unwrap().to_string(),
+    );
+    assert_eq!(wait_ended(&merge, 300), "COMPLETED", "{}", logs(&sub));
+    for k in 1..=4 {
+        assert_eq!(state(&format!("{runs}_{k}")), "COMPLETED", "{}", logs(&sub));
+    }
+    // Every run in merged.db once, with a plain run's numbers bit for bit,
+    // and a shard of each task (empty shares included).
+    let merged = sub.join("merged.db");
+    assert_each_done_once(&merged, "tiny", 8);
+    assert_same_numbers(&merged, &plain, "tiny");
+    let shards: usize = (1..=4)
+        .map(|k| {
+            Store::open(&sub.join(format!("shards/{k}.db")))
+                .unwrap()
+                .experiment_runs("tiny")
+                .unwrap()
+                .len()
+        })
+        .sum();
+    assert_eq!(shards, 4 * 8, "each shard registers the whole plan");
+    assert!(sub.join("report/table.md").is_file(), "{}", logs(&sub));
+    let o = run(&["status", sub.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("8 of 8 runs done in the shards; tasks with work left: none"),
+        "{t}"
+    );
+    assert!(t.contains("merged.db: 8 of 8 runs done"), "{t}");
+    // A batch log is no terminal: it gets one plain line per iteration.
+    let l = logs(&sub);
+    assert!(
+        l.contains(": iteration 1/3 (") && l.contains(": done ("),
+        "{l}"
+    );
+    eprintln!(
+        "gridworld sweep on slurm: {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
+}
+
+/// A D4RL-style `.npz` of random-action trajectories on `task` (both types
+/// labelled), so the experts stage imports instead of training.
+fn random_demos(dir: &Path, task: &str, per_type: usize, horizon: usize) -> PathBuf {
+    use mmicrl_bench::envs::mujoco::MujocoConfig;
+    use mmicrl_bench::envs::{Action, ActionSpace, EnvConfig};
+    use mmicrl_bench::experts::demos::{DemoSet, DemoTrajectory};
+    use rand::{Rng, SeedableRng};
+    let cfg = EnvConfig::Mujoco(MujocoConfig::new(task).unwrap());
+    let mut env = cfg.make().unwrap();
+    let ActionSpace::Box { low, high } = env.action_space() else {
+        panic!("continuous")
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let (mut trajectories, mut labels) = (Vec::new(), Vec::new());
+    for i in 0..2 * per_type {
+        let mut obs = env.reset(i as u64);
+        let mut t = DemoTrajectory {
+            obs: vec![],
+            actions: vec![],
+            rewards: vec![],
+            terminated: false,
+        };
+        for _ in 0..horizon {
+            let a: Vec<f64> = low
+                .iter()
+                .zip(&high)
+                .map(|(l, h)| rng.gen_range(*l..*h))
+                .collect();
+            t.obs.extend(obs.iter().map(|&v| v as f32));
+            t.actions.extend(a.iter().map(|&v| v as f32));
+            let s = env.step(&Action::Continuous(a));
+            t.rewards.push(s.reward as f32);
+            obs = s.obs;
+            if s.done {
+                t.terminated = !s.truncated;
+                break;
+            }
+        }
+        trajectories.push(t);
+        labels.push(i % 2);
+    }
+    let set = DemoSet {
+        obs_dim: env.obs_dim(),
+        act_dim: low.len(),
+        trajectories,
+        labels: Some(labels),
+        source: format!("random {task}"),
+    };
+    let p = dir.join(format!("{task}.npz"));
+    std::fs::write(&p, set.to_bytes().unwrap()).unwrap();
+    p
+}
+
+/// The pid of the `run` process of array task `k` of folder `sub` (not its
+/// `srun`): the one whose program is the folder's binary.
+fn run_pid(sub: &Path, k: usize) -> Option<u32> {
+    let bin = sub.join("bin/mmicrl-bench").display().to_string();
+    let shard = format!("shards/{k}.db");
+    for e in std::fs::read_dir("/proc").ok()? {
+        let e = e.ok()?;
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(raw) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = raw
+            .split(|b| *b == 0)
+            .map(|a| String::from_utf8_lossy(a).to_string())
+            .collect();
+        if args.first() == Some(&bin)
+            && args.iter().any(|a| a.ends_with(&shard))
+            && args.iter().any(|a| a == "run")
+        {
+            return Some(pid);
+        }
+    }
+    None
+}
+
+/// The started run of shard `k` as its store has it.
+#[derive(Debug)]
+struct ShardRun {
+    status: String,
+    error: Option<String>,
+    attempts: i64,
+    /// The kept checkpoint's iteration.
+    checkpoint: Option<i64>,
+    /// Checkpoints written over every attempt.
+    written: i64,
+}
+
+fn shard_run(sub: &Path, k: usize) -> Option<ShardRun> {
+    let s = Store::open(&sub.join(format!("shards/{k}.db"))).ok()?;
+    let runs = s.experiment_runs("preempt").ok()?;
+    let r = runs.iter().find(|r| r.status != "queued")?;
+    let st = s.run_states().ok()?.remove(&r.run_id)?;
+    let written = s
+        .checkpoints_written()
+        .ok()?
+        .get(&r.run_id)
+        .copied()
+        .unwrap_or(0);
+    Some(ShardRun {
+        status: st.status,
+        error: st.error,
+        attempts: st.attempts,
+        checkpoint: st.checkpoint.map(|c| c.0),
+        written,
+    })
+}
+
+#[test]
+fn preempted_and_killed_array_tasks_resume_to_an_uninterrupted_runs_numbers() {
+    let _c = cluster();
+    let t0 = Instant::now();
+    let d = tempfile::tempdir().unwrap();
+    // Two Blocked Point runs, a few seconds per iteration; one per array task.
+    const ITERATIONS: i64 = 4;
+    let npz = random_demos(d.path(), "blocked-point", 3, 30);
+    let spec = d.path().join("spec.yaml");
+    std::fs::write(
+        &spec,
+        format!(
+            "name: preempt\nseeds: [1, 2]\nexpert_rollouts: 6\neval_episodes: 2\nenvironments:\n  - mujoco: {{task: blocked-point, horizon: 30, demos: {}}}\nmethods:\n  - {{method: mmicrl, iterations: {ITERATIONS}, forward_steps: 2000, forward_rollout: 30, forward_envs: 2, sample_rollouts: 4, epochs: 5, density_epochs: 2}}\n",
+            npz.display()
+        ),
+    )
+    .unwrap();
+    let spec_s = spec.to_str().unwrap();
+    let plain = d.path().join("plain.db");
+    let o = run(&[
+        "--db",
+        plain.to_str().unwrap(),
+        "run",
+        spec_s,
+        "--jobs",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let plain_s = t0.elapsed().as_secs_f64();
+
+    let sub = d.path().join("sub");
+    let o = submit(&[
+        "slurm",
+        spec_s,
+        "--out",
+        sub.to_str().unwrap(),
+        "--tasks",
+        "2",
+        "--balance",
+        "cost",
+        "--cpus-per-task",
+        "1",
+        "--submit",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let m = manifest(&sub);
+    let (runs, merge) = (
+        m["submissions"][0]["runs"].as_str().unwrap().to_string(),
+        m["submissions"][0]["merge"].as_str().unwrap().to_string(),
+    );
+    // The merge waits until the test has requeued the preempted task.
+    sh("scontrol", &["hold", &merge]);
+    // Both tasks mid-run: a checkpoint kept, the run not done.
+    let t = Instant::now();
+    loop {
+        let mid = (1..=2).all(|k| {
+            shard_run(&sub, k)
+                .is_some_and(|r| r.status == "running" && r.checkpoint.is_some_and(|i| i >= 1))
+        });
+        if mid {
+            break;
+        }
+        assert!(
+            t.elapsed().as_secs() < 240,
+            "no checkpoint seen in time:\n{}",
+            logs(&sub)
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // Task 1 is preempted (SIGTERM to its step); task 2's process dies (SIGKILL).
+    sh("scancel", &["--signal=TERM", &format!("{runs}_1")]);
+    let pid = run_pid(&sub, 2).expect("task 2's run process");
+    sh("kill", &["-9", &pid.to_string()]);
+    let (s1, s2) = (
+        wait_ended(&format!("{runs}_1"), 120),
+        wait_ended(&format!("{runs}_2"), 120),
+    );
+    assert!(
+        s1 == "FAILED" && s2 == "FAILED",
+        "{s1} {s2}\n{}",
+        logs(&sub)
+    );
+    let r = shard_run(&sub, 1).unwrap();
+    assert_eq!(
+        (r.status.as_str(), r.error.as_deref()),
+        ("interrupted", Some("interrupted by SIGTERM")),
+        "{}",
+        logs(&sub)
+    );
+    let stopped_after = r.checkpoint;
+    assert!(
+        stopped_after.is_some_and(|i| (1..ITERATIONS).contains(&i)),
+        "{r:?}"
+    );
+    let r = shard_run(&sub, 2).unwrap();
+    assert_eq!(
+        r.status, "running",
+        "a killed process leaves its row running"
+    );
+    assert!(r.checkpoint.is_some(), "and its checkpoint: {r:?}");
+    let o = run(&["status", sub.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(
+        t.contains("running") && t.contains("after iteration") && t.contains("eval/"),
+        "{t}"
+    );
+
+    // The preempted task is requeued (as Slurm does after preemption; no
+    // 120 s requeue delay here); the dead one is resubmitted.
+    sh("scontrol", &["requeue", &format!("{runs}_1")]);
+    sh(
+        "scontrol",
+        &["update", &format!("JobId={runs}_1"), "StartTime=now"],
+    );
+    let o = submit(&["slurm", "--resubmit", sub.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains("still queued or running in Slurm (left alone): tasks 1"),
+        "{t}"
+    );
+    assert!(t.contains("resubmitted tasks 2:"), "{t}");
+    sh("scontrol", &["release", &merge]);
+    let m = manifest(&sub);
+    let merge2 = m["submissions"][1]["merge"].as_str().unwrap().to_string();
+    assert_eq!(wait_ended(&merge, 300), "COMPLETED", "{}", logs(&sub));
+    assert_eq!(wait_ended(&merge2, 300), "COMPLETED", "{}", logs(&sub));
+
+    let merged = sub.join("merged.db");
+    assert_each_done_once(&merged, "preempt", 2);
+    assert_same_numbers(&merged, &plain, "preempt");
+    // Nothing lost, nothing done twice: each run wrote one checkpoint per
+    // iteration but the last, over its two attempts.
+    for k in 1..=2 {
+        let r = shard_run(&sub, k).unwrap();
+        assert_eq!(
+            (r.status.as_str(), r.attempts, r.checkpoint),
+            ("done", 2, None),
+            "task {k}: {r:?}"
+        );
+        assert_eq!(
+            r.written,
+            ITERATIONS - 1,
+            "task {k}: checkpoints written over both attempts: {r:?}"
+        );
+    }
+    let l = logs(&sub);
+    assert!(
+        l.contains("attempt 1"),
+        "the requeued task's log keeps both attempts:\n{l}"
+    );
+    eprintln!(
+        "preemption and dead-task test on slurm: {:.1} s ({plain_s:.1} s of it the plain run)",
+        t0.elapsed().as_secs_f64()
+    );
+}
