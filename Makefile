@@ -5,7 +5,7 @@ DB    ?= results/mmicrl.db
 JOBS  ?=
 BIN   := target/release/mmicrl-bench
 
-.PHONY: run test build plan report fmt lint clean-results mujoco sweep-report
+.PHONY: run test build plan report fmt lint clean-results mujoco sweep-report slurm-up
 
 # MuJoCo's C library and the standard MJCF models, from the PyPI wheels of the
 # exact versions mujoco-rs pins (nothing else is downloaded, nothing installed
@@ -50,6 +50,10 @@ $(MJ_LIB) $(MJ_MODELS) &:
 	ln -sf libmujoco.so.$(MUJOCO_VERSION) $(MJ_LIB)
 	rm -rf $(VENDOR)/wheels
 	touch $(MJ_LIB) $(MJ_MODELS)
+
+## A one-node Slurm on this machine for tests/slurm.rs (root; CI's .ci/run does it).
+slurm-up:
+	bash scripts/slurm-up.sh
 
 plan: build
 	$(BIN) --db $(DB) plan $(SPEC)

@@ -189,6 +189,7 @@ fn folder_plan(layout: &Layout) -> Result<plan::Plan> {
 /// `status DIR`.
 pub fn print_status(dir: &Path) -> Result<i32> {
     let layout = Layout::new(dir)?;
+    layout.read_manifest()?;
     let p = folder_plan(&layout)?;
     let shards = status::shards(&layout, &p.runs)?;
     let merged = if layout.merged().is_file() {

@@ -1476,3 +1476,94 @@ fn a_sweep_split_by_partition_and_merged_reports_what_one_store_does() {
     assert!(text(&e).contains("no such store"), "{}", text(&e));
     assert!(!missing.exists());
 }
+
+#[test]
+fn plan_estimates_and_slurm_writes_a_submission_folder() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = data("tiny.yaml");
+    let spec_s = spec.to_str().unwrap();
+    let none = d.path().join("none.db");
+    let o = run(&["--db", none.to_str().unwrap(), "plan", spec_s, "--estimate"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("8 runs: 0.0 core-hours estimated"),
+        "{}",
+        text(&o)
+    );
+    assert!(!none.exists(), "plan --estimate created a store");
+
+    // Written, not submitted: every pass-through option is in the scripts.
+    let sub = d.path().join("sub");
+    let o = run(&[
+        "slurm",
+        spec_s,
+        "--out",
+        sub.to_str().unwrap(),
+        "--tasks",
+        "3",
+        "--cpus-per-task",
+        "2",
+        "--partition-name",
+        "cpu",
+        "--time",
+        "01:00:00",
+        "--mem",
+        "4G",
+        "--account",
+        "lab",
+        "--qos",
+        "low",
+        "--array-limit",
+        "2",
+        "--sbatch-arg=--constraint=avx2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let runs = std::fs::read_to_string(sub.join("runs.sbatch")).unwrap();
+    for want in [
+        "#SBATCH --array=1-3%2",
+        "#SBATCH --partition=cpu",
+        "#SBATCH --time=01:00:00",
+        "#SBATCH --mem=4G",
+        "#SBATCH --account=lab",
+        "#SBATCH --qos=low",
+        "#SBATCH --constraint=avx2",
+        "--partition cost:$K/3 --jobs 2",
+    ] {
+        assert!(runs.contains(want), "no `{want}` in\n{runs}");
+    }
+    assert!(sub.join("bin/mmicrl-bench").is_file());
+    assert!(sub.join("experts.sbatch").is_file() && sub.join("merge.sbatch").is_file());
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sub.join("slurm.json")).unwrap()).unwrap();
+    assert_eq!(m["options"]["tasks"], 3);
+    assert_eq!(m["submissions"].as_array().unwrap().len(), 0);
+    let o = run(&["status", sub.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("0 of 8 runs done in the shards; tasks with work left: 1,2,3"),
+        "{}",
+        text(&o)
+    );
+    // Bad options: exit 2, with the expected form.
+    let o = run(&[
+        "slurm",
+        spec_s,
+        "--out",
+        d.path().join("bad").to_str().unwrap(),
+        "--sbatch-arg",
+        "constraint",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("expected one sbatch option"),
+        "{}",
+        text(&o)
+    );
+    let o = run(&["status", d.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o).contains("is not a submission folder"),
+        "{}",
+        text(&o)
+    );
+}

@@ -69,6 +69,30 @@ fn cluster() -> std::sync::MutexGuard<'static, ()> {
     guard
 }
 
+/// Cancels a folder's jobs when the test ends, passed or failed, so that a
+/// failing test leaves nothing queued (a held merge job, say).
+struct CancelOnDrop(PathBuf);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        let Ok(text) = std::fs::read_to_string(self.0.join("slurm.json")) else {
+            return;
+        };
+        let m: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+        let mut ids = Vec::new();
+        for s in m["submissions"].as_array().into_iter().flatten() {
+            for k in ["experts", "runs", "merge"] {
+                if let Some(id) = s[k].as_str() {
+                    ids.push(id.to_string());
+                }
+            }
+        }
+        if !ids.is_empty() {
+            let _ = Command::new("scancel").args(&ids).status();
+        }
+    }
+}
+
 /// The state of job `id` (`123` or an array task `123_4`).
 fn state(id: &str) -> String {
     let out = sh("scontrol", &["show", "job", "-o", id]);
@@ -197,6 +221,7 @@ fn a_gridworld_sweep_over_four_array_tasks_merges_to_what_one_run_gives() {
     assert!(o.status.success(), "{}", text(&o));
 
     let sub = d.path().join("sub");
+    let _jobs = CancelOnDrop(sub.clone());
     let o = submit(&[
         "slurm",
         spec_s,
@@ -406,6 +431,7 @@ fn preempted_and_killed_array_tasks_resume_to_an_uninterrupted_runs_numbers() {
     let plain_s = t0.elapsed().as_secs_f64();
 
     let sub = d.path().join("sub");
+    let _jobs = CancelOnDrop(sub.clone());
     let o = submit(&[
         "slurm",
         spec_s,

@@ -181,6 +181,31 @@ mod tests {
     }
 
     #[test]
+    fn train_steps_are_the_steps_the_committed_sweep_took() {
+        // Every run of one committed sweep store, from its stored config:
+        // the model's training steps are its final `train/env_steps`.
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("results/sweeps/mujoco/seed123.db");
+        let store = crate::store::Store::open_snapshot(&path).unwrap();
+        let runs = store.experiment_runs("mujoco").unwrap();
+        assert_eq!(runs.len(), 24);
+        for r in &runs {
+            let c: RunConfig = serde_json::from_str(&r.config_json).unwrap();
+            let took = store
+                .run_metrics(&r.run_id)
+                .unwrap()
+                .into_iter()
+                .filter(|(_, n, _)| n == "train/env_steps")
+                .map(|(_, _, v)| v as u64)
+                .max()
+                .unwrap();
+            let s = steps(&c);
+            assert_eq!(s.train, took, "{} {}", r.env, r.method);
+            assert!(s.rollout > 0 && s.rollout < s.train, "{s:?}");
+        }
+    }
+
+    #[test]
     fn builtin_rates_cover_every_mujoco_task() {
         let r = Rates::builtin();
         for t in [
