@@ -10,11 +10,6 @@ if [ "$(id -u)" != 0 ]; then
     echo "scripts/slurm-up.sh must run as root (it installs and starts slurmctld, slurmd and munged)" >&2
     exit 1
 fi
-if command -v sinfo >/dev/null && timeout 5 sinfo -h -o %T 2>/dev/null | grep -Eq '^(idle|mixed|allocated)'; then
-    echo "slurm is up: $(sinfo -h -o '%N %c CPUs %T')"
-    exit 0
-fi
-
 if ! command -v slurmctld >/dev/null || ! command -v slurmd >/dev/null || ! command -v munged >/dev/null; then
     echo "installing slurm-wlm and munge (apt-get)"
     export DEBIAN_FRONTEND=noninteractive
@@ -38,12 +33,15 @@ host=$(hostname -s)
 cpus=$(nproc)
 mem=$(( $(awk '/MemTotal/ {print $2}' /proc/meminfo) / 1024 - 1024 ))
 install -d /etc/slurm /var/spool/slurmctld /var/spool/slurmd /var/log/slurm
-cat >/etc/slurm/slurm.conf <<EOF
+conf=$(mktemp)
+cat >"$conf" <<EOF
 # Written by mmicrl-bench's scripts/slurm-up.sh: one node, this machine.
 ClusterName=mmicrl-test
 SlurmctldHost=${host}(127.0.0.1)
 SlurmUser=root
 AuthType=auth/munge
+# A requeued job waits this long before it starts again (default 120 s).
+AuthInfo=cred_expire=15
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 MpiDefault=none
@@ -66,9 +64,24 @@ InactiveLimit=0
 NodeName=${host} NodeAddr=127.0.0.1 CPUs=${cpus} RealMemory=${mem} State=UNKNOWN
 PartitionName=test Nodes=ALL Default=YES MaxTime=INFINITE State=UP
 EOF
+if cmp -s "$conf" /etc/slurm/slurm.conf && timeout 5 sinfo -h -o %T 2>/dev/null | grep -Eq '^(idle|mixed|allocated)'; then
+    rm -f "$conf"
+    echo "slurm is up: $(sinfo -h -o '%N %c CPUs %T')"
+    exit 0
+fi
+mv "$conf" /etc/slurm/slurm.conf
+chmod 0644 /etc/slurm/slurm.conf
 
-pgrep -x slurmctld >/dev/null || slurmctld
-pgrep -x slurmd >/dev/null || slurmd
+# (Re)start the daemons on this configuration (by the pids they recorded).
+for pidfile in /run/slurmd.pid /run/slurmctld.pid; do
+    if [ -s "$pidfile" ] && kill -0 "$(cat "$pidfile")" 2>/dev/null; then
+        pid=$(cat "$pidfile")
+        kill "$pid"
+        for _ in $(seq 1 40); do kill -0 "$pid" 2>/dev/null || break; sleep 0.5; done
+    fi
+done
+slurmctld
+slurmd
 
 for _ in $(seq 1 60); do
     if timeout 5 sinfo -h -o %T 2>/dev/null | grep -Eq '^(idle|mixed|allocated)'; then

@@ -64,7 +64,7 @@ pub fn print_estimate(runs: &[plan::PlannedRun], rates: &estimate::Rates, db: &P
         rates.source
     );
     if db.is_file() {
-        let states = Store::open_snapshot(db)?.run_states()?;
+        let states = Store::open_read_only(db)?.run_states()?;
         let mut ratios: Vec<(f64, &plan::PlannedRun)> = runs
             .iter()
             .zip(&est)
@@ -193,7 +193,7 @@ pub fn print_status(dir: &Path) -> Result<i32> {
     let p = folder_plan(&layout)?;
     let shards = status::shards(&layout, &p.runs)?;
     let merged = if layout.merged().is_file() {
-        let st = Store::open_snapshot(&layout.merged())?.run_states()?;
+        let st = Store::open_read_only(&layout.merged())?.run_states()?;
         let missing: Vec<&plan::PlannedRun> = p
             .runs
             .iter()
@@ -234,13 +234,14 @@ pub fn resubmit(dir: &Path) -> Result<i32> {
             layout.spec().display()
         );
     }
+    // Only the shards of tasks Slurm no longer holds are read: nothing writes them.
     let live = submit::live_tasks(&m)?;
-    let shards = status::shards(&layout, &p.runs)?;
-    let tasks: Vec<usize> = shards
-        .iter()
-        .filter(|s| s.has_work() && !live.contains(&s.task))
-        .map(|s| s.task)
-        .collect();
+    let mut tasks = Vec::new();
+    for k in (1..=m.options.tasks).filter(|k| !live.contains(k)) {
+        if status::shard(&layout, &p.runs, &m.options, k)?.has_work() {
+            tasks.push(k);
+        }
+    }
     if !live.is_empty() {
         let l: Vec<String> = live.iter().map(usize::to_string).collect();
         println!(
@@ -272,7 +273,7 @@ fn experts_complete(layout: &Layout, p: &plan::Plan) -> Result<bool> {
     if !layout.experts().is_file() {
         return Ok(false);
     }
-    let store = Store::open_snapshot(&layout.experts())?;
+    let store = Store::open_read_only(&layout.experts())?;
     let needed: BTreeMap<String, _> = p
         .runs
         .iter()

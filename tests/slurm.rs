@@ -400,23 +400,127 @@ fn shard_run(sub: &Path, k: usize) -> Option<ShardRun> {
     })
 }
 
+/// Outer iterations of the Blocked Point runs of [`point_spec`].
+const ITERATIONS: i64 = 4;
+
+/// A spec of short Blocked Point MMICRL runs (seconds per iteration in a
+/// debug build), one per seed, on imported random demonstrations.
+fn point_spec(dir: &Path, seeds: &str) -> PathBuf {
+    let npz = random_demos(dir, "blocked-point", 3, 30);
+    let spec = dir.join("spec.yaml");
+    std::fs::write(
+        &spec,
+        format!(
+            "name: preempt\nseeds: {seeds}\nexpert_rollouts: 6\neval_episodes: 2\nenvironments:\n  - mujoco: {{task: blocked-point, horizon: 30, demos: {}}}\nmethods:\n  - {{method: mmicrl, iterations: {ITERATIONS}, forward_steps: 2000, forward_rollout: 30, forward_envs: 2, sample_rollouts: 4, epochs: 5, density_epochs: 2}}\n",
+            npz.display()
+        ),
+    )
+    .unwrap();
+    spec
+}
+
+/// Waits (at most `secs`) until the run of each shard of `tasks` is running
+/// with a checkpoint kept.
+fn wait_mid_run(sub: &Path, tasks: &[usize], secs: u64) {
+    let t = Instant::now();
+    loop {
+        let mid = tasks.iter().all(|&k| {
+            shard_run(sub, k)
+                .is_some_and(|r| r.status == "running" && r.checkpoint.is_some_and(|i| i >= 1))
+        });
+        if mid {
+            return;
+        }
+        assert!(
+            t.elapsed().as_secs() < secs,
+            "no checkpoint seen in time:\n{}",
+            logs(sub)
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn a_task_warned_by_usr1_requeues_itself_and_resumes_to_an_uninterrupted_runs_numbers() {
+    let _c = cluster();
+    let t0 = Instant::now();
+    let d = tempfile::tempdir().unwrap();
+    let spec = point_spec(d.path(), "[3]");
+    let spec_s = spec.to_str().unwrap();
+    let plain = d.path().join("plain.db");
+    let o = run(&["--db", plain.to_str().unwrap(), "run", spec_s]);
+    assert!(o.status.success(), "{}", text(&o));
+    let sub = d.path().join("sub");
+    let _jobs = CancelOnDrop(sub.clone());
+    let o = submit(&[
+        "slurm",
+        spec_s,
+        "--out",
+        sub.to_str().unwrap(),
+        "--tasks",
+        "1",
+        "--cpus-per-task",
+        "1",
+        "--submit",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let m = manifest(&sub);
+    let (runs, merge) = (
+        m["submissions"][0]["runs"].as_str().unwrap().to_string(),
+        m["submissions"][0]["merge"].as_str().unwrap().to_string(),
+    );
+    let task = format!("{runs}_1");
+    sh("scontrol", &["hold", &merge]);
+    wait_mid_run(&sub, &[1], 240);
+    // What --signal=USR1@120 sends ahead of the time limit: the run stops in
+    // order (exit 138) and the task's script requeues it.
+    sh("scancel", &["--signal=USR1", &task]);
+    let t = Instant::now();
+    while !(state(&task) == "PENDING" && shard_run(&sub, 1).is_some_and(|r| r.status != "running"))
+    {
+        assert!(
+            t.elapsed().as_secs() < 120,
+            "{} {}",
+            state(&task),
+            logs(&sub)
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let r = shard_run(&sub, 1).unwrap();
+    assert_eq!(r.error.as_deref(), Some("interrupted by SIGUSR1"), "{r:?}");
+    assert!(r.checkpoint.is_some(), "{r:?}");
+    // Slurm starts it again once the killed attempt's credential expires
+    // (slurm-up.sh's cred_expire, 15 s; 120 s by default).
+    sh("scontrol", &["release", &merge]);
+    assert_eq!(wait_ended(&merge, 300), "COMPLETED", "{}", logs(&sub));
+    assert_eq!(state(&task), "COMPLETED", "{}", logs(&sub));
+    let merged = sub.join("merged.db");
+    assert_each_done_once(&merged, "preempt", 1);
+    assert_same_numbers(&merged, &plain, "preempt");
+    let r = shard_run(&sub, 1).unwrap();
+    assert_eq!(
+        (r.status.as_str(), r.attempts, r.written),
+        ("done", 2, ITERATIONS - 1),
+        "{r:?}"
+    );
+    let l = logs(&sub);
+    assert!(
+        l.contains("run exited 138") && l.contains("attempt 1"),
+        "{l}"
+    );
+    eprintln!(
+        "usr1 self-requeue test on slurm: {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
+}
+
 #[test]
 fn preempted_and_killed_array_tasks_resume_to_an_uninterrupted_runs_numbers() {
     let _c = cluster();
     let t0 = Instant::now();
     let d = tempfile::tempdir().unwrap();
     // Two Blocked Point runs, a few seconds per iteration; one per array task.
-    const ITERATIONS: i64 = 4;
-    let npz = random_demos(d.path(), "blocked-point", 3, 30);
-    let spec = d.path().join("spec.yaml");
-    std::fs::write(
-        &spec,
-        format!(
-            "name: preempt\nseeds: [1, 2]\nexpert_rollouts: 6\neval_episodes: 2\nenvironments:\n  - mujoco: {{task: blocked-point, horizon: 30, demos: {}}}\nmethods:\n  - {{method: mmicrl, iterations: {ITERATIONS}, forward_steps: 2000, forward_rollout: 30, forward_envs: 2, sample_rollouts: 4, epochs: 5, density_epochs: 2}}\n",
-            npz.display()
-        ),
-    )
-    .unwrap();
+    let spec = point_spec(d.path(), "[1, 2]");
     let spec_s = spec.to_str().unwrap();
     let plain = d.path().join("plain.db");
     let o = run(&[
@@ -454,22 +558,7 @@ fn preempted_and_killed_array_tasks_resume_to_an_uninterrupted_runs_numbers() {
     // The merge waits until the test has requeued the preempted task.
     sh("scontrol", &["hold", &merge]);
     // Both tasks mid-run: a checkpoint kept, the run not done.
-    let t = Instant::now();
-    loop {
-        let mid = (1..=2).all(|k| {
-            shard_run(&sub, k)
-                .is_some_and(|r| r.status == "running" && r.checkpoint.is_some_and(|i| i >= 1))
-        });
-        if mid {
-            break;
-        }
-        assert!(
-            t.elapsed().as_secs() < 240,
-            "no checkpoint seen in time:\n{}",
-            logs(&sub)
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    wait_mid_run(&sub, &[1, 2], 240);
     // Task 1 is preempted (SIGTERM to its step); task 2's process dies (SIGKILL).
     sh("scancel", &["--signal=TERM", &format!("{runs}_1")]);
     let pid = run_pid(&sub, 2).expect("task 2's run process");

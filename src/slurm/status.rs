@@ -1,8 +1,8 @@
 //! `status DIR`: per array task (share), how many of its runs are done,
 //! running, failed, interrupted or not started, each failed run's error,
 //! and each running run's iteration and latest metrics (from the checkpoint
-//! it wrote last). Shards are read as snapshots (`Store::open_snapshot`):
-//! safe while their tasks write them, from any host.
+//! it wrote last). Shards are opened read-only (`Store::open_read_only`),
+//! beside the tasks that write them.
 
 use super::{Layout, SlurmError};
 use crate::plan::{filter, PlannedRun};
@@ -78,24 +78,32 @@ fn count(
 /// Every share's status, in task order.
 pub fn shards(layout: &Layout, plan_runs: &[PlannedRun]) -> Result<Vec<ShardStatus>, SlurmError> {
     let m = layout.read_manifest()?;
-    let mut out = Vec::new();
-    for k in 1..=m.options.tasks {
-        let runs = share_runs(plan_runs, &m.options, k)?;
-        let path = layout.shard(k);
-        let (states, progress) = if path.is_file() {
-            let store = Store::open_snapshot(&path).map_err(store_err)?;
-            (
-                store.run_states().map_err(store_err)?,
-                store.progress().map_err(store_err)?,
-            )
-        } else {
-            Default::default()
-        };
-        let mut s = count(k, runs, &states, &progress);
-        s.started = path.is_file();
-        out.push(s);
-    }
-    Ok(out)
+    (1..=m.options.tasks)
+        .map(|k| shard(layout, plan_runs, &m.options, k))
+        .collect()
+}
+
+/// The status of share `k` (1-based), read from its store.
+pub fn shard(
+    layout: &Layout,
+    plan_runs: &[PlannedRun],
+    opts: &super::SlurmOptions,
+    k: usize,
+) -> Result<ShardStatus, SlurmError> {
+    let runs = share_runs(plan_runs, opts, k)?;
+    let path = layout.shard(k);
+    let (states, progress) = if path.is_file() {
+        let store = Store::open_read_only(&path).map_err(store_err)?;
+        (
+            store.run_states().map_err(store_err)?,
+            store.progress().map_err(store_err)?,
+        )
+    } else {
+        Default::default()
+    };
+    let mut s = count(k, runs, &states, &progress);
+    s.started = path.is_file();
+    Ok(s)
 }
 
 fn store_err(e: StoreError) -> SlurmError {

@@ -7,7 +7,7 @@
 
 mod checkpoint;
 mod merge;
-mod snapshot;
+mod read_only;
 
 pub use checkpoint::{Checkpoint, Progress};
 pub use merge::{MergeSummary, SourceRun};
