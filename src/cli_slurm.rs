@@ -163,11 +163,11 @@ pub fn write_folder(spec: &Path, out: &Path, a: SlurmArgs, do_submit: bool) -> R
     }
     if do_submit {
         let tasks: Vec<usize> = (1..=o.tasks).collect();
-        let sub = submit::submit(&layout, &mut m, &tasks, true)?;
+        let sub = submit::submit(&layout, &mut m, &tasks, true, &[])?;
         println!(
             "submitted: experts {}, runs {} (array 1-{}), merge {}",
             sub.experts.as_deref().unwrap_or("-"),
-            sub.runs,
+            sub.runs.as_deref().unwrap_or("-"),
             o.tasks,
             sub.merge
         );
@@ -237,35 +237,56 @@ pub fn resubmit(dir: &Path) -> Result<i32> {
     // Only the shards of tasks Slurm no longer holds are read: nothing writes them.
     let live = submit::live_tasks(&m)?;
     let mut tasks = Vec::new();
-    for k in (1..=m.options.tasks).filter(|k| !live.contains(k)) {
+    for k in (1..=m.options.tasks).filter(|k| !live.contains_key(k)) {
         if status::shard(&layout, &p.runs, &m.options, k)?.has_work() {
             tasks.push(k);
         }
     }
     if !live.is_empty() {
-        let l: Vec<String> = live.iter().map(usize::to_string).collect();
+        let l: Vec<String> = live.keys().map(usize::to_string).collect();
         println!(
             "still queued or running in Slurm (left alone): tasks {}",
             l.join(",")
         );
     }
-    if tasks.is_empty() {
-        println!("no array task to resubmit");
+    if tasks.is_empty() && live.is_empty() && merged_complete(&layout, &p)? {
+        println!("every run is done and in merged.db: nothing to submit");
         return Ok(0);
     }
-    let experts = !experts_complete(&layout, &p)?;
-    let sub = submit::submit(&layout, &mut m, &tasks, experts)?;
+    let experts = !tasks.is_empty() && !experts_complete(&layout, &p)?;
+    let after: Vec<String> = live.values().cloned().collect();
+    let sub = submit::submit(&layout, &mut m, &tasks, experts, &after)?;
     let l: Vec<String> = tasks.iter().map(usize::to_string).collect();
     println!(
-        "resubmitted tasks {}: runs {}, merge {}{}",
-        l.join(","),
-        sub.runs,
+        "resubmitted tasks {}: runs {}, merge {} (after them{}){}",
+        if l.is_empty() {
+            "none".to_string()
+        } else {
+            l.join(",")
+        },
+        sub.runs.as_deref().unwrap_or("-"),
         sub.merge,
+        if after.is_empty() {
+            String::new()
+        } else {
+            format!(" and {}", after.join(", "))
+        },
         sub.experts
             .map(|e| format!(", experts {e} first"))
             .unwrap_or_default()
     );
     Ok(0)
+}
+
+/// Whether `merged.db` holds every run of the plan, done.
+fn merged_complete(layout: &Layout, p: &plan::Plan) -> Result<bool> {
+    if !layout.merged().is_file() {
+        return Ok(false);
+    }
+    let st = Store::open_read_only(&layout.merged())?.run_states()?;
+    Ok(p.runs
+        .iter()
+        .all(|r| st.get(&r.id).is_some_and(|s| s.status == "done")))
 }
 
 /// Whether `experts.db` holds every dataset of the plan.

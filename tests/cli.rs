@@ -1544,6 +1544,21 @@ fn plan_estimates_and_slurm_writes_a_submission_folder() {
         "{}",
         text(&o)
     );
+    // A folder is written once: its jobs may be running.
+    let o = run(&[
+        "slurm",
+        spec_s,
+        "--out",
+        sub.to_str().unwrap(),
+        "--tasks",
+        "2",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("already holds a submission folder"),
+        "{}",
+        text(&o)
+    );
     // Bad options: exit 2, with the expected form.
     let o = run(&[
         "slurm",

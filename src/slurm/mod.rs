@@ -96,7 +96,8 @@ impl SlurmOptions {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Submission {
     pub experts: Option<String>,
-    pub runs: String,
+    /// The job array (none in a round that only merges).
+    pub runs: Option<String>,
     pub merge: String,
     /// The array tasks it holds.
     pub tasks: Vec<usize>,
@@ -188,6 +189,13 @@ pub fn prepare(
     opts: &SlurmOptions,
 ) -> Result<Manifest, SlurmError> {
     opts.check()?;
+    if layout.manifest().exists() {
+        return Err(SlurmError::Option(format!(
+            "{} already holds a submission folder (its jobs may be running): `slurm --resubmit {}` submits its remaining work, or give --out another folder",
+            layout.dir.display(),
+            layout.dir.display()
+        )));
+    }
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |source| SlurmError::Io { path, source }

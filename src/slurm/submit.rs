@@ -2,7 +2,7 @@
 //! tasks that still have work; `squeue` says which tasks Slurm still holds.
 
 use super::{Layout, Manifest, SlurmError, Submission};
-use std::collections::BTreeSet;
+use std::collections::BTreeMap;
 use std::process::Command;
 
 fn output(cmd: &mut Command) -> Result<String, SlurmError> {
@@ -39,13 +39,15 @@ pub fn sbatch(args: &[String], script: &std::path::Path) -> Result<String, Slurm
 }
 
 /// Submits the experts stage (unless `experts` is false), the array tasks
-/// `tasks` after it, and a merge job after them; records the round in the
-/// manifest.
+/// `tasks` after it (none: no array), and a merge job after them and after
+/// `also_after` (job ids of tasks Slurm still holds, so that a requeued task
+/// is in the merge); records the round in the manifest.
 pub fn submit(
     layout: &Layout,
     m: &mut Manifest,
     tasks: &[usize],
     experts: bool,
+    also_after: &[String],
 ) -> Result<Submission, SlurmError> {
     let experts_job = if experts {
         Some(sbatch(&[], &layout.script("experts"))?)
@@ -65,11 +67,22 @@ pub fn submit(
             .unwrap_or_default();
         args.push(format!("--array={}{limit}", list.join(",")));
     }
-    let runs = sbatch(&args, &layout.script("runs"))?;
-    let merge = sbatch(
-        &[format!("--dependency=afterany:{runs}")],
-        &layout.script("merge"),
-    )?;
+    let runs = if tasks.is_empty() {
+        None
+    } else {
+        Some(sbatch(&args, &layout.script("runs"))?)
+    };
+    let after: Vec<String> = runs
+        .iter()
+        .cloned()
+        .chain(also_after.iter().cloned())
+        .collect();
+    let dependency = if after.is_empty() {
+        vec![]
+    } else {
+        vec![format!("--dependency=afterany:{}", after.join(":"))]
+    };
+    let merge = sbatch(&dependency, &layout.script("merge"))?;
     let s = Submission {
         experts: experts_job,
         runs,
@@ -82,19 +95,34 @@ pub fn submit(
 }
 
 /// The array tasks of the folder's submissions that Slurm still holds
-/// (pending, running, requeued, completing...).
-pub fn live_tasks(m: &Manifest) -> Result<BTreeSet<usize>, SlurmError> {
-    let ids: Vec<&str> = m.submissions.iter().map(|s| s.runs.as_str()).collect();
+/// (pending, running, requeued, completing...), with each one's job id
+/// (`ARRAYJOB_TASK`).
+pub fn live_tasks(m: &Manifest) -> Result<BTreeMap<usize, String>, SlurmError> {
+    let ids: Vec<&str> = m
+        .submissions
+        .iter()
+        .filter_map(|s| s.runs.as_deref())
+        .collect();
     if ids.is_empty() {
-        return Ok(BTreeSet::new());
+        return Ok(BTreeMap::new());
     }
-    // `%K` is the array task id; -r lists each pending task on its own line.
-    let out = output(Command::new("squeue").args(["-h", "-r", "-o", "%K", "-j", &ids.join(",")]));
+    // `%F` is the array's job id, `%K` the task's; -r lists each pending task on its own line.
+    let out =
+        output(Command::new("squeue").args(["-h", "-r", "-o", "%F %K", "-j", &ids.join(",")]));
     let out = match out {
         Ok(o) => o,
         // squeue refuses ids it no longer knows (all finished and purged).
         Err(SlurmError::Command { why, .. }) if why.contains("Invalid job id") => String::new(),
         Err(e) => return Err(e),
     };
-    Ok(out.lines().filter_map(|l| l.trim().parse().ok()).collect())
+    Ok(out
+        .lines()
+        .filter_map(|l| {
+            let (job, task) = l.trim().split_once(' ')?;
+            Some((
+                task.trim().parse().ok()?,
+                format!("{}_{}", job.trim(), task.trim()),
+            ))
+        })
+        .collect())
 }
