@@ -691,6 +691,23 @@ fn bench_prints_network_timings() {
 
 #[test]
 fn ctrl_c_keeps_finished_runs_and_marks_running_ones_interrupted() {
+    stop_signal_keeps_finished_runs_and_marks_running_ones_interrupted("INT", 130);
+}
+
+#[test]
+fn sigterm_stops_in_order_and_exits_143() {
+    stop_signal_keeps_finished_runs_and_marks_running_ones_interrupted("TERM", 143);
+}
+
+#[test]
+fn sigusr1_checkpoints_and_stops_and_exits_138() {
+    stop_signal_keeps_finished_runs_and_marks_running_ones_interrupted("USR1", 138);
+}
+
+/// Sends `signal` to a sweep once a run is done: the finished runs stay, no
+/// run is left `running`, the interrupted ones say which signal stopped them,
+/// the process exits `code`, and the next `run` finishes the rest.
+fn stop_signal_keeps_finished_runs_and_marks_running_ones_interrupted(signal: &str, code: i32) {
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("c.db");
     let spec = write_spec(d.path(), "name: ctrlc\nseeds: [1, 2, 3, 4, 5, 6, 7, 8]\nexpert_rollouts: 10\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 2}\nmethods: [b2cl]\noverrides:\n  b2cl: {iterations: 30, epochs: 100}\n");
@@ -723,18 +740,30 @@ fn ctrl_c_keeps_finished_runs_and_marks_running_ones_interrupted() {
         assert!(t0.elapsed().as_secs() < 120);
     }
     let st = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(st.success());
-    let code = child.wait().unwrap().code();
+    let got = child.wait().unwrap().code();
     let s = Store::open(&db).unwrap();
     let runs = s.experiment_runs("ctrlc").unwrap();
     let count = |st: &str| runs.iter().filter(|r| r.status == st).count();
     assert_eq!(count("running"), 0, "no run may be left running");
     assert!(count("done") >= 1);
     if count("done") < 8 {
-        assert_eq!(code, Some(130), "an interrupted sweep exits 130");
+        assert_eq!(
+            got,
+            Some(code),
+            "a sweep stopped by SIG{signal} exits {code}"
+        );
+        let states = s.run_states().unwrap();
+        let why = format!("interrupted by SIG{signal}");
+        assert!(
+            states
+                .values()
+                .any(|r| r.status == "interrupted" && r.error.as_deref() == Some(why.as_str())),
+            "{states:?}"
+        );
     }
     drop(s);
     // The next run picks up the rest.
@@ -1387,7 +1416,7 @@ fn a_sweep_split_by_partition_and_merged_reports_what_one_store_does() {
     let all = plan_ids(&db("none.db"), &spec, &[]);
     assert_eq!(all.len(), 8);
     // Each kind's three shares are disjoint and cover the plan, in plan order.
-    for kind in ["count", "hash"] {
+    for kind in ["count", "hash", "cost"] {
         let mut union = Vec::new();
         for m in 1..=3 {
             let p = format!("{kind}:{m}/3");
@@ -1418,7 +1447,7 @@ fn a_sweep_split_by_partition_and_merged_reports_what_one_store_does() {
     let o = run(&["plan", spec_s, "--partition", "hash:3/2"]);
     assert!(!o.status.success());
     assert!(
-        text(&o).contains("expected count:M/N or hash:M/N"),
+        text(&o).contains("expected count:M/N, hash:M/N or cost:M/N"),
         "{}",
         text(&o)
     );
@@ -1542,4 +1571,110 @@ fn a_sweep_split_by_partition_and_merged_reports_what_one_store_does() {
     let e = run(&["--db", m, "merge", missing.to_str().unwrap()]);
     assert!(text(&e).contains("no such store"), "{}", text(&e));
     assert!(!missing.exists());
+}
+
+#[test]
+fn plan_estimates_and_slurm_writes_a_submission_folder() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = data("tiny.yaml");
+    let spec_s = spec.to_str().unwrap();
+    let none = d.path().join("none.db");
+    let o = run(&["--db", none.to_str().unwrap(), "plan", spec_s, "--estimate"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("8 runs: 0.0 core-hours estimated"),
+        "{}",
+        text(&o)
+    );
+    assert!(!none.exists(), "plan --estimate created a store");
+
+    // Written, not submitted: every pass-through option is in the scripts.
+    let sub = d.path().join("sub");
+    let o = run(&[
+        "slurm",
+        spec_s,
+        "--out",
+        sub.to_str().unwrap(),
+        "--tasks",
+        "3",
+        "--cpus-per-task",
+        "2",
+        "--partition-name",
+        "cpu",
+        "--time",
+        "01:00:00",
+        "--mem",
+        "4G",
+        "--account",
+        "lab",
+        "--qos",
+        "low",
+        "--array-limit",
+        "2",
+        "--sbatch-arg=--constraint=avx2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let runs = std::fs::read_to_string(sub.join("runs.sbatch")).unwrap();
+    for want in [
+        "#SBATCH --array=1-3%2",
+        "#SBATCH --partition=cpu",
+        "#SBATCH --time=01:00:00",
+        "#SBATCH --mem=4G",
+        "#SBATCH --account=lab",
+        "#SBATCH --qos=low",
+        "#SBATCH --constraint=avx2",
+        "--partition cost:$K/3 --jobs 2",
+    ] {
+        assert!(runs.contains(want), "no `{want}` in\n{runs}");
+    }
+    assert!(sub.join("bin/mmicrl-bench").is_file());
+    assert!(sub.join("experts.sbatch").is_file() && sub.join("merge.sbatch").is_file());
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sub.join("slurm.json")).unwrap()).unwrap();
+    assert_eq!(m["options"]["tasks"], 3);
+    assert_eq!(m["submissions"].as_array().unwrap().len(), 0);
+    let o = run(&["status", sub.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("0 of 8 runs done in the shards; tasks with work left: 1,2,3"),
+        "{}",
+        text(&o)
+    );
+    // A folder is written once: its jobs may be running.
+    let o = run(&[
+        "slurm",
+        spec_s,
+        "--out",
+        sub.to_str().unwrap(),
+        "--tasks",
+        "2",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("already holds a submission folder"),
+        "{}",
+        text(&o)
+    );
+    // Bad options: exit 2, with the expected form.
+    let o = run(&[
+        "slurm",
+        spec_s,
+        "--out",
+        d.path().join("bad").to_str().unwrap(),
+        "--sbatch-arg",
+        "constraint",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("expected one sbatch option"),
+        "{}",
+        text(&o)
+    );
+    let o = run(&["status", d.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o).contains("is not a submission folder"),
+        "{}",
+        text(&o)
+    );
 }

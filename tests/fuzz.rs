@@ -319,7 +319,9 @@ fn check_selection(s: String) -> Result<(), TestCaseError> {
                 let _ = p.selects(i, "é");
             }
         }
-        Err(e) => prop_assert!(e.to_string().contains("expected count:M/N or hash:M/N")),
+        Err(e) => prop_assert!(e
+            .to_string()
+            .contains("expected count:M/N, hash:M/N or cost:M/N")),
     }
     Ok(())
 }
@@ -334,7 +336,13 @@ fn fuzz_only_and_partition_parsers() {
                 .collect();
             for i in 0..40usize {
                 let id = format!("{:016x}", (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-                assert_eq!(parts.iter().filter(|p| p.selects(i, &id)).count(), 1);
+                assert_eq!(
+                    parts
+                        .iter()
+                        .filter(|p| p.selects(i, &id) == Some(true))
+                        .count(),
+                    1
+                );
             }
         }
     }

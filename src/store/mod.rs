@@ -9,7 +9,7 @@ mod checkpoint;
 mod merge;
 mod schema;
 
-pub use checkpoint::Checkpoint;
+pub use checkpoint::{Checkpoint, Progress};
 pub use merge::{MergeSummary, SourceRun};
 pub use schema::binary_version as schema_version;
 
@@ -275,6 +275,17 @@ impl Store {
     /// works in a folder this process cannot write. A store at another schema
     /// version is refused, naming both versions.
     pub fn open_read_only(path: &Path) -> Result<Store, StoreError> {
+        Store::open_reading(path, false)
+    }
+
+    /// As [`Store::open_read_only`], and `immutable` from the start: no lock,
+    /// no `-wal` or `-shm` file made or read. Only for a store nobody writes
+    /// (a committed one): an immutable read of a store being written can tear.
+    pub fn open_snapshot(path: &Path) -> Result<Store, StoreError> {
+        Store::open_reading(path, true)
+    }
+
+    fn open_reading(path: &Path, immutable: bool) -> Result<Store, StoreError> {
         if !path.is_file() {
             return Err(StoreError::Missing {
                 path: path.to_path_buf(),
@@ -303,8 +314,13 @@ impl Store {
         };
         // SQLite needs the store's `-shm` file to read a WAL-mode store; in
         // a folder where it cannot be created, read the file as immutable.
-        let (pool, applied, mode) = match connect(ReadOnly::Yes) {
-            Ok((pool, a)) => (pool, a, ReadOnly::Yes),
+        let first = if immutable {
+            ReadOnly::Immutable
+        } else {
+            ReadOnly::Yes
+        };
+        let (pool, applied, mode) = match connect(first) {
+            Ok((pool, a)) => (pool, a, first),
             Err(e) if is_cant_open(&e) => {
                 let (pool, a) = connect(ReadOnly::Immutable).map_err(|e| classify(path, e))?;
                 (pool, a, ReadOnly::Immutable)
