@@ -88,6 +88,41 @@ pub fn per_type(
         .collect()
 }
 
+/// The oracle's settings for a run's forward model (its γ and temperature)
+/// and the stopping rule's 0.1.
+pub fn for_solver(gamma: f64, temperature: f64) -> OracleSettings {
+    OracleSettings {
+        gamma,
+        temperature,
+        min_visit: 0.1,
+    }
+}
+
+/// The metrics that compare a learned φ with the oracle, for type `k`:
+/// `recovery/iou_oracle/type{k}` (the learned set against what the
+/// demonstrations determine) every iteration, and at the last iteration
+/// `recovery/oracle_iou/type{k}` (the oracle's set against the true one: how
+/// much of the true constraint was recoverable at all).
+pub fn metrics(
+    phi: &[f64],
+    oracle: &[bool],
+    truth: &[bool],
+    k: usize,
+    last: bool,
+) -> Vec<(String, f64)> {
+    let mut m = vec![(
+        format!("recovery/iou_oracle/type{k}"),
+        super::constraint_iou(phi, oracle),
+    )];
+    if last {
+        m.push((
+            format!("recovery/oracle_iou/type{k}"),
+            super::iou(oracle, truth),
+        ));
+    }
+    m
+}
+
 /// For every state s, the probability that a trajectory of `probs` from the
 /// start visits s within `horizon` steps.
 pub fn visit_probabilities(mdp: &TabularMdp, probs: &[f64], horizon: usize) -> Vec<f64> {

@@ -30,7 +30,7 @@ use super::single::{
 use super::{MethodError, Metric, RunContext, RunOutput};
 use crate::envs::gridworld::{GridMap, ACTIONS, N_ACTIONS};
 use crate::envs::EnvConfig;
-use crate::eval;
+use crate::eval::{self, oracle};
 use crate::experts::{grid_tables, rollout, Trajectory};
 use crate::nn::{Activation, Adam, AdamConfig, Cfde, CfdeSpec, Mlp, MlpSpec};
 use crate::rl::forward::{self, ForwardSolution};
@@ -815,6 +815,13 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         .labels_for_evaluation()
         .ok_or_else(|| MethodError::Other("Gridworld experts without labels".into()))?
         .to_vec();
+    // What each type's demonstrations determine (evaluation only).
+    let recoverable = oracle::per_type(
+        map,
+        &ctx.experts.trajectories,
+        &labels,
+        &oracle::for_solver(sp.gamma, sp.temperature),
+    );
     let experts: Vec<&Trajectory> = ctx.experts.trajectories.iter().collect();
     let expert_x = step_features(map, &experts);
     let expert_steps: usize = experts.iter().map(|t| t.len()).sum();
@@ -1230,6 +1237,14 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
             metrics.push((
                 format!("recovery/iou/type{k}"),
                 eval::constraint_iou(&ph, &map.unsafe_mask(k)),
+            ));
+            let last = iter == p.iterations;
+            metrics.extend(oracle::metrics(
+                &ph,
+                &recoverable[k],
+                &map.unsafe_mask(k),
+                k,
+                last,
             ));
         }
         out.metrics

@@ -10,6 +10,7 @@ use super::{ArtifactOut, Method, MethodError, Metric, RunContext, RunOutput};
 use crate::envs::gridworld::{GridMap, N_ACTIONS};
 use crate::envs::EnvConfig;
 use crate::eval;
+use crate::eval::oracle;
 use crate::experts::{grid_tables, rollout, GridTables, Trajectory};
 use crate::nn::{Activation, Adam, AdamConfig, Mlp, MlpSpec};
 use crate::rl::forward;
@@ -199,6 +200,11 @@ pub fn run_single<L: ConstraintLoss>(
         )
     };
     let (mut sol, mut phi, _) = solve(&net, None);
+    // What each type's demonstrations determine (the hidden labels, for evaluation only).
+    let recoverable = ctx.experts.labels_for_evaluation().map(|l| {
+        let o = oracle::for_solver(sp.gamma, sp.temperature);
+        oracle::per_type(map, &ctx.experts.trajectories, l, &o)
+    });
     let mut eval_rng = ctx.seeds.rng("eval");
     let mut sample_rng = ctx.seeds.rng("nominal");
     let single = vec![Some(0); n_types];
@@ -287,6 +293,12 @@ pub fn run_single<L: ConstraintLoss>(
                 format!("recovery/iou/type{k}"),
                 eval::constraint_iou(&phi, &map.unsafe_mask(k)),
             );
+            if let Some(o) = &recoverable {
+                let last = iter == p.iterations;
+                for (name, value) in oracle::metrics(&phi, &o[k], &map.unsafe_mask(k), k, last) {
+                    push(name, value);
+                }
+            }
         }
         push("train/loss".into(), last_loss);
         push("train/epochs".into(), epochs_run as f64);
