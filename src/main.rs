@@ -392,7 +392,7 @@ fn real_main() -> Result<i32> {
                 if !from.is_file() {
                     anyhow::bail!("--from {}: no such store", from.display());
                 }
-                let other = Store::open_read_only(from)?;
+                let other = Store::open_source(from)?;
                 let n = exec::copy_experts(&other, &store, &needed)?;
                 outln!("copied {n} dataset(s) from {}", from.display());
             }
@@ -539,7 +539,7 @@ fn real_main() -> Result<i32> {
             let _lock = store.lock_for_runs()?;
             let mut differing = 0;
             for src in &sources {
-                let other = Store::open_read_only(src)?;
+                let other = Store::open_source(src)?;
                 let sum = store.merge_from(&other, &|r| {
                     fs.is_empty()
                         || fs

@@ -275,17 +275,25 @@ impl Store {
     /// works in a folder this process cannot write. A store at another schema
     /// version is refused, naming both versions.
     pub fn open_read_only(path: &Path) -> Result<Store, StoreError> {
-        Store::open_reading(path, false)
+        Store::open_reading(path, false, false)
     }
 
-    /// As [`Store::open_read_only`], and `immutable` from the start: no lock,
+    /// As [`Store::open_read_only`], for a store that is only a source of
+    /// runs or experts (`merge`, `experts --from`): one of an older schema
+    /// version is read as it is, since what a source gives is in every
+    /// version (the committed sweep stores stay mergeable).
+    pub fn open_source(path: &Path) -> Result<Store, StoreError> {
+        Store::open_reading(path, false, true)
+    }
+
+    /// As [`Store::open_source`], and `immutable` from the start: no lock,
     /// no `-wal` or `-shm` file made or read. Only for a store nobody writes
     /// (a committed one): an immutable read of a store being written can tear.
     pub fn open_snapshot(path: &Path) -> Result<Store, StoreError> {
-        Store::open_reading(path, true)
+        Store::open_reading(path, true, true)
     }
 
-    fn open_reading(path: &Path, immutable: bool) -> Result<Store, StoreError> {
+    fn open_reading(path: &Path, immutable: bool, older_ok: bool) -> Result<Store, StoreError> {
         if !path.is_file() {
             return Err(StoreError::Missing {
                 path: path.to_path_buf(),
@@ -327,7 +335,11 @@ impl Store {
             }
             Err(e) => return Err(classify(path, e)),
         };
-        schema::check_current(path, &applied)?;
+        if older_ok {
+            schema::check_readable(path, &applied)?;
+        } else {
+            schema::check_current(path, &applied)?;
+        }
         Ok(Store {
             rt,
             pool,
@@ -792,6 +804,27 @@ mod tests {
         )
         .unwrap()
             == 1
+    }
+
+    #[test]
+    fn a_committed_store_of_an_older_version_is_a_source_but_not_a_store_to_read_as_current() {
+        // The committed sweep stores predate the newest migration: `merge` and
+        // `experts --from` must still read them, `plan` and `report` refuse.
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("results/sweeps/mujoco/seed123.db");
+        let before = std::fs::read(&path).unwrap();
+        let src = Store::open_source(&path).unwrap();
+        assert_eq!(src.experiment_runs("mujoco").unwrap().len(), 24);
+        drop(src);
+        assert!(matches!(
+            Store::open_read_only(&path),
+            Err(StoreError::OlderSchema { .. })
+        ));
+        assert_eq!(
+            std::fs::read(&path).unwrap(),
+            before,
+            "a read changed the store"
+        );
     }
 
     #[test]

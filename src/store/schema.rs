@@ -85,6 +85,13 @@ pub(super) fn check_current(path: &Path, a: &Applied) -> Result<(), StoreError> 
     Ok(())
 }
 
+/// The store's version may be this binary's or an older one (for a store that
+/// is only read from as a source: `merge` and `experts --from` read columns
+/// that every version has, and a committed store must stay mergeable).
+pub(super) fn check_readable(path: &Path, a: &Applied) -> Result<(), StoreError> {
+    check_known(path, a, &MIGRATOR)
+}
+
 /// Refuses a store whose applied migrations this binary does not have (or
 /// has with other contents), or that is not a store at all.
 fn check_known(
