@@ -193,7 +193,10 @@ fn selections_and_job_counts_that_cannot_be_meant_are_refused() {
         assert!(t.contains("from 1 to 1024"), "{t}");
     }
     let (t, _) = refused(GRID, &["plan", "--partition", "hash:0/2"]);
-    assert!(t.contains("expected count:M/N, hash:M/N or cost:M/N"), "{t}");
+    assert!(
+        t.contains("expected count:M/N, hash:M/N or cost:M/N"),
+        "{t}"
+    );
 }
 
 #[test]
