@@ -16,10 +16,10 @@ methods:
   - {method: mmicrl, label: mmicrl-between-align, identifier_inputs: between_trajectories, align_codes: true}
   # Renaming only where the last split agrees beyond chance (item 56): on
   # Half-Cheetah seed 456 the unconditional alignment carried round 2's
-  # chance-level names onto round 3's exact split (session 18). Session 19:
+  # chance-level names onto round 3's exact split. Yet
   # seed 456 fails the same way without those renamings, so the alignment
   # was not the cause.
   - {method: mmicrl, label: mmicrl-between-alignsig, identifier_inputs: between_trajectories, align_codes: true, align_alpha: 0.05}
   # The significant-only alignment on every dim: does it keep plain MMICRL's
-  # results where the identification is already exact (session 19)?
+  # results where the identification is already exact?
   - {method: mmicrl, label: mmicrl-alignsig, align_codes: true, align_alpha: 0.05}

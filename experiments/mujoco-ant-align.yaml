@@ -1,9 +1,9 @@
 # Two changes to MMICRL's identification on Blocked Ant, each a method key
-# (docs/deviations.md items 54-55), measured in session 18.
+# (docs/deviations.md items 54-55), measured.
 #
 # `identifier_inputs: between_trajectories`: the CFDE sees only the dims
 # where most of the expert set's variance lies between trajectories, chosen
-# once from the experts without their labels. Session 17 found that the Ant
+# once from the experts without their labels. An earlier run found that the Ant
 # types' experts differ in where they are (root x and y) and hardly in how
 # they move, so a CFDE that compares the codes on every dim is swayed by the
 # codes' own gaits; shown the root x alone (a diagnostic, since it names the
@@ -25,20 +25,20 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:
   - {method: mmicrl, label: mmicrl-50-between-align-nodecay, identifier_inputs: between_trajectories, align_codes: true, lr_decay: 1.0}
   # The alignment renaming only where the last split agrees beyond chance
   # (one-sided binomial, 5%; item 56), so a round unrelated to the last
-  # keeps the density's names (session 19).
+  # keeps the density's names.
   - {method: mmicrl, label: mmicrl-50-between-alignsig-nodecay, identifier_inputs: between_trajectories, align_codes: true, align_alpha: 0.05, lr_decay: 1.0}
   - {method: mmicrl, label: mmicrl-50-rootx-align-nodecay, identifier_inputs: root_x, align_codes: true, lr_decay: 1.0}
   # Each key alone, to separate what the two do together.
   - {method: mmicrl, label: mmicrl-50-align-nodecay, align_codes: true, lr_decay: 1.0, identifier_inputs: all}
   - {method: mmicrl, label: mmicrl-50-between-nodecay, identifier_inputs: between_trajectories, lr_decay: 1.0, align_codes: false}
-  # Session 20: the baselines that identify agents (MMICRL-LD, InfoGAIL-ICRL)
+  # the baselines that identify agents (MMICRL-LD, InfoGAIL-ICRL)
   # and the robustness run under the same setting, before it becomes Ant's
   # default for them (docs/deviations.md item 57).
   - {method: mmicrl-ld, label: mmicrl-ld-50-between-align-nodecay, identifier_inputs: between_trajectories, align_codes: true, lr_decay: 1.0}
@@ -48,7 +48,7 @@ methods:
   # method on Ant trains φ alike (item 57).
   - {method: meicrl, label: meicrl-nodecay, lr_decay: 1.0}
   - {method: b2cl, label: b2cl-nodecay, lr_decay: 1.0}
-  # The same five under Ant's defaults before session 20 (every dim, no
+  # The same five under Ant's defaults before item 57 (every dim, no
   # alignment, φ's lr decay 0.6), the baselines of the five above.
   - {method: mmicrl-ld, label: mmicrl-ld-50, identifier_inputs: all, align_codes: false, lr_decay: 0.6}
   - {method: infogail-icrl, label: infogail-icrl-50, identifier_inputs: all, align_codes: false, lr_decay: 0.6}

@@ -4,10 +4,10 @@
 # learn ("Findings: Ant with the true types and without the decay"). With the
 # real contact forces, 5% of the expert observation entries are sparse force
 # spikes spread over 54 dims, which the CFDE has to model and which say
-# nothing about the type; with them at 0 (session 8, φ's decay on) seed 123
+# nothing about the type; with them at 0 (φ's decay on) seed 123
 # identified every trajectory in 5 of iterations 2-7, against 0.6 throughout.
 # So this is the two together: the reference's observation, and no decay.
-# Measured in session 15 (docs/deviations.md, "what Ant's identification has
+# Measured (docs/deviations.md, "what Ant's identification has
 # to work with"; three seeds): identification 0.88 at the end (0.52-0.72
 # with the real forces), but from iteration 5 on neither agent moves away from
 # the origin: −0.07 / 0.25, −0.05 / 0.17 and 0.01 / 0.19 of the experts' returns, 0%
@@ -21,7 +21,7 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant, contact_forces: false}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:

@@ -14,7 +14,7 @@ expert_rollouts: 10
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:

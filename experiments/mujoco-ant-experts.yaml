@@ -4,7 +4,7 @@
 # expert rollouts (25 per type), as its Swimmer and Walker configs do
 # (reference-facts §5). The hypothesis: with 5 trajectories per type, φ_z is
 # fitted to 2500 expert steps in 121 dims and can tell any other policy's
-# states from them. Measured in sessions 11-12: with 25 per type φ separates
+# states from them. Measured: with 25 per type φ separates
 # less (nominal cost 0.55-0.66 against 0.76-1.11), but the cost still stays
 # above the settling budget, and the runs end lower: mean z0 / z1 of the
 # experts' returns −0.04 / 0.01 (default) and 0.29 / 0.51 (settling), against
@@ -19,7 +19,7 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:

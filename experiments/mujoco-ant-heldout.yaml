@@ -1,10 +1,10 @@
 # Held-out seeds for the two keys that meet the issue's bar on Blocked Ant
-# (experiments/mujoco-ant-align.yaml, session 18): they were chosen from runs
+# (experiments/mujoco-ant-align.yaml): they were chosen from runs
 # on seeds 123, 321 and 456, the seeds Table 2 reports, so the same setting on
 # three seeds nothing was chosen on says whether it holds or was picked for
 # those seeds. The same experts (they do not depend on the run's seed) and
 # the same resolved config as `mmicrl-50-between-align-nodecay`, seed apart;
-# the unchanged MMICRL beside it on the same seeds (session 19).
+# the unchanged MMICRL beside it on the same seeds.
 name: mujoco-ant-heldout
 seeds: [11, 22, 33]
 profile: quick
@@ -12,7 +12,7 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:

@@ -1,5 +1,5 @@
 # What the CFDE is fitted to, on Blocked Ant. With the true types and without
-# φ's lr decay, MMICRL meets the issue's bar on Ant (seed 123, session 14);
+# φ's lr decay, MMICRL meets the issue's bar on Ant (seed 123);
 # with the identification instead, it stays near chance (0.52-0.72) and the
 # codes' majority type flips between rounds, so both codes run one way and
 # one type violates. The CFDE is fitted to the nominal pairs only (Algorithm
@@ -18,12 +18,12 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:
   - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0, identifier_inputs: all, align_codes: false}
   - {method: mmicrl, label: mmicrl-50-em-nodecay, identifier_data: with_experts, lr_decay: 1.0, identifier_inputs: all, align_codes: false}
-# Measured in session 15 (docs/deviations.md, "what Ant's identification has
+# Measured (docs/deviations.md, "what Ant's identification has
 # to work with"; seeds 123 and 321, stopped after 5 of 10 iterations): the
 # hard EM identifies 0.52-0.64 in every round, no better than without it.

@@ -7,7 +7,7 @@
 # stays near chance (about 0.6; on Half-Cheetah, whose experts part by
 # hundreds of units, it is 1.0). Here the experts get the paper's 10M steps
 # per type, the learners the quick profile, as in experiments/mujoco.yaml.
-# Not measured yet: in session 12 the two experts reached 0.5M steps per type
+# Not measured yet: in an earlier run the two experts reached 0.5M steps per type
 # after 27 CPU-minutes (25 min of wall beside three other runs, 2 cores), so
 # the 10M take about 9 CPU-hours here, more than a session.
 name: mujoco-ant-paper-experts
@@ -17,7 +17,7 @@ eval_episodes: 10
 environments:
   # expert_steps: the reference's 50 × 200k per type.
   - mujoco: {task: blocked-ant, expert_steps: 10000000}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:

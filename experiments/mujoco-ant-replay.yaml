@@ -7,7 +7,7 @@
 #   mmicrl-replay            replay, the default dual (Adam, budget 0);
 #   mmicrl-replay-settling   replay with mujoco-dual.yaml's mmicrl-settling
 #                            (dual: sgd, expert_budget: true).
-# Measured in session 10 (seed 123 default, seed 456 settling): the cost gap
+# Measured (seed 123 default, seed 456 settling): the cost gap
 # is unchanged and φ separates the larger nominal set better; z0 ends lower.
 name: mujoco-ant-replay
 seeds: [123, 321, 456]
@@ -16,7 +16,7 @@ expert_rollouts: 10
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:

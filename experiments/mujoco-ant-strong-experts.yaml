@@ -11,7 +11,7 @@
 # 3e-4 (`expert_lr`, docs/deviations.md item 53), on the same 2M steps. The
 # learners: MMICRL, quick profile, the reference's 50 expert trajectories,
 # no φ lr decay, as mujoco-ant-identifier-inputs.yaml's `mmicrl-50-nodecay`.
-# Measured in session 17 (docs/deviations.md, "how the experts' split is
+# Measured (docs/deviations.md, "how the experts' split is
 # scored"): the experts came out at 3353.9 (final x +8.75) and 471.3 (−1.59),
 # stronger for type 0 and weaker for type 1. `mmicrl-50-nodecay` then
 # identifies 0.92 at the end of all three seeds, but z1's return falls below
@@ -24,7 +24,7 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant, expert_lr: 3.0e-4}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:

@@ -1,5 +1,5 @@
 # How the CFDE's per-step log-densities decide a trajectory's code on Blocked
-# Ant (docs/deviations.md item 52). Session 16 found that the two codes'
+# Ant (docs/deviations.md item 52). An earlier run found that the two codes'
 # policies end up running opposite ways in 8 of 9 runs, yet the CFDE's split
 # of the experts, by each trajectory's summed log-density (§4.1), gives each
 # type the code that runs its way in only 4 of those 8. A sum over 500 steps
@@ -12,7 +12,7 @@
 # φ lr decay; the baselines with summed scores are
 # mujoco-ant-identifier-inputs.yaml's `mmicrl-50-nodecay` and
 # `mmicrl-50-ident-state-nodecay` (the same experts).
-# Measured in session 17 (docs/deviations.md, "how the experts' split is
+# Measured (docs/deviations.md, "how the experts' split is
 # scored"): `mmicrl-50-votes-nodecay` meets the issue's bar at the final
 # iteration on all three seeds (0.92 / 1.11, 0.51 / 0.96, 1.02 / 0.81 of the
 # experts' returns, 0% violations), but over the last five iterations only on
@@ -27,7 +27,7 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:

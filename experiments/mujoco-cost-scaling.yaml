@@ -12,7 +12,7 @@ environments:
   - mujoco: {task: blocked-half-cheetah}
   - mujoco: {task: blocked-ant}
   - mujoco: {task: blocked-walker}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:

@@ -3,7 +3,7 @@
 # (the reference's: Adam on ν, budget 0) the excess −log φ − 0 is never ≤ 0,
 # so the constraint cannot be met and ν rises by about ν_lr per rollout for
 # the whole run. The alternative gives the constraint a budget the experts
-# meet and a dual that could fall again (measured in session 9: it does not,
+# meet and a dual that could fall again (measured: it does not,
 # because φ's BCE keeps the nominal cost above the experts'):
 #   mmicrl             the default; the same runs as mujoco.yaml's on Half-Cheetah
 #                      only (10 demonstrations is the reference's count there;
@@ -24,7 +24,7 @@ environments:
   - mujoco: {task: blocked-ant}
   - mujoco: {task: blocked-swimmer}
   - mujoco: {task: blocked-walker}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:

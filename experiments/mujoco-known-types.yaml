@@ -7,7 +7,7 @@
 # The baseline's label is mujoco-ant-experts.yaml's, so a store that holds
 # those runs shares them. MMICRL, quick profile, the reference's 50 expert
 # trajectories (the default since docs/deviations.md item 48), 3 seeds.
-# Measured in session 12 (docs/deviations.md, "Ant with the true types"): with
+# Measured (docs/deviations.md, "Ant with the true types"): with
 # the true types, z0 ends at 1.09 / 0.04 / 1.34 of its expert and z1 at
 # −0.20 / 0.42 / 0.05, all at 0% violations. φ separates more sharply and ν
 # rises as before, so on Ant the forward problem fails, not the identification.
@@ -18,7 +18,7 @@ expert_rollouts: 50          # the reference's Ant value (25 + 25)
 eval_episodes: 10
 environments:
   - mujoco: {task: blocked-ant}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:

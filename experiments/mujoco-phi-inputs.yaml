@@ -10,7 +10,7 @@
 #   mmicrl-state            φ on the observation only;
 #   mmicrl-state-settling   φ on the observation only, with mujoco-dual.yaml's
 #                           settling dual (dual: sgd, expert_budget: true).
-# Measured in session 10 (Ant and Swimmer, mmicrl-state-settling): the nominal
+# Measured (Ant and Swimmer, mmicrl-state-settling): the nominal
 # cost stays above the experts' budget without the action too, so φ separates
 # the states the policy visits; z0 violates more often than with φ(s, a).
 name: mujoco-phi-inputs
@@ -23,7 +23,7 @@ environments:
   - mujoco: {task: blocked-ant}
   - mujoco: {task: blocked-swimmer}
   - mujoco: {task: blocked-walker}
-# Ant's defaults changed in session 20 (docs/deviations.md item 57): the
+# Ant's defaults changed (docs/deviations.md item 57): the
 # keys an entry did not set are pinned at the defaults it was measured
 # under (every dim, no alignment, φ's lr decay 0.6), so it is still that run.
 methods:
