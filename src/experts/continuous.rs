@@ -7,7 +7,7 @@
 
 use super::demos::{DemoSet, DemoTrajectory};
 use super::{ExpertError, ExpertQuality};
-use crate::envs::mujoco::MujocoConfig;
+use crate::envs::mujoco::{violates, MujocoConfig};
 use crate::envs::{Action, ActionSpace, EnvConfig, Environment};
 use crate::rl::ppo::{CostFn, EpisodeStats, PpoConfig, PpoLagrangian};
 use crate::seed::{Rng, SeedTree};
@@ -41,6 +41,10 @@ pub struct LearnedExpert {
 pub struct ImportedExpert {
     pub env: MujocoConfig,
     /// The file as the spec names it, resolved against the spec's folder.
+    /// Never serialised: the dataset is its content (`sha256`), so the folder
+    /// a sweep is started from, or a copy of the file elsewhere, changes
+    /// neither the run ids nor the dataset key.
+    #[serde(skip_serializing, default)]
     pub import: String,
     /// SHA-256 of the file's bytes: a changed file is a different dataset.
     pub sha256: String,
@@ -440,6 +444,55 @@ pub fn generate(
 
 /// Reads the demonstrations of an imported expert, checking the file is the
 /// one planned (same SHA-256) and that its dims fit the environment.
+/// What an imported file holds, per agent type (empty without labels): the
+/// mean return of its `rewards`, the share of its trajectories that violate
+/// that type's true constraint in some recorded state (the root x, the
+/// observation's first dim; the state after a trajectory's last action is not
+/// in the file), and the mean root x of their last recorded states.
+pub fn imported_quality(
+    set: &DemoSet,
+    env: &MujocoConfig,
+) -> Result<Vec<ExpertQuality>, ExpertError> {
+    let Some(labels) = &set.labels else {
+        return Ok(vec![]);
+    };
+    let t = env
+        .task()
+        .map_err(|e| ExpertError::Import(e.to_string()))?
+        .threshold();
+    let d = set.obs_dim.max(1);
+    let n_types = labels.iter().max().map_or(0, |&k| k + 1);
+    let mut out = Vec::with_capacity(n_types);
+    for k in 0..n_types {
+        let mine: Vec<&DemoTrajectory> = set
+            .trajectories
+            .iter()
+            .zip(labels)
+            .filter(|(_, &l)| l == k)
+            .map(|(tr, _)| tr)
+            .collect();
+        let n = mine.len().max(1) as f64;
+        let violating = mine
+            .iter()
+            .filter(|tr| tr.obs.chunks(d).any(|r| violates(t, k, f64::from(r[0]))))
+            .count();
+        let final_x: f64 = mine
+            .iter()
+            .filter_map(|tr| tr.obs.chunks(d).last().map(|r| f64::from(r[0])))
+            .sum();
+        out.push(ExpertQuality {
+            agent_type: k,
+            mean_return: mine.iter().map(|tr| tr.total_reward()).sum::<f64>() / n,
+            violation_rate: violating as f64 / n,
+            reach_rate: 0.0,
+            nu: 0.0,
+            rounds: 0,
+            mean_final_x: Some(final_x / n),
+        });
+    }
+    Ok(out)
+}
+
 pub fn import(cfg: &ImportedExpert) -> Result<DemoSet, ExpertError> {
     let path = std::path::Path::new(&cfg.import);
     let bytes =

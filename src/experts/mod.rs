@@ -261,10 +261,11 @@ pub fn generate_any(
         ExpertConfig::Exact(e) => generate(e).map(ExpertData::Grid),
         ExpertConfig::Learned(l) => continuous::generate(l, on_progress)
             .map(|(set, quality)| ExpertData::Demos { set, quality }),
-        ExpertConfig::Imported(i) => continuous::import(i).map(|set| ExpertData::Demos {
-            set,
-            quality: vec![],
-        }),
+        ExpertConfig::Imported(i) => {
+            let set = continuous::import(i)?;
+            let quality = continuous::imported_quality(&set, &i.env)?;
+            Ok(ExpertData::Demos { set, quality })
+        }
     }
 }
 

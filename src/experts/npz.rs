@@ -85,8 +85,8 @@ pub enum NpzProblem {
     },
     #[error("missing arrays 'terminals' and 'timeouts' (expected at least one boolean array [N] marking the last step of each trajectory); found: {}", list(found))]
     MissingFlags { found: Vec<String> },
-    #[error("unknown array '{array}' (expected observations, actions, rewards, terminals, timeouts, agent_type, source; next_observations, infos/* and metadata/* are ignored)")]
-    Unknown { array: String },
+    #[error("unknown array '{array}': did you mean '{near}'? (expected observations, actions, rewards, terminals, timeouts, agent_type, source; other arrays are skipped with a warning)")]
+    Unknown { array: String, near: String },
     #[error("array '{array}' has shape {} (expected {expected})", shape_str(shape))]
     WrongShape {
         array: String,
@@ -966,8 +966,11 @@ const SOURCE: &str = "a string, as np.array(\"text\") gives";
 /// - `agent_type` integer [N] ≥ 0: optional; the true type per step, which must
 ///   be constant within a trajectory. It becomes the set's `labels` (evaluation only).
 /// - `source`: optional 0-d string, the set's `source`; by default `npz:<file>`.
-/// - `next_observations`, `infos/*`, `metadata/*` are ignored; any other array
-///   is an error (to catch misspellings such as `agent_types`).
+/// - `next_observations`, `infos/*`, `metadata/*` are ignored. Any other
+///   array is skipped unread, and [`read_demos`] lists it so that the caller
+///   can warn; an array whose name is within two edits of a known one (such
+///   as `agent_types` or `observation`) is an error instead, since a
+///   misspelt label or flag array would otherwise vanish silently.
 ///
 /// Per-step arrays may also have shape [N, 1].
 pub fn import_npz(path: &Path) -> Result<DemoSet, NpzError> {
@@ -978,7 +981,47 @@ pub fn import_npz(path: &Path) -> Result<DemoSet, NpzError> {
 
 /// [`import_npz`] from bytes in memory; `file` names them in errors and in the default source.
 pub fn demos_from_npz_bytes(bytes: &[u8], file: &str) -> Result<DemoSet, NpzError> {
+    read_demos(bytes, file).map(|r| r.set)
+}
+
+/// A demonstration set as read, with the arrays that were skipped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReadDemos {
+    pub set: DemoSet,
+    /// Arrays the layout does not know, skipped unread (the ignored D4RL
+    /// extras, `next_observations`, `infos/*`, `metadata/*`, not among them).
+    pub skipped: Vec<String>,
+}
+
+/// [`demos_from_npz_bytes`], also listing the arrays it skipped.
+pub fn read_demos(bytes: &[u8], file: &str) -> Result<ReadDemos, NpzError> {
     demos_from_entries(bytes, file).map_err(|p| p.in_file(file))
+}
+
+/// The known array within two edits of `name` (case-insensitive), if any.
+fn near_miss(name: &str) -> Option<&'static str> {
+    let lower = name.to_ascii_lowercase();
+    KNOWN
+        .iter()
+        .copied()
+        .find(|k| edit_distance(&lower, k) <= 2)
+}
+
+/// Levenshtein distance over chars (a byte that is not UTF-8 reads as one
+/// replacement char, one edit).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, &ca) in a.iter().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, &cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
 }
 
 /// Encodes a demonstration set as an uncompressed D4RL-layout `.npz` (the
@@ -1039,9 +1082,11 @@ const KNOWN: [&str; 7] = [
     "source",
 ];
 
-fn demos_from_entries(bytes: &[u8], file: &str) -> Result<DemoSet, NpzProblem> {
+fn demos_from_entries(bytes: &[u8], file: &str) -> Result<ReadDemos, NpzProblem> {
+    // Only the known arrays are inflated; the others are listed, unread.
     let entries = npz_entries_where(bytes, &|name| {
-        !name.strip_suffix(".npy").is_some_and(is_ignored)
+        name.strip_suffix(".npy")
+            .is_some_and(|n| KNOWN.contains(&n))
     })?;
     let found: Vec<String> = entries.iter().map(|(n, _)| n.clone()).collect();
     let has = |name: &str| found.iter().any(|n| n == name);
@@ -1062,11 +1107,16 @@ fn demos_from_entries(bytes: &[u8], file: &str) -> Result<DemoSet, NpzProblem> {
             found: found.clone(),
         });
     }
-    if let Some(n) = found
+    let skipped: Vec<String> = found
         .iter()
-        .find(|n| !KNOWN.contains(&n.as_str()) && !is_ignored(n))
-    {
-        return Err(NpzProblem::Unknown { array: n.clone() });
+        .filter(|n| !KNOWN.contains(&n.as_str()) && !is_ignored(n))
+        .cloned()
+        .collect();
+    if let Some((n, near)) = skipped.iter().find_map(|n| near_miss(n).map(|k| (n, k))) {
+        return Err(NpzProblem::Unknown {
+            array: n.clone(),
+            near: near.to_string(),
+        });
     }
     let get = |name: &str| -> Result<Option<NpyArray>, NpzProblem> {
         entries
@@ -1164,13 +1214,14 @@ fn demos_from_entries(bytes: &[u8], file: &str) -> Result<DemoSet, NpzProblem> {
             start = i + 1;
         }
     }
-    Ok(DemoSet {
+    let set = DemoSet {
         obs_dim,
         act_dim,
         trajectories,
         labels: types.map(|_| labels),
         source,
-    })
+    };
+    Ok(ReadDemos { set, skipped })
 }
 
 fn matrix_shape(a: &NpyArray, name: &str, expected: &str) -> Result<(usize, usize), NpzProblem> {
@@ -1645,7 +1696,16 @@ mod tests {
             "{e}"
         );
         let e = err(&with(3, "agent_types", NpyArray::i64(vec![3], vec![0; 3])));
-        assert!(e.contains("unknown array 'agent_types'"), "{e}");
+        assert!(
+            e.contains("unknown array 'agent_types': did you mean 'agent_type'?"),
+            "{e}"
+        );
+        let e = err(&with(
+            3,
+            "Observation",
+            NpyArray::f32(vec![3, 2], vec![0.0; 6]),
+        ));
+        assert!(e.contains("did you mean 'observations'?"), "{e}");
         // Shapes [N, 1] and integer / 0-1 dtypes are accepted and converted.
         let mut arrays = base(3);
         arrays.push(("rewards", NpyArray::i32(vec![3, 1], vec![1, 2, 3])));
@@ -1654,6 +1714,36 @@ mod tests {
         let set = demos_from_npz_bytes(&write_npz(&arrays), "x").unwrap();
         assert_eq!(set.trajectories[0].rewards, [1.0, 2.0, 3.0]);
         assert_eq!(set.trajectories[0].obs, [1.5; 6]);
+    }
+
+    #[test]
+    fn arrays_the_layout_does_not_know_are_skipped_and_listed() {
+        // The authors' converted files carry `episode_starts` and
+        // `episode_files`; they are listed, never inflated, and the set is
+        // the one without them.
+        let plain = demos_from_npz_bytes(&write_npz(&base(3)), "x").unwrap();
+        let mut arrays = base(3);
+        arrays.push(("episode_starts", NpyArray::i64(vec![1], vec![0])));
+        arrays.push(("episode_files", NpyArray::string("a.pkl")));
+        arrays.push(("next_observations", NpyArray::f32(vec![3, 2], vec![0.0; 6])));
+        let read = read_demos(&write_npz(&arrays), "x").unwrap();
+        assert_eq!(read.set, plain);
+        assert_eq!(read.skipped, ["episode_starts", "episode_files"]);
+        assert!(read_demos(&write_npz(&base(3)), "x")
+            .unwrap()
+            .skipped
+            .is_empty());
+    }
+
+    #[test]
+    fn near_misses_are_two_edits_from_a_known_name() {
+        assert_eq!(near_miss("agent_types"), Some("agent_type"));
+        assert_eq!(near_miss("TIMEOUT"), Some("timeouts"));
+        assert_eq!(near_miss("reward"), Some("rewards"));
+        assert_eq!(near_miss("episode_starts"), None);
+        assert_eq!(near_miss("qpos"), None);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("", "abc"), 3);
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! environment × method variant × seed, each hashed (canonical JSON, SHA-256)
 //! into its run id. Two specs that resolve to the same run share its id.
 
+mod demos;
 pub mod estimate;
 pub mod filter;
 pub mod limits;
@@ -9,7 +10,7 @@ pub mod limits;
 use crate::envs::gridworld::GridMap;
 use crate::envs::mujoco::MujocoConfig;
 use crate::envs::EnvConfig;
-use crate::experts::continuous::{self, ImportedExpert};
+use crate::experts::continuous;
 use crate::experts::ExpertConfig;
 use crate::methods::{self, MethodConfig};
 use crate::spec::{EnvEntry, GridworldEntry, MujocoEntry, Spec, SpecError};
@@ -245,55 +246,11 @@ fn resolve_mujoco(
                 "either `demos: file.npz` or the expert training keys",
             ));
         }
-        let base = spec.path.parent().unwrap_or(std::path::Path::new("."));
-        let path = base.join(&d.value);
-        let bytes = std::fs::read(&path).map_err(|e| {
-            spec.error_at(
-                &d.referenced,
-                format!("cannot read demonstrations {}: {e}", path.display()),
-                "a path to a D4RL-style .npz, relative to the spec file",
-            )
-        })?;
-        use sha2::Digest as _;
-        // Read now, so that a bad file is bad input (exit 2, located here)
-        // rather than the failure of every run that uses it.
-        let set = crate::experts::npz::demos_from_npz_bytes(&bytes, &path.display().to_string())
-            .map_err(|e| {
-                spec.error_at(
-                    &d.referenced,
-                    format!("demonstrations {e}"),
-                    "a D4RL-style .npz (see the README's demonstration import)",
-                )
-            })?;
-        match &set.labels {
-            None => unlabelled = Some(d.value.clone()),
-            Some(labels) => {
-                let found: std::collections::BTreeSet<usize> = labels.iter().copied().collect();
-                let whole = EnvConfig::Mujoco(env.clone());
-                let want = whole.n_types();
-                if found != (0..want).collect() {
-                    let list: Vec<String> = found.iter().map(|k| k.to_string()).collect();
-                    return Err(spec.error_at(
-                        &d.referenced,
-                        format!(
-                            "demonstrations {}: their agent_type labels are {{{}}}, but `{}` has {want} agent types",
-                            path.display(),
-                            list.join(", "),
-                            whole.label()
-                        ),
-                        &format!(
-                            "agent_type labels 0 to {}, each on at least one trajectory (or no agent_type array)",
-                            want - 1
-                        ),
-                    ));
-                }
-            }
+        let imported = demos::import(spec, d, &env)?;
+        if !imported.labelled {
+            unlabelled = Some(d.value.clone());
         }
-        ExpertConfig::Imported(ImportedExpert {
-            env: env.clone(),
-            import: path.display().to_string(),
-            sha256: hex::encode(Sha256::digest(&bytes)),
-        })
+        ExpertConfig::Imported(imported.experts)
     } else {
         let mut l = continuous::learned_defaults(&env, spec.file.profile, expert_seed);
         if let Some(s) = &m.expert_steps {

@@ -99,6 +99,15 @@ pub trait Task: Send + Sync {
     fn table1_dims(&self) -> usize;
 }
 
+/// Agent type `k`'s true constraint at root x: type 0 must keep x ≥ −t,
+/// type 1 x ≤ t (`t`: [`Task::threshold`]).
+pub fn violates(threshold: f64, agent_type: usize, x: f64) -> bool {
+    match agent_type {
+        0 => x < -threshold,
+        _ => x > threshold,
+    }
+}
+
 /// A resolved MuJoCo environment, as a run config names it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -317,7 +326,9 @@ impl Blocked {
     /// True costs of the current state for the two agent types.
     fn costs(&self, x: f64) -> Vec<f64> {
         let t = self.task.threshold();
-        vec![f64::from(u8::from(x < -t)), f64::from(u8::from(x > t))]
+        (0..2)
+            .map(|k| f64::from(u8::from(violates(t, k, x))))
+            .collect()
     }
 
     /// Steps the physics with an action already clipped to the box.
