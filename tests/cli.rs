@@ -301,6 +301,24 @@ fn killed_midway_then_resumed_runs_each_once() {
         assert_eq!(e.episodes, 2);
     }
     assert_eq!(s.final_evals("kill").unwrap().len(), 6 * 2);
+    // And every number is that of a sweep that was never killed.
+    let metrics = |db: &Path| {
+        let s = Store::open(db).unwrap();
+        let mut all = Vec::new();
+        for r in s.experiment_runs("kill").unwrap() {
+            for (it, name, v) in s.run_metrics(&r.run_id).unwrap() {
+                all.push((r.run_id.clone(), it, name, v.to_bits()));
+            }
+        }
+        all.sort();
+        all
+    };
+    let clean = d.path().join("clean.db");
+    let o = run(&["--db", clean.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let killed = metrics(&db);
+    assert!(killed.len() > 6 * 10);
+    assert!(killed == metrics(&clean), "a killed and resumed sweep's numbers differ");
 }
 
 #[test]

@@ -616,6 +616,43 @@ fn lagrangian_keeps_out_of_the_forbidden_region_where_ppo_does_not() {
     );
 }
 
+#[test]
+fn a_positive_budget_is_spent_and_not_exceeded() {
+    // The corridor's unconstrained policy violates on ~80% of its steps.
+    // Under a budget of ε = 0.2 violating steps per step, the mean cost over
+    // the second half of training (a Lagrangian's guarantee is about the
+    // average of its iterates) must stay at ε or below, within a stochastic
+    // policy's noise, and spend a real part of it: more than under ε = 0,
+    // where the same dual must drive the cost to about 0. Projected ascent
+    // (`dual: sgd`); the reference's Adam on softplus(θ) does not keep this
+    // budget within the test's steps (docs/findings/ppo-lagrangian-budget.md).
+    let run = |budget: f64| {
+        let cfg = PpoConfig {
+            nu_init: 1.0,
+            nu_lr: 1.0,
+            dual: DualRule::Sgd,
+            budget,
+            ..e2e_cfg()
+        };
+        let mut a = agent(&cfg, 4);
+        let mut e = envs(4, || {
+            Box::new(Corridor { x: 0.0, t: 0 }) as Box<dyn Environment>
+        });
+        let mut rng = Rng::seed_from_u64(5);
+        learn(&mut a, &mut e, 20 * 1024, &TrueCost, &mut rng);
+        let settled = learn(&mut a, &mut e, 20 * 1024, &TrueCost, &mut rng);
+        (settled.mean_rollout_cost, settled.nu)
+    };
+    let (cost0, nu0) = run(0.0);
+    let (cost, nu) = run(0.2);
+    assert!(cost0 < 0.05, "budget 0: cost {cost0} (ν {nu0})");
+    assert!(cost <= 0.2 + 0.05, "budget 0.2: cost {cost} above it (ν {nu})");
+    assert!(
+        cost > cost0 + 0.03,
+        "budget 0.2 is not spent: cost {cost} (ν {nu}), against {cost0} under budget 0"
+    );
+}
+
 /// `normalise_cost`: the costs the cost critic learns are divided by the
 /// running std of their discounted return (clip 10), reset at episode ends;
 /// the dual's measure stays the raw mean cost.
