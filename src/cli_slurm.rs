@@ -8,6 +8,21 @@ use mmicrl_bench::store::Store;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use std::io::Write as _;
+/// `println!` that hands a failed write (a closed pipe) back as an error.
+macro_rules! outln {
+    ($($t:tt)*) => {
+        writeln!(std::io::stdout(), $($t)*)?
+    };
+}
+
+/// `print!` that hands a failed write back as an error.
+macro_rules! out {
+    ($($t:tt)*) => {
+        write!(std::io::stdout(), $($t)*)?
+    };
+}
+
 /// The rates of `--rates FILE`, or the built-in ones.
 pub fn rates(path: Option<&Path>) -> Result<estimate::Rates> {
     let Some(p) = path else {
@@ -44,19 +59,23 @@ pub fn print_estimate(runs: &[plan::PlannedRun], rates: &estimate::Rates, db: &P
         e.1 += s;
         e.2 += st.train + st.rollout;
     }
-    println!(
+    outln!(
         "{:<28} {:<18} {:>5} {:>14} {:>11}",
-        "environment", "method", "runs", "env steps", "core-hours"
+        "environment",
+        "method",
+        "runs",
+        "env steps",
+        "core-hours"
     );
     for ((env, method), (n, secs, steps)) in &by {
-        println!(
+        outln!(
             "{env:<28} {method:<18} {n:>5} {steps:>14} {:>11.2}",
             secs / 3600.0
         );
     }
     let total: f64 = est.iter().sum();
     let longest = est.iter().cloned().fold(0.0, f64::max);
-    println!(
+    outln!(
         "{} runs: {:.1} core-hours estimated (longest run {:.2} h); rates: {}",
         runs.len(),
         total / 3600.0,
@@ -86,7 +105,7 @@ pub fn print_estimate(runs: &[plan::PlannedRun], rates: &estimate::Rates, db: &P
                 .iter()
                 .max_by(|a, b| a.0.ln().abs().total_cmp(&b.0.ln().abs()))
                 .expect("not empty");
-            println!(
+            outln!(
                 "estimate / measured wall time over the {n} runs done in {}: median {median:.2}, range {:.2}..{:.2}, worst {:.2} ({} {} seed {})",
                 db.display(),
                 ratios[0].0,
@@ -145,7 +164,7 @@ pub fn write_folder(spec: &Path, out: &Path, a: SlurmArgs, do_submit: bool) -> R
             .sum();
         worst = worst.max(secs);
     }
-    println!(
+    outln!(
         "{}: {} runs, {:.1} core-hours estimated; {} array tasks of {} CPUs ({}:K/{}), the fullest {:.1} core-hours (≈ {:.1} h of wall time if its runs keep every CPU busy)",
         p.experiment,
         p.runs.len(),
@@ -157,14 +176,14 @@ pub fn write_folder(spec: &Path, out: &Path, a: SlurmArgs, do_submit: bool) -> R
         worst / 3600.0,
         worst / 3600.0 / o.cpus_per_task as f64
     );
-    println!("wrote {}", layout.dir.display());
+    outln!("wrote {}", layout.dir.display());
     for st in slurm::script::STAGES {
-        println!("  {}", layout.script(st).display());
+        outln!("  {}", layout.script(st).display());
     }
     if do_submit {
         let tasks: Vec<usize> = (1..=o.tasks).collect();
         let sub = submit::submit(&layout, &mut m, &tasks, true, &[])?;
-        println!(
+        outln!(
             "submitted: experts {}, runs {} (array 1-{}), merge {}",
             sub.experts.as_deref().unwrap_or("-"),
             sub.runs.as_deref().unwrap_or("-"),
@@ -172,7 +191,7 @@ pub fn write_folder(spec: &Path, out: &Path, a: SlurmArgs, do_submit: bool) -> R
             sub.merge
         );
     } else {
-        println!(
+        outln!(
             "submit with: mmicrl-bench slurm --resubmit {} (or bash {}/submit.sh)",
             layout.dir.display(),
             layout.dir.display()
@@ -203,19 +222,22 @@ pub fn print_status(dir: &Path) -> Result<i32> {
     } else {
         None
     };
-    print!(
+    out!(
         "{}",
         status::render(&shards, merged.as_ref().map(|(a, b, _)| (*a, *b)))
     );
     if let Some((_, _, missing)) = &merged {
         for r in missing.iter().take(50) {
-            println!(
+            outln!(
                 "  missing from merged.db: {} {} {} seed {}",
-                r.id, r.env, r.method, r.seed
+                r.id,
+                r.env,
+                r.method,
+                r.seed
             );
         }
         if missing.len() > 50 {
-            println!("  ... and {} more", missing.len() - 50);
+            outln!("  ... and {} more", missing.len() - 50);
         }
     }
     Ok(0)
@@ -244,20 +266,20 @@ pub fn resubmit(dir: &Path) -> Result<i32> {
     }
     if !live.is_empty() {
         let l: Vec<String> = live.keys().map(usize::to_string).collect();
-        println!(
+        outln!(
             "still queued or running in Slurm (left alone): tasks {}",
             l.join(",")
         );
     }
     if tasks.is_empty() && live.is_empty() && merged_complete(&layout, &p)? {
-        println!("every run is done and in merged.db: nothing to submit");
+        outln!("every run is done and in merged.db: nothing to submit");
         return Ok(0);
     }
     let experts = !tasks.is_empty() && !experts_complete(&layout, &p)?;
     let after: Vec<String> = live.values().cloned().collect();
     let sub = submit::submit(&layout, &mut m, &tasks, experts, &after)?;
     let l: Vec<String> = tasks.iter().map(usize::to_string).collect();
-    println!(
+    outln!(
         "resubmitted tasks {}: runs {}, merge {} (after them{}){}",
         if l.is_empty() {
             "none".to_string()

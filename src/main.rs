@@ -544,24 +544,24 @@ fn real_main() -> Result<i32> {
             let sum = exec::execute(&store, &selected, &opts, cancel.clone())?;
             let ran = sum.done + sum.failed.len() + sum.interrupted;
             if ran == 0 {
-                println!("{}: all {} selected runs are done; nothing to do ({} stale kept; --rerun-stale reruns them)", plan.experiment, sum.selected, sum.stale_kept);
+                outln!("{}: all {} selected runs are done; nothing to do ({} stale kept; --rerun-stale reruns them)", plan.experiment, sum.selected, sum.stale_kept);
                 if sum.stale_kept == 0 {
-                    println!("(store: {})", cli.db.display());
+                    outln!("(store: {})", cli.db.display());
                 }
                 return Ok(0);
             }
-            println!(
+            outln!(
                 "{}: {} runs selected: {} done now, {} already done, {} failed, {} interrupted, {} stale kept; {} expert dataset(s) generated; {:.1} s",
                 plan.experiment, sum.selected, sum.done, sum.already_done, sum.failed.len(), sum.interrupted, sum.stale_kept, sum.experts_generated, sum.wall_seconds
             );
             if sum.resumed > 0 {
-                println!("  {} run(s) continued from their checkpoint", sum.resumed);
+                outln!("  {} run(s) continued from their checkpoint", sum.resumed);
             }
             for (id, e) in &sum.failed {
-                println!("  failed {id}: {e}");
+                outln!("  failed {id}: {e}");
             }
             if cancel.load(Ordering::SeqCst) || sum.interrupted > 0 {
-                println!("interrupted: run the same command again to finish the remaining runs");
+                outln!("interrupted: run the same command again to finish the remaining runs");
                 return Ok(exec::signals::stop_exit_code());
             }
             Ok(if sum.failed.is_empty() { 0 } else { 1 })
@@ -677,7 +677,7 @@ fn real_main() -> Result<i32> {
             if json {
                 outln!("{}", serde_json::to_string_pretty(&r)?);
             } else {
-                print!("{}", bench::render(&r));
+                write!(std::io::stdout(), "{}", bench::render(&r))?;
             }
             if let Some(path) = save_rates {
                 let source = format!(
@@ -690,7 +690,7 @@ fn real_main() -> Result<i32> {
                 let rates = bench::rates(&r, source).map_err(anyhow::Error::msg)?;
                 std::fs::write(&path, serde_json::to_string_pretty(&rates)? + "\n")
                     .with_context(|| format!("writing {}", path.display()))?;
-                println!("wrote the cost model's rates to {}", path.display());
+                outln!("wrote the cost model's rates to {}", path.display());
             }
             Ok(0)
         }

@@ -240,6 +240,38 @@ fn a_closed_pipe_ends_plan_quietly() {
 }
 
 #[test]
+fn a_closed_pipe_ends_runs_summary_quietly_with_the_runs_stored() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = write(d.path(), "spec.yaml", GRID);
+    let db = d.path().join("r.db");
+    let mut child = bin()
+        .args(["--db", db.to_str().unwrap(), "run"])
+        .arg(&spec)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader is gone before the summary is written.
+    drop(child.stdout.take());
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    let st = child.wait().unwrap();
+    assert_eq!(st.code(), Some(0), "{err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("Broken pipe"),
+        "{err}"
+    );
+    let s = mmicrl_bench::store::Store::open(&db).unwrap();
+    let runs = s.experiment_runs("t").unwrap();
+    assert!(!runs.is_empty() && runs.iter().all(|r| r.status == "done"));
+}
+
+#[test]
 fn an_expert_that_cannot_see_a_far_goal_says_what_to_set() {
     // A corridor 99 steps long: at γ 0.7 the goal's reward is discounted to
     // about 5e-16 by the start, below the solver's tie margin.

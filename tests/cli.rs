@@ -314,11 +314,19 @@ fn killed_midway_then_resumed_runs_each_once() {
         all
     };
     let clean = d.path().join("clean.db");
-    let o = run(&["--db", clean.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    let o = run(&[
+        "--db",
+        clean.to_str().unwrap(),
+        "run",
+        spec.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     let killed = metrics(&db);
     assert!(killed.len() > 6 * 10);
-    assert!(killed == metrics(&clean), "a killed and resumed sweep's numbers differ");
+    assert!(
+        killed == metrics(&clean),
+        "a killed and resumed sweep's numbers differ"
+    );
 }
 
 #[test]

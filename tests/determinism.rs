@@ -41,12 +41,24 @@ fn mujoco_experts_and_runs_are_bit_identical_under_one_and_two_jobs() {
         let db = d.path().join(format!("j{jobs}.db"));
         let export = d.path().join(format!("experts{jobs}"));
         let db_s = db.to_str().unwrap();
-        let o = run(&["--db", db_s, "experts", spec, "--jobs", jobs, "--export", export.to_str().unwrap()]);
+        let o = run(&[
+            "--db",
+            db_s,
+            "experts",
+            spec,
+            "--jobs",
+            jobs,
+            "--export",
+            export.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{}", text(&o));
         let o = run(&["--db", db_s, "run", spec, "--jobs", jobs]);
         assert!(o.status.success(), "{}", text(&o));
         assert!(text(&o).contains("2 done now"), "{}", text(&o));
-        stores.push((std::fs::read(export.join("blocked-point.npz")).unwrap(), metrics(&db, "pt")));
+        stores.push((
+            std::fs::read(export.join("blocked-point.npz")).unwrap(),
+            metrics(&db, "pt"),
+        ));
     }
     assert!(!stores[0].0.is_empty());
     assert!(stores[0].0 == stores[1].0, "the expert datasets differ");

@@ -18,6 +18,8 @@ pub mod table_iqm;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_gridworld;
 
 pub use collect::{collect_report, ReportOptions};
 pub use render::{render, render_report, ReportError};

@@ -646,7 +646,10 @@ fn a_positive_budget_is_spent_and_not_exceeded() {
     let (cost0, nu0) = run(0.0);
     let (cost, nu) = run(0.2);
     assert!(cost0 < 0.05, "budget 0: cost {cost0} (ν {nu0})");
-    assert!(cost <= 0.2 + 0.05, "budget 0.2: cost {cost} above it (ν {nu})");
+    assert!(
+        cost <= 0.2 + 0.05,
+        "budget 0.2: cost {cost} above it (ν {nu})"
+    );
     assert!(
         cost > cost0 + 0.03,
         "budget 0.2 is not spent: cost {cost} (ν {nu}), against {cost0} under budget 0"
