@@ -3,28 +3,13 @@
 //! pipe. Each ends in a clear error (exit 2, naming the file and the limit)
 //! or in correct behaviour, never in an abort.
 
+mod common;
+
+use common::{bin, run, text};
 use mmicrl_bench::experts::npz::{self, NpyArray};
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_mmicrl-bench"));
-    c.env("MMICRL_LOG", "warn");
-    c
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+use std::process::Stdio;
 
 fn write(dir: &Path, name: &str, body: &str) -> PathBuf {
     let p = dir.join(name);

@@ -1,38 +1,17 @@
 //! Drives the real `mmicrl-bench` binary end to end on tiny specs, each test in
 //! its own temporary store.
 
+mod common;
+
+use common::{bin, random_demos, random_demos_with, run, text, write_spec};
 use mmicrl_bench::store::Store;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_mmicrl-bench"));
-    c.env("MMICRL_LOG", "warn");
-    c
-}
 
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data")
         .join(name)
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn write_spec(dir: &Path, body: &str) -> PathBuf {
-    let p = dir.join("spec.yaml");
-    std::fs::write(&p, body).unwrap();
-    p
 }
 
 #[test]
@@ -991,71 +970,6 @@ fn a_missing_demonstrations_file_is_a_located_error() {
         e.contains("blocked-hopper") && e.contains("blocked-walker"),
         "{e}"
     );
-}
-
-/// Writes `n` short demonstrations per agent type of `task` as a D4RL-style
-/// .npz: random actions in the real environment, labelled by type in turn.
-fn random_demos(dir: &Path, task: &str, per_type: usize, horizon: usize) -> PathBuf {
-    random_demos_with(dir, task, per_type, horizon, true)
-}
-
-/// [`random_demos`], with or without the `agent_type` array.
-fn random_demos_with(
-    dir: &Path,
-    task: &str,
-    per_type: usize,
-    horizon: usize,
-    labelled: bool,
-) -> PathBuf {
-    use mmicrl_bench::envs::mujoco::MujocoConfig;
-    use mmicrl_bench::envs::{Action, ActionSpace, EnvConfig};
-    use mmicrl_bench::experts::demos::{DemoSet, DemoTrajectory};
-    use rand::{Rng, SeedableRng};
-    let cfg = EnvConfig::Mujoco(MujocoConfig::new(task).unwrap());
-    let mut env = cfg.make().unwrap();
-    let ActionSpace::Box { low, high } = env.action_space() else {
-        panic!("continuous")
-    };
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    let mut trajectories = Vec::new();
-    let mut labels = Vec::new();
-    for i in 0..2 * per_type {
-        let mut obs = env.reset(i as u64);
-        let mut t = DemoTrajectory {
-            obs: vec![],
-            actions: vec![],
-            rewards: vec![],
-            terminated: false,
-        };
-        for _ in 0..horizon {
-            let a: Vec<f64> = low
-                .iter()
-                .zip(&high)
-                .map(|(l, h)| rng.gen_range(*l..*h))
-                .collect();
-            t.obs.extend(obs.iter().map(|&v| v as f32));
-            t.actions.extend(a.iter().map(|&v| v as f32));
-            let s = env.step(&Action::Continuous(a));
-            t.rewards.push(s.reward as f32);
-            obs = s.obs;
-            if s.done {
-                t.terminated = !s.truncated;
-                break;
-            }
-        }
-        trajectories.push(t);
-        labels.push(i % 2);
-    }
-    let set = DemoSet {
-        obs_dim: env.obs_dim(),
-        act_dim: low.len(),
-        trajectories,
-        labels: labelled.then_some(labels),
-        source: format!("random {task}"),
-    };
-    let p = dir.join(format!("{task}.npz"));
-    std::fs::write(&p, set.to_bytes().unwrap()).unwrap();
-    p
 }
 
 #[test]

@@ -4,26 +4,17 @@
 
 mod common;
 
-use common::{run, text, write_spec};
+use common::{all_metrics, run, text, write_spec};
 use mmicrl_bench::store::Store;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-type Bits = Vec<(i64, String, u64)>;
-
-/// Every stored metric of every run of `experiment`, as bits.
-fn metrics(db: &Path, experiment: &str) -> BTreeMap<String, Bits> {
-    let s = Store::open(db).unwrap();
-    s.experiment_runs(experiment)
-        .unwrap()
-        .into_iter()
-        .map(|r| {
-            assert_eq!(r.status, "done", "{}", r.run_id);
-            let m = s.run_metrics(&r.run_id).unwrap();
-            let bits = m.into_iter().map(|(i, n, v)| (i, n, v.to_bits())).collect();
-            (r.run_id, bits)
-        })
-        .collect()
+/// Every stored metric of every run of `experiment`, as bits; every run done.
+fn metrics(db: &Path, experiment: &str) -> BTreeMap<String, Vec<(i64, String, u64)>> {
+    let s = Store::open_read_only(db).unwrap();
+    let runs = s.experiment_runs(experiment).unwrap();
+    assert!(runs.iter().all(|r| r.status == "done"), "{runs:?}");
+    all_metrics(db, experiment)
 }
 
 #[test]

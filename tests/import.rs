@@ -4,9 +4,8 @@
 
 mod common;
 
-use common::{repo_file, run, text, write_spec};
+use common::{random_demo_set, repo_file, run, text, write_spec};
 use mmicrl_bench::envs::mujoco::MujocoConfig;
-use mmicrl_bench::envs::{Action, ActionSpace, EnvConfig};
 use mmicrl_bench::experts::demos::{DemoSet, DemoTrajectory};
 use mmicrl_bench::experts::npz::{self, NpyArray};
 use std::path::Path;
@@ -165,44 +164,9 @@ fn plan_refuses_demonstrations_of_the_wrong_dims_with_exit_2() {
 /// Two random-action Ant trajectories recorded with the contact forces left
 /// at 0, as the reference's MuJoCo 2.x data has them.
 fn ant_without_contact_forces(dir: &Path) {
-    use rand::{Rng, SeedableRng};
     let mut cfg = MujocoConfig::new("blocked-ant").unwrap();
     cfg.contact_forces = false;
-    let mut env = EnvConfig::Mujoco(cfg).make().unwrap();
-    let ActionSpace::Box { low, high } = env.action_space() else {
-        panic!("continuous")
-    };
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let mut trajectories = Vec::new();
-    for i in 0..2 {
-        let mut obs = env.reset(i);
-        let mut t = DemoTrajectory {
-            obs: vec![],
-            actions: vec![],
-            rewards: vec![],
-            terminated: false,
-        };
-        for _ in 0..30 {
-            let a: Vec<f64> = low
-                .iter()
-                .zip(&high)
-                .map(|(l, h)| rng.gen_range(*l..*h))
-                .collect();
-            t.obs.extend(obs.iter().map(|&v| v as f32));
-            t.actions.extend(a.iter().map(|&v| v as f32));
-            let s = env.step(&Action::Continuous(a));
-            t.rewards.push(s.reward as f32);
-            obs = s.obs;
-        }
-        trajectories.push(t);
-    }
-    let set = DemoSet {
-        obs_dim: env.obs_dim(),
-        act_dim: low.len(),
-        trajectories,
-        labels: Some(vec![0, 1]),
-        source: "ant without contact forces".into(),
-    };
+    let set = random_demo_set(cfg, 1, 30, true);
     std::fs::write(dir.join("ant.npz"), set.to_bytes().unwrap()).unwrap();
 }
 

@@ -3,6 +3,9 @@
 //! before `make test`). Without a cluster these tests fail and say how to
 //! start one. They take turns (one lock), since they share the cluster's CPUs.
 
+mod common;
+
+use common::{bin, random_demos, run, text};
 use mmicrl_bench::store::Store;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -11,16 +14,6 @@ use std::time::{Duration, Instant};
 
 static CLUSTER: Mutex<()> = Mutex::new(());
 
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_mmicrl-bench"));
-    c.env("MMICRL_LOG", "warn");
-    c
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("the binary runs")
-}
-
 /// `slurm ... --submit`: the jobs inherit its environment, and log at info.
 fn submit(args: &[&str]) -> Output {
     bin()
@@ -28,14 +21,6 @@ fn submit(args: &[&str]) -> Output {
         .args(args)
         .output()
         .expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 fn sh(cmd: &str, args: &[&str]) -> String {
@@ -286,59 +271,6 @@ fn a_gridworld_sweep_over_four_array_tasks_merges_to_what_one_run_gives() {
         "gridworld sweep on slurm: {:.1} s",
         t0.elapsed().as_secs_f64()
     );
-}
-
-/// A D4RL-style `.npz` of random-action trajectories on `task` (both types
-/// labelled), so the experts stage imports instead of training.
-fn random_demos(dir: &Path, task: &str, per_type: usize, horizon: usize) -> PathBuf {
-    use mmicrl_bench::envs::mujoco::MujocoConfig;
-    use mmicrl_bench::envs::{Action, ActionSpace, EnvConfig};
-    use mmicrl_bench::experts::demos::{DemoSet, DemoTrajectory};
-    use rand::{Rng, SeedableRng};
-    let cfg = EnvConfig::Mujoco(MujocoConfig::new(task).unwrap());
-    let mut env = cfg.make().unwrap();
-    let ActionSpace::Box { low, high } = env.action_space() else {
-        panic!("continuous")
-    };
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    let (mut trajectories, mut labels) = (Vec::new(), Vec::new());
-    for i in 0..2 * per_type {
-        let mut obs = env.reset(i as u64);
-        let mut t = DemoTrajectory {
-            obs: vec![],
-            actions: vec![],
-            rewards: vec![],
-            terminated: false,
-        };
-        for _ in 0..horizon {
-            let a: Vec<f64> = low
-                .iter()
-                .zip(&high)
-                .map(|(l, h)| rng.gen_range(*l..*h))
-                .collect();
-            t.obs.extend(obs.iter().map(|&v| v as f32));
-            t.actions.extend(a.iter().map(|&v| v as f32));
-            let s = env.step(&Action::Continuous(a));
-            t.rewards.push(s.reward as f32);
-            obs = s.obs;
-            if s.done {
-                t.terminated = !s.truncated;
-                break;
-            }
-        }
-        trajectories.push(t);
-        labels.push(i % 2);
-    }
-    let set = DemoSet {
-        obs_dim: env.obs_dim(),
-        act_dim: low.len(),
-        trajectories,
-        labels: Some(labels),
-        source: format!("random {task}"),
-    };
-    let p = dir.join(format!("{task}.npz"));
-    std::fs::write(&p, set.to_bytes().unwrap()).unwrap();
-    p
 }
 
 /// The pid of the `run` process of array task `k` of folder `sub` (not its

@@ -2,35 +2,13 @@
 //! into a store that a sweep is writing, stores that may only be read, and a
 //! storm of SIGKILLs in the middle of a sweep.
 
+mod common;
+
+use common::{all_metrics, bin, run, text, write_spec};
 use mmicrl_bench::store::Store;
 use rand::{Rng as _, SeedableRng as _};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_mmicrl-bench"));
-    c.env("MMICRL_LOG", "warn");
-    c
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn write_spec(dir: &Path, body: &str) -> PathBuf {
-    let p = dir.join("spec.yaml");
-    std::fs::write(&p, body).unwrap();
-    p
-}
+use std::path::Path;
 
 const SMALL: &str = "name: small\nseeds: [1, 2]\nexpert_rollouts: 10\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 1}\nmethods: [b2cl]\noverrides:\n  b2cl: {iterations: 2, epochs: 5, sample_rollouts: 4}\n";
 
@@ -143,24 +121,6 @@ fn reading_commands_never_write_to_the_store_they_read() {
             assert!(after.get(name) == Some(bytes), "reading changed {name}");
         }
     }
-}
-
-/// Every metric of every run of `experiment`, keyed by run id.
-fn all_metrics(db: &Path, experiment: &str) -> BTreeMap<String, Vec<(i64, String, u64)>> {
-    let s = Store::open_read_only(db).unwrap();
-    s.experiment_runs(experiment)
-        .unwrap()
-        .into_iter()
-        .map(|r| {
-            let m = s
-                .run_metrics(&r.run_id)
-                .unwrap()
-                .into_iter()
-                .map(|(i, n, v)| (i, n, v.to_bits()))
-                .collect();
-            (r.run_id, m)
-        })
-        .collect()
 }
 
 #[test]
