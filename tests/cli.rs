@@ -1392,8 +1392,9 @@ fn every_shipped_spec_plans() {
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("store.db");
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
-    let mut specs: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
+    let mut specs: Vec<PathBuf> = [dir.clone(), dir.join("studies")]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(d).unwrap())
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
         .collect();

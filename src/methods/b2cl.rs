@@ -25,7 +25,7 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
         sample_rollouts: 20,
         solver: Some(SolverParams {
             // The reference's Gridworld value. 0.9 helps long detours and hurts
-            // short ones (experiments/gridworld-sanity.yaml; docs/deviations.md).
+            // short ones (experiments/studies/gridworld-sanity.yaml; docs/deviations.md).
             gamma: 0.7,
             temperature: 0.01,
             nu_init: 0.1,
@@ -45,7 +45,7 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
             // shared across cells, so pushing expert cells to "safe" drags
             // unvisited cells along and the ME loss forgets; over nine maps and
             // nine seeds the per-cell φ halves violations for MMICRL and MEICRL
-            // (experiments/gridworld-phi.yaml; docs/deviations.md 24).
+            // (experiments/studies/gridworld-phi.yaml; docs/deviations.md 24).
             hidden: vec![],
             lr: 3e-3,
             lr_decay: 1.0,

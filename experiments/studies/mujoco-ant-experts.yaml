@@ -11,7 +11,7 @@
 # 0.36 / 0.86 and 0.56 / 0.79 with 5 per type (docs/deviations.md, "fifty
 # expert trajectories on Ant").
 # MMICRL, quick profile, the default dual and the settling dual of
-# experiments/mujoco-dual.yaml, 3 seeds.
+# experiments/studies/mujoco-dual.yaml, 3 seeds.
 name: mujoco-ant-experts
 seeds: [123, 321, 456]
 profile: quick

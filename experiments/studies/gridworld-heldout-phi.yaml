@@ -1,4 +1,4 @@
-# Held-out check of the per-cell constraint model (experiments/gridworld-linear.yaml
+# Held-out check of the per-cell constraint model (experiments/studies/gridworld-linear.yaml
 # chose it on the paper's four maps): three new two-type 7x7 maps that no
 # setting was chosen on. MMICRL with the former default MLP [64, 64] against MMICRL with a per-cell phi and
 # no contrastive term (with and without nominal replay), and the baselines

@@ -1,5 +1,5 @@
 # Held-out seeds for the two keys that meet the issue's bar on Blocked Ant
-# (experiments/mujoco-ant-align.yaml): they were chosen from runs
+# (experiments/studies/mujoco-ant-align.yaml): they were chosen from runs
 # on seeds 123, 321 and 456, the seeds Table 2 reports, so the same setting on
 # three seeds nothing was chosen on says whether it holds or was picked for
 # those seeds. The same experts (they do not depend on the run's seed) and

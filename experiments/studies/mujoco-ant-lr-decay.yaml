@@ -1,7 +1,7 @@
 # φ's learning-rate decay on Blocked Ant. The reference anneals φ's lr by 0.6
 # per outer iteration (`anneal_clr_by_factor`, our MuJoCo default), which
 # leaves it 13% of its lr at iteration 5 and 1% at iteration 10 while the
-# forward agents keep adapting. On the Blocked Point (experiments/point-lab.yaml)
+# forward agents keep adapting. On the Blocked Point (experiments/studies/point-lab.yaml)
 # only the runs without the decay ended feasible for type 1, the type whose
 # constraint binds. The baseline's label is mujoco-ant-experts.yaml's (the
 # same runs). MMICRL, quick profile, the reference's 50 expert trajectories.

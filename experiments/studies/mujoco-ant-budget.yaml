@@ -3,7 +3,7 @@
 # 50 × 200k); here, the reference's 200k steps per iteration with the same 10
 # iterations (2M per code, the quick experts' own budget). MMICRL, quick profile
 # otherwise; plain `mmicrl` is the same run as mujoco.yaml's. `mmicrl-200k-settling`
-# adds experiments/mujoco-dual.yaml's settling dual (projected ascent on each
+# adds experiments/studies/mujoco-dual.yaml's settling dual (projected ascent on each
 # code's expert budget), whose step is ν_lr times the excess, not a fixed ν_lr.
 name: mujoco-ant-budget
 seeds: [123, 321, 456]
