@@ -6,8 +6,7 @@
 # for one seed in under 2 hours on 2 cores (measured: 73 min for
 # the 24 runs, at most 91 min with the experts; README "MuJoCo"); on the about
 # 5x slower machine one seed costs about 4.5 h of runs and
-# 5.5 h from nothing (docs/deviations.md, "Findings: what one quick seed costs
-# on this machine"). `paper` is the reference's. Runs resume from their last
+# 5.5 h from nothing (docs/findings/machine-cost-of-a-quick-seed.md). `paper` is the reference's. Runs resume from their last
 # outer iteration when interrupted.
 # On Blocked Ant the identifying methods see the between-trajectory dims and
 # keep the codes' names between rounds, and every method trains φ at a

@@ -1074,7 +1074,7 @@ fn on_the_blocked_point_mmicrl_identifies_both_types_and_learns_type_1s_boundary
     // the true boundary, and type 1 must not run away (its return, ≈ its final
     // x / 0.05, within 1.5× its expert's, against 3× under the decay). Its
     // violation rate is not asserted: it overshoots 0.5 by up to 0.06 on some
-    // seeds (docs/deviations.md, "Findings: the Blocked Point").
+    // seeds (docs/findings/blocked-point.md).
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("p.db");
     let spec = write_spec(

@@ -3,7 +3,7 @@
 # MLP [64, 64]. An MLP on one-hot cells shares its hidden layers across cells,
 # so pushing expert cells towards "safe" drags unvisited cells along and the
 # maximum-entropy loss forgets cells the policy stopped visiting
-# (docs/deviations.md, Findings). Plus MMICRL without the contrastive term and
+# (docs/findings/gridworld-paper-claims.md). Plus MMICRL without the contrastive term and
 # with nominal replay.
 name: gridworld-linear
 seeds: [123, 321, 456]

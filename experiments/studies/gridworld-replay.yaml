@@ -1,5 +1,5 @@
 # Does keeping past nominal data in each code's constraint loss counter the
-# ME loss's forgetting (docs/deviations.md, Findings)? MMICRL with every past
+# ME loss's forgetting (docs/findings/gridworld-paper-claims.md)? MMICRL with every past
 # iteration's nominal steps kept (nominal_replay: 19), with and without the
 # contrastive term, on the four settings and the single-type 7x7 wall.
 name: gridworld-replay

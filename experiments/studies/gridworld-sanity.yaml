@@ -1,5 +1,5 @@
-# Single-type sanity check of the learners' discount (docs/deviations.md,
-# Findings): one agent type behind a wall, a 5x5 map (short detour) and a 7x7
+# Single-type sanity check of the learners' discount (docs/findings/
+# gridworld-paper-claims.md): one agent type behind a wall, a 5x5 map (short detour) and a 7x7
 # map (setting 1's type-1 wall, a 14-step detour), learners solved at gamma
 # 0.7 (the reference's Gridworld value and our default) and 0.9.
 name: gridworld-sanity

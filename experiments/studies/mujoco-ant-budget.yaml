@@ -1,4 +1,4 @@
-# Blocked Ant's forward budget (docs/deviations.md, "Findings"): the quick
+# Blocked Ant's forward budget (docs/findings/blocked-ant-dual.md): the quick
 # profile gives each code 10 iterations × 75k PPO steps (7.5% of the paper's
 # 50 × 200k); here, the reference's 200k steps per iteration with the same 10
 # iterations (2M per code, the quick experts' own budget). MMICRL, quick profile

@@ -1,14 +1,14 @@
 # Blocked Ant with the reference's observation (the 84 contact-force dims at
 # 0, as MuJoCo 2.x left them; docs/deviations.md item 26) and without φ's lr
 # decay. On Ant the identification is what MMICRL lacks once φ is free to
-# learn ("Findings: Ant with the true types and without the decay"). With the
+# learn (docs/findings/ant-phi-lr-decay.md). With the
 # real contact forces, 5% of the expert observation entries are sparse force
 # spikes spread over 54 dims, which the CFDE has to model and which say
 # nothing about the type; with them at 0 (φ's decay on) seed 123
 # identified every trajectory in 5 of iterations 2-7, against 0.6 throughout.
 # So this is the two together: the reference's observation, and no decay.
-# Measured (docs/deviations.md, "what Ant's identification has
-# to work with"; three seeds): identification 0.88 at the end (0.52-0.72
+# Measured (docs/findings/blocked-ant-identification.md;
+# three seeds): identification 0.88 at the end (0.52-0.72
 # with the real forces), but from iteration 5 on neither agent moves away from
 # the origin: −0.07 / 0.25, −0.05 / 0.17 and 0.01 / 0.19 of the experts' returns, 0%
 # violations.

@@ -1,5 +1,5 @@
 # Blocked Ant with the reference's observation (docs/deviations.md item 26 and
-# "Findings: Blocked Ant"): the 84 contact-force dims held at 0, as in the
+# docs/findings/blocked-ant-dual.md): the 84 contact-force dims held at 0, as in the
 # reference's data (MuJoCo 2.x never filled `cfrc_ext`; reference-facts lists
 # it among the env subtleties to reproduce), which also zeroes the contact
 # cost. New experts are trained for it. Compare with mujoco.yaml's Ant

@@ -1,5 +1,5 @@
-# The contrastive term's scale on Blocked Ant (docs/deviations.md, "Findings:
-# Blocked Ant"). Eq. (11) as written sums the cosine similarities over each
+# The contrastive term's scale on Blocked Ant (docs/findings/
+# blocked-ant-dual.md). Eq. (11) as written sums the cosine similarities over each
 # type's probing set. On Ant a code's set holds 25 points (one per sampled
 # trajectory: 50 rollouts, cap 50; HC: 5) and α₁ = 1 (HC 0.5), so the term
 # spans up to about 50 nats per step (HC: 5) against an environment reward of

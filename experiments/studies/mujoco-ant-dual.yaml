@@ -1,5 +1,5 @@
-# Why MMICRL's type-0 reward falls over a Blocked Ant run (docs/deviations.md,
-# "Findings"): with budget 0 and a learned cost −log φ that is never 0, the
+# Why MMICRL's type-0 reward falls over a Blocked Ant run (docs/findings/
+# blocked-ant-dual.md): with budget 0 and a learned cost −log φ that is never 0, the
 # Adam dual raises ν by about ν_lr per rollout for the whole run, and the
 # policy loss weighs the reward by 1/(1 + ν). Three duals, quick profile:
 #   mmicrl          the default (budget 0), the same run as mujoco.yaml's;

@@ -8,8 +8,8 @@
 # less (nominal cost 0.55-0.66 against 0.76-1.11), but the cost still stays
 # above the settling budget, and the runs end lower: mean z0 / z1 of the
 # experts' returns −0.04 / 0.01 (default) and 0.29 / 0.51 (settling), against
-# 0.36 / 0.86 and 0.56 / 0.79 with 5 per type (docs/deviations.md, "fifty
-# expert trajectories on Ant").
+# 0.36 / 0.86 and 0.56 / 0.79 with 5 per type (docs/findings/
+# ant-fifty-expert-trajectories.md).
 # MMICRL, quick profile, the default dual and the settling dual of
 # experiments/studies/mujoco-dual.yaml, 3 seeds.
 name: mujoco-ant-experts

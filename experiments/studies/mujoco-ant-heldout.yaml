@@ -1,4 +1,4 @@
-# Held-out seeds for the two keys that meet the issue's bar on Blocked Ant
+# Held-out seeds for the two keys that meet the reproduction bar on Blocked Ant
 # (experiments/studies/mujoco-ant-align.yaml): they were chosen from runs
 # on seeds 123, 321 and 456, the seeds Table 2 reports, so the same setting on
 # three seeds nothing was chosen on says whether it holds or was picked for

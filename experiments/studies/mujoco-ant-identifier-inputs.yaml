@@ -1,5 +1,5 @@
 # What the identifier sees on Blocked Ant (docs/deviations.md item 51). With
-# the true types and without φ's lr decay, MMICRL meets the issue's bar on Ant
+# the true types and without φ's lr decay, MMICRL meets the reproduction bar on Ant
 # on all three seeds (mujoco-ant-lr-decay.yaml's `mmicrl-50-known-nodecay`),
 # so the identification is the missing piece. With the real contact forces it
 # stays near chance (0.52-0.72, `mmicrl-50-nodecay`); with the reference's
@@ -14,8 +14,8 @@
 # mujoco-ant-lr-decay.yaml's runs of the same experts. Two more variants:
 # the reference's Ant CFDE (a fresh model every round, `density_reinit`), and
 # the observation only without the forces (the actions at 0 as well).
-# Measured (docs/deviations.md, "what the identifier sees on
-# Ant"): no variant meets the bar on every seed (`mmicrl-50-ident-state-nodecay`
+# Measured (docs/findings/blocked-ant-identification.md,
+# "What the identifier sees on Ant"): no variant meets the bar on every seed (`mmicrl-50-ident-state-nodecay`
 # on 2 of 3, `mmicrl-50-ident-nodecay` on 1 of 3), and none holds its
 # identification (peaks of 0.84-1.00, falls back to 0.52-0.60). The two codes'
 # policies do end up running opposite ways, but the CFDE's split of the
@@ -38,5 +38,5 @@ methods:
   # Diagnostic: the CFDE sees the root x alone. It identifies
   # 0.92-0.96 in 9 of 10 rounds (seeds 123, 321); seed 321 meets the bar
   # (2.30 / 0.95, 0% / 0%), and seed 123 fails because its codes trade types
-  # between rounds (docs/deviations.md, "how the experts' split is scored").
+  # between rounds (docs/findings/blocked-ant-identification.md).
   - {method: mmicrl, label: mmicrl-50-rootx-nodecay, identifier_inputs: root_x, lr_decay: 1.0, align_codes: false}

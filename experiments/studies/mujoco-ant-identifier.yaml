@@ -1,5 +1,5 @@
 # What the CFDE is fitted to, on Blocked Ant. With the true types and without
-# φ's lr decay, MMICRL meets the issue's bar on Ant (seed 123);
+# φ's lr decay, MMICRL meets the reproduction bar on Ant (seed 123);
 # with the identification instead, it stays near chance (0.52-0.72) and the
 # codes' majority type flips between rounds, so both codes run one way and
 # one type violates. The CFDE is fitted to the nominal pairs only (Algorithm
@@ -24,6 +24,6 @@ environments:
 methods:
   - {method: mmicrl, label: mmicrl-50-nodecay, lr_decay: 1.0, identifier_inputs: all, align_codes: false}
   - {method: mmicrl, label: mmicrl-50-em-nodecay, identifier_data: with_experts, lr_decay: 1.0, identifier_inputs: all, align_codes: false}
-# Measured (docs/deviations.md, "what Ant's identification has
-# to work with"; seeds 123 and 321, stopped after 5 of 10 iterations): the
+# Measured (docs/findings/blocked-ant-identification.md;
+# seeds 123 and 321, stopped after 5 of 10 iterations): the
 # hard EM identifies 0.52-0.64 in every round, no better than without it.

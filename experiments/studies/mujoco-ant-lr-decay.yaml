@@ -5,8 +5,8 @@
 # only the runs without the decay ended feasible for type 1, the type whose
 # constraint binds. The baseline's label is mujoco-ant-experts.yaml's (the
 # same runs). MMICRL, quick profile, the reference's 50 expert trajectories.
-# Measured (docs/deviations.md, "Ant without φ's lr
-# decay"): without the decay the final returns rise to a mean of 0.71 / 1.05
+# Measured (docs/findings/
+# ant-phi-lr-decay.md): without the decay the final returns rise to a mean of 0.71 / 1.05
 # of the experts' (default −0.04 / 0.01), but on every seed one type violates
 # (30-50% of its episodes): both codes run the same way, since the
 # identification stays near chance.

@@ -9,7 +9,7 @@
 # per type, the learners the quick profile, as in experiments/mujoco.yaml.
 # Not measured yet: in an earlier run the two experts reached 0.5M steps per type
 # after 27 CPU-minutes (25 min of wall beside three other runs, 2 cores), so
-# the 10M take about 9 CPU-hours here, more than a session.
+# the 10M take about 9 CPU-hours here.
 name: mujoco-ant-paper-experts
 seeds: [123, 321, 456]
 profile: quick

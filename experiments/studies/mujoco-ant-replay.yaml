@@ -1,5 +1,5 @@
-# Can a learned cost be met? (docs/deviations.md, "Findings: a dual that can
-# settle"). Under φ's BCE, retrained each iteration on the current policy's
+# Can a learned cost be met? (docs/findings/
+# settling-dual.md and what-phi-separates.md). Under φ's BCE, retrained each iteration on the current policy's
 # nominal steps only, the nominal −log φ_z stays above its experts' by
 # construction, so ν never settles. With every past iteration's nominal steps
 # kept in φ's loss (nominal_replay: 9, the Gridworld's replay rule), the

@@ -5,14 +5,14 @@
 # 15k-20k). On Half-Cheetah, whose experts part by hundreds of units, the
 # CFDE identifies them exactly; on Ant it stays near chance and its split
 # does not follow the direction the codes' policies run
-# (docs/deviations.md, "what the identifier sees on Ant"). The paper's 10M
-# steps (mujoco-ant-paper-experts.yaml) take more than a session here, so
+# (docs/findings/blocked-ant-identification.md). The paper's 10M
+# steps (mujoco-ant-paper-experts.yaml) take about 9 CPU-hours here, so
 # these experts take the reference's lr for the other three environments,
 # 3e-4 (`expert_lr`, docs/deviations.md item 53), on the same 2M steps. The
 # learners: MMICRL, quick profile, the reference's 50 expert trajectories,
 # no φ lr decay, as mujoco-ant-identifier-inputs.yaml's `mmicrl-50-nodecay`.
-# Measured (docs/deviations.md, "how the experts' split is
-# scored"): the experts came out at 3353.9 (final x +8.75) and 471.3 (−1.59),
+# Measured (docs/findings/
+# blocked-ant-identification.md): the experts came out at 3353.9 (final x +8.75) and 471.3 (−1.59),
 # stronger for type 0 and weaker for type 1. `mmicrl-50-nodecay` then
 # identifies 0.92 at the end of all three seeds, but z1's return falls below
 # 0. The bar is not met. `mmicrl-50-known-nodecay` and

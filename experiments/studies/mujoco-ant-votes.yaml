@@ -12,8 +12,8 @@
 # φ lr decay; the baselines with summed scores are
 # mujoco-ant-identifier-inputs.yaml's `mmicrl-50-nodecay` and
 # `mmicrl-50-ident-state-nodecay` (the same experts).
-# Measured (docs/deviations.md, "how the experts' split is
-# scored"): `mmicrl-50-votes-nodecay` meets the issue's bar at the final
+# Measured (docs/findings/
+# blocked-ant-identification.md): `mmicrl-50-votes-nodecay` meets the reproduction bar at the final
 # iteration on all three seeds (0.92 / 1.11, 0.51 / 0.96, 1.02 / 0.81 of the
 # experts' returns, 0% violations), but over the last five iterations only on
 # seed 123, and its identification is no better than the sum's on the same

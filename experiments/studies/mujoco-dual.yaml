@@ -1,5 +1,5 @@
 # One rule for the forward agents' dual on all four Blocked environments
-# (docs/deviations.md, "Findings: a dual that can settle"). Under the default
+# (docs/findings/settling-dual.md). Under the default
 # (the reference's: Adam on ν, budget 0) the excess −log φ − 0 is never ≤ 0,
 # so the constraint cannot be met and ν rises by about ν_lr per rollout for
 # the whole run. The alternative gives the constraint a budget the experts

@@ -5,7 +5,7 @@
 # the default; since docs/deviations.md item 46 the MuJoCo default is BCE
 # with w = 0.5 on Half-Cheetah, so plain `mmicrl` now computes what
 # `mmicrl-bce-neg` asks for (and is mujoco.yaml's run, the same id). Quick
-# profile, the three seeds of mujoco.yaml. Findings in docs/deviations.md.
+# profile, the three seeds of mujoco.yaml. Measured in docs/deviations.md item 46.
 name: mujoco-expert-negatives
 seeds: [123, 321, 456]
 profile: quick

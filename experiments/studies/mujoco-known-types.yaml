@@ -7,7 +7,7 @@
 # The baseline's label is mujoco-ant-experts.yaml's, so a store that holds
 # those runs shares them. MMICRL, quick profile, the reference's 50 expert
 # trajectories (the default since docs/deviations.md item 48), 3 seeds.
-# Measured (docs/deviations.md, "Ant with the true types"): with
+# Measured (docs/findings/ant-true-types.md): with
 # the true types, z0 ends at 1.09 / 0.04 / 1.34 of its expert and z1 at
 # −0.20 / 0.42 / 0.05, all at 0% violations. φ separates more sharply and ν
 # rises as before, so on Ant the forward problem fails, not the identification.

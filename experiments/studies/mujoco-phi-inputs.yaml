@@ -1,4 +1,4 @@
-# What φ sees (docs/deviations.md, "Findings: φ on the state only"). The
+# What φ sees (docs/findings/what-phi-separates.md). The
 # experts' demonstrations are deterministic (the policy's mean action) while
 # the nominal steps φ is trained against are sampled with the forward policy's
 # exploration noise (std ≈ 0.8 of an action range of ±1 after 375k Ant steps).

@@ -2,7 +2,7 @@
 # default, deviation 46) against objective (7) (`constraint_loss: me`, the
 # Gridworld's default, deviation 20), the three seeds of mujoco.yaml, quick
 # profile. Plain `mmicrl` is the same run as mujoco.yaml's, so a store that ran
-# that spec reuses it. Findings in docs/deviations.md (items 46 and "Findings").
+# that spec reuses it. Findings in docs/deviations.md item 46 and docs/findings/mujoco-objective-7-sweep.md.
 name: mujoco-phi-loss
 seeds: [123, 321, 456]
 profile: quick

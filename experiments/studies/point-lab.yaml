@@ -2,8 +2,8 @@
 # structure in one dimension, whose reward pays only for moving right, so
 # type 1's constraint (x ≤ 0.5) always binds. One run takes under a minute, so
 # this is where the forward problem that fails on Ant can be studied cheaply.
-# Measured (docs/deviations.md, "Findings: the Blocked
-# Point"): MMICRL identifies both types exactly and learns type 0, but under
+# Measured (docs/findings/
+# blocked-point.md): MMICRL identifies both types exactly and learns type 0, but under
 # φ's 0.6-per-iteration lr decay type 1 runs past 0.5 again from iteration 5
 # on (to x ≈ 1.5-1.8 on seeds 1-5). Without the decay φ's type-1 boundary ends
 # within 0.07 of 0.5 on all five seeds and type 1 within 0.06 of it (feasible

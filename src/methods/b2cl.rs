@@ -18,7 +18,7 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
     MethodParams {
         // The reference's 20 outer iterations (train_MMICRL_WGW-v*). The Gridworld is
         // cheap, so `quick` keeps the paper budget (fewer iterations leave even a
-        // single-type constraint half-learned: see the issue note).
+        // single-type constraint half-learned).
         iterations: match profile {
             Profile::Quick | Profile::Paper => 20,
         },

@@ -81,7 +81,7 @@ pub fn any_matches(filters: &[Filter], r: &PlannedRun) -> bool {
 }
 
 /// `--partition`: one of N shares of the selected runs, so that N machines
-/// (or N sessions) can split a sweep and `merge` their stores afterwards.
+/// (or N processes) can split a sweep and `merge` their stores afterwards.
 /// As in cargo-nextest: `count:M/N` takes every N-th selected run in plan
 /// order starting at the M-th (even shares of each environment and method,
 /// but a share depends on the other filters); `hash:M/N` takes the runs whose

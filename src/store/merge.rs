@@ -1,5 +1,5 @@
 //! Merging another store's finished runs into this one (`mmicrl-bench
-//! merge`), so that a sweep split over machines or sessions (`run
+//! merge`), so that a sweep split over machines or runs (`run
 //! --partition`, `--only`) ends in one store that `report` reads.
 //!
 //! A run's id is the hash of its resolved config, so the same id in two
