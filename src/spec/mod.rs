@@ -569,7 +569,7 @@ mod tests {
     const GOOD: &str = "name: gridworld\nseeds: [123, 321, 456]\nprofile: quick\nenvironments:\n  - gridworld: {setting: 1}\n  - gridworld:\n      name: my-map\n      size: [7, 7]\n      start: [0, 0]\n      goal: [6, 6]\n      unsafe:\n        - [[3, 0], [3, 1], [3, 2]]\n        - [[0, 3], [1, 3], [2, 3]]\nmethods: [b2cl, meicrl]\n";
 
     #[test]
-    fn the_issue_example_parses() {
+    fn a_spec_with_a_paper_setting_and_a_custom_map_parses() {
         let s = parse(GOOD).unwrap();
         assert_eq!(s.file.seeds.value, vec![123, 321, 456]);
         assert_eq!(s.file.environments.value.len(), 2);
