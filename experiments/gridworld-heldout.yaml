@@ -38,3 +38,8 @@ methods:
   - meicrl
   - b2cl
   - {method: mmicrl, label: mmicrl-mislabel, mislabel: 0.2}
+  # The decomposition of MMICRL's per-type outcome (diagnostics that read the
+  # hidden labels): identification taken out, and single-type MEICRL on each
+  # type's demonstrations alone.
+  - {method: mmicrl, label: mmicrl-known-types, known_types: true}
+  - {method: meicrl, label: meicrl-per-type, per_type: true}

@@ -620,6 +620,52 @@ fn mmicrl_recovers_both_types_of_setting_1_and_the_former_solver_does_not() {
 }
 
 #[test]
+fn per_type_meicrl_learns_each_types_constraint_from_its_own_demonstrations() {
+    // Setting 1: MEICRL on the whole mixture learns one constraint and fails
+    // type 1 on both seeds; with `per_type` (a diagnostic that splits the
+    // demonstrations by their hidden labels) it learns one constraint per
+    // type from that type's experts alone and both types are clean.
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("p.db");
+    let spec = write_spec(
+        d.path(),
+        "name: per-type\nseeds: [123, 321]\nexpert_rollouts: 20\neval_episodes: 4\nenvironments:\n  - gridworld: {setting: 1}\nmethods:\n  - meicrl\n  - {method: meicrl, label: one-type, per_type: true}\n",
+    );
+    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = Store::open(&db).unwrap();
+    let evals = s.final_evals("per-type").unwrap();
+    assert_eq!(evals.len(), 2 * 2 * 2);
+    for e in &evals {
+        let clean = e.violation_rate == 0.0 && e.reach_rate == 1.0;
+        match (e.method.as_str(), e.agent_type) {
+            ("one-type", _) | ("meicrl", 0) => assert!(clean, "{e:?}"),
+            _ => assert!(
+                !clean,
+                "one constraint for the mixture recovered type 1: {e:?}"
+            ),
+        }
+    }
+    // One learned map per type, and the training metrics of each fit apart.
+    let runs: Vec<_> = s
+        .metrics("per-type", "train/loss/type1")
+        .unwrap()
+        .into_iter()
+        .filter(|m| m.iteration == 20)
+        .collect();
+    assert_eq!(runs.len(), 2);
+    for m in runs {
+        assert_eq!(m.method, "one-type");
+        let bytes = s
+            .run_artifact(&m.run_id, "constraint_map")
+            .unwrap()
+            .unwrap();
+        let map: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        assert_eq!(map["cost"].as_array().unwrap().len(), 2);
+    }
+}
+
+#[test]
 fn mmicrl_identifies_both_agent_types_and_mislabels_exactly_a_fifth() {
     // Setting 1: two types whose experts take different routes. MMICRL's flow
     // density must split the unlabeled mixture by type (accuracy 1 after

@@ -55,6 +55,7 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
         importance: None,
         multi: None,
         continuous: None,
+        per_type: false,
     }
 }
 
@@ -84,6 +85,9 @@ pub const COMMON_KEYS: &[&str] = &[
     "epochs",
     "reg",
 ];
+
+/// Keys the single-constraint methods take on top of [`COMMON_KEYS`].
+pub const SINGLE_KEYS: &[&str] = &["per_type"];
 
 /// Keys every multi-modal method takes on top of [`COMMON_KEYS`].
 pub const MULTI_KEYS: &[&str] = &[
@@ -147,7 +151,8 @@ impl Method for B2cl {
         "Binary Classifier Constraint Learning: one BCE-trained constraint for the whole mixture"
     }
     fn accepts(&self) -> &'static [&'static str] {
-        COMMON_KEYS
+        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+        KEYS.get_or_init(|| [COMMON_KEYS, SINGLE_KEYS].concat())
     }
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
         match env {

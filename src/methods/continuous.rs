@@ -1851,6 +1851,7 @@ pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {
         },
         importance: None,
         multi: None,
+        per_type: false,
         continuous: Some(ContinuousParams {
             forward_steps,
             n_envs: 5,

@@ -8,7 +8,7 @@
 //! stop early when w drifts too far from uniform (KL bounds). A regulariser
 //! reg·(mean(1−φ_E) + mean(1−φ_N)) keeps the constraint minimal.
 
-use super::b2cl::{gridworld_defaults, COMMON_KEYS};
+use super::b2cl::{gridworld_defaults, COMMON_KEYS, SINGLE_KEYS};
 use super::params::{ImportanceParams, MethodParams};
 use super::single::{run_single, ConstraintLoss, StepBatch, EPS};
 use super::{Method, MethodError, Metric, RunContext, RunOutput};
@@ -131,7 +131,7 @@ impl Method for Meicrl {
     }
     fn accepts(&self) -> &'static [&'static str] {
         static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
-        KEYS.get_or_init(|| [COMMON_KEYS, &["kl_forward", "kl_backward"]].concat())
+        KEYS.get_or_init(|| [COMMON_KEYS, SINGLE_KEYS, &["kl_forward", "kl_backward"]].concat())
     }
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
         // Malik et al.'s early-stop bounds (BM's HC config: new→old 2.5, old→new 10).

@@ -10,6 +10,7 @@ pub mod mmicrl;
 pub mod mmicrl_ld;
 pub mod multi;
 pub mod params;
+pub mod per_type;
 pub mod single;
 
 use crate::envs::EnvConfig;

@@ -327,6 +327,12 @@ pub struct MethodParams {
     /// The continuous loop's settings (`None` on the Gridworld).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub continuous: Option<ContinuousParams>,
+    /// Diagnostic of the single-constraint methods on the Gridworld: one
+    /// constraint per true type, each learned from that type's
+    /// demonstrations alone (selected by their hidden labels), and evaluated
+    /// for that type (`methods::per_type`). Absent when off, so run ids stand.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub per_type: bool,
 }
 
 /// A parameter a patch may not set, or a value out of range.
@@ -360,6 +366,7 @@ impl MethodParams {
         };
         set!(self.iterations, p.iterations);
         set!(self.sample_rollouts, p.sample_rollouts);
+        set!(self.per_type, p.per_type);
         if let Some(s) = self.solver.as_mut() {
             set!(s.gamma, p.gamma);
             set!(s.temperature, p.temperature);
@@ -403,6 +410,7 @@ impl MethodParams {
                 );
             }
             for (key, set) in [
+                ("per_type", p.per_type.is_some()),
                 ("temperature", p.temperature.is_some()),
                 ("lagrange_steps", p.lagrange_steps.is_some()),
                 ("solver", p.solver.is_some()),

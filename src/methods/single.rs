@@ -7,7 +7,7 @@
 //! the forward problem under the learned cost c = 1 − φ, evaluate.
 
 use super::{ArtifactOut, Method, MethodError, Metric, RunContext, RunOutput};
-use crate::envs::gridworld::{GridMap, N_ACTIONS};
+use crate::envs::gridworld::GridMap;
 use crate::envs::EnvConfig;
 use crate::eval;
 use crate::eval::oracle;
@@ -150,6 +150,71 @@ pub fn run_single<L: ConstraintLoss>(
             env: ctx.env.label().to_string(),
         });
     };
+    let _ = method;
+    if ctx.method.params.per_type {
+        return super::per_type::run(ctx, map, loss);
+    }
+    let experts: Vec<&Trajectory> = ctx.experts.trajectories.iter().collect();
+    let progress = |iter: u32, of: u32| (ctx.progress)(iter, of);
+    let fit = fit(ctx, map, loss, &experts, &ctx.seeds, None, &progress)?;
+    let n_types = map.n_types();
+    let mut out = fit.out;
+    out.artifacts.push(json(
+        "constraint_map",
+        "constraint_map",
+        &ConstraintMapArtifact {
+            rows: map.rows,
+            cols: map.cols,
+            cost: vec![fit.cost],
+            nu: vec![fit.nu],
+            agent_for_type: vec![Some(0); n_types],
+            map,
+        },
+    )?);
+    // The one policy acts for every type; keep its trajectories once.
+    out.artifacts.push(json(
+        "trajectories",
+        "trajectories",
+        &TrajectoriesArtifact {
+            agents: vec![fit.trajectories],
+        },
+    )?);
+    out.artifacts.push(json(
+        "phi",
+        "model_weights",
+        &ModelArtifact {
+            spec: fit.spec,
+            params: fit.params,
+        },
+    )?);
+    Ok(out)
+}
+
+/// What one single-constraint fit learned: its metrics and final evaluation
+/// (`out`, without artifacts), the final learned cost 1 − φ per cell, ν,
+/// the evaluation trajectories (cell paths) and φ's weights.
+pub struct Fitted {
+    pub out: RunOutput,
+    pub cost: Vec<f64>,
+    pub nu: f64,
+    pub trajectories: Vec<Vec<(usize, usize)>>,
+    pub spec: MlpSpec,
+    pub params: Vec<f32>,
+}
+
+/// One φ learned from `experts` in alternation with the exact forward solver,
+/// evaluated for every true type, or with `only = Some(k)` for type k alone
+/// (whose training-side metrics, `train/*` and `solver/*`, then end in
+/// `/type{k}`). `progress` gets (iteration, iterations).
+pub fn fit<L: ConstraintLoss>(
+    ctx: &RunContext,
+    map: &GridMap,
+    loss: &L,
+    expert_refs: &[&Trajectory],
+    seeds: &crate::seed::SeedTree,
+    only: Option<usize>,
+    progress: &dyn Fn(u32, u32),
+) -> Result<Fitted, MethodError> {
     let p = &ctx.method.params;
     let sp = p.solver().map_err(|e| MethodError::Other(e.to_string()))?;
     let tables: GridTables = grid_tables(map);
@@ -161,16 +226,19 @@ pub fn run_single<L: ConstraintLoss>(
         hidden_activation: Activation::Relu,
         output_activation: Activation::Sigmoid,
     };
-    let mut net = Mlp::new(&spec, ctx.seeds.seed("phi/init"));
+    let mut net = Mlp::new(&spec, seeds.seed("phi/init"));
     let mut opt = Adam::new(AdamConfig {
         lr: p.constraint.lr,
         ..Default::default()
     });
     let settings = sp.settings();
-    let expert_refs: Vec<&Trajectory> = ctx.experts.trajectories.iter().collect();
-    let expert_batch = step_batch(map, &expert_refs);
+    let expert_batch = step_batch(map, expert_refs);
     let mut out = RunOutput::default();
-    let _ = method;
+    let suffix = only.map_or(String::new(), |k| format!("/type{k}"));
+    let types: Vec<usize> = match only {
+        Some(k) => vec![k],
+        None => (0..n_types).collect(),
+    };
 
     // The forward solution for φ's current cost; ν and the policy persist across iterations.
     let dual = sp.dual();
@@ -183,7 +251,7 @@ pub fn run_single<L: ConstraintLoss>(
             .map(|&s2| sp.cost.cost(phi[s2]))
             .collect();
         let budget = if sp.expert_budget {
-            expert_discounted_cost(map, &phi, &expert_refs, sp)
+            expert_discounted_cost(map, &phi, expert_refs, sp)
         } else {
             sp.budget
         };
@@ -205,9 +273,11 @@ pub fn run_single<L: ConstraintLoss>(
         let o = oracle::for_solver(sp.gamma, sp.temperature);
         oracle::per_type(map, &ctx.experts.trajectories, l, &o)
     });
-    let mut eval_rng = ctx.seeds.rng("eval");
-    let mut sample_rng = ctx.seeds.rng("nominal");
-    let single = vec![Some(0); n_types];
+    let mut eval_rng = seeds.rng("eval");
+    let mut sample_rng = seeds.rng("nominal");
+    let who: Vec<Option<usize>> = (0..n_types)
+        .map(|k| types.contains(&k).then_some(0))
+        .collect();
     let mut last_trajs = Vec::new();
     for it in 0..p.iterations {
         ctx.check_cancel()?;
@@ -259,7 +329,8 @@ pub fn run_single<L: ConstraintLoss>(
                 for m in extra {
                     out.metrics.push(Metric {
                         iteration: iter,
-                        ..m
+                        name: format!("{}{suffix}", m.name),
+                        value: m.value,
                     });
                 }
             }
@@ -272,7 +343,7 @@ pub fn run_single<L: ConstraintLoss>(
         let (episodes, trajs) = eval::evaluate(
             map,
             std::slice::from_ref(&sol.probs),
-            &single,
+            &who,
             ctx.eval_episodes,
             ctx.eval_deterministic,
             &mut eval_rng,
@@ -285,7 +356,8 @@ pub fn run_single<L: ConstraintLoss>(
                 value,
             })
         };
-        for (k, s) in sums.iter().enumerate() {
+        for &k in &types {
+            let s = &sums[k];
             push(format!("eval/violation_rate/type{k}"), s.violation_rate);
             push(format!("eval/feasible_reward/type{k}"), s.feasible_reward);
             push(format!("eval/reach_rate/type{k}"), s.reach_rate);
@@ -300,62 +372,39 @@ pub fn run_single<L: ConstraintLoss>(
                 }
             }
         }
-        push("train/loss".into(), last_loss);
-        push("train/epochs".into(), epochs_run as f64);
+        push(format!("train/loss{suffix}"), last_loss);
+        push(format!("train/epochs{suffix}"), epochs_run as f64);
         push(
-            "train/phi_expert".into(),
+            format!("train/phi_expert{suffix}"),
             mean(&gather(&net.forward_one_hot(), &expert_batch)),
         );
         push(
-            "train/phi_nominal".into(),
+            format!("train/phi_nominal{suffix}"),
             mean(&gather(&net.forward_one_hot(), &nominal_batch)),
         );
-        push("solver/budget".into(), budget);
-        for (name, value) in sol.metrics("") {
+        push(format!("solver/budget{suffix}"), budget);
+        for (name, value) in sol.metrics(&suffix) {
             push(name, value);
         }
         if iter == p.iterations {
             out.evaluations = episodes.into_iter().map(|e| (iter, e)).collect();
             last_trajs = trajs;
         }
-        (ctx.progress)(iter, p.iterations);
+        progress(iter, p.iterations);
     }
-    let cost: Vec<f64> = phi.iter().map(|f| 1.0 - f).collect();
-    out.artifacts.push(json(
-        "constraint_map",
-        "constraint_map",
-        &ConstraintMapArtifact {
-            rows: map.rows,
-            cols: map.cols,
-            cost: vec![cost],
-            nu: vec![sol.nu],
-            agent_for_type: single,
-            map,
-        },
-    )?);
-    // The one policy acts for every type; keep its trajectories once.
-    let per_agent: Vec<Vec<(usize, usize)>> = last_trajs
+    let trajectories = last_trajs
         .iter()
         .take(ctx.eval_episodes)
         .map(|t| t.cells.clone())
         .collect();
-    out.artifacts.push(json(
-        "trajectories",
-        "trajectories",
-        &TrajectoriesArtifact {
-            agents: vec![per_agent],
-        },
-    )?);
-    out.artifacts.push(json(
-        "phi",
-        "model_weights",
-        &ModelArtifact {
-            spec,
-            params: net.params(),
-        },
-    )?);
-    let _ = N_ACTIONS;
-    Ok(out)
+    Ok(Fitted {
+        out,
+        cost: phi.iter().map(|f| 1.0 - f).collect(),
+        nu: sol.nu,
+        trajectories,
+        spec,
+        params: net.params(),
+    })
 }
 
 pub fn mean(v: &[f32]) -> f64 {

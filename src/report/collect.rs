@@ -53,9 +53,12 @@ fn iou_metric(k: usize) -> String {
     format!("recovery/iou/type{k}")
 }
 
+/// Per (env, method, metric name), one value per run.
+pub(super) type FinalValues = BTreeMap<(String, String, String), Vec<f64>>;
+
 /// Per (env, method, metric name), one value per run: the metric at the last
 /// iteration that run logged it (its final iteration), in store order.
-fn final_values(rows: &[MetricRow]) -> BTreeMap<(String, String, String), Vec<f64>> {
+fn final_values(rows: &[MetricRow]) -> FinalValues {
     let mut last: BTreeMap<(&str, &str), &MetricRow> = BTreeMap::new();
     let mut order: Vec<(&str, &str)> = Vec::new();
     for m in rows {
@@ -390,12 +393,14 @@ fn collect_base(store: &Store, data: &Loaded) -> Result<ReportInput, CollectErro
             identification: plot(IDENT_METRIC.to_string()),
         });
     }
+    let decomposition = super::collect_decomposition::rows(data, &finals);
     Ok(ReportInput {
         experiment: data.experiment.clone(),
         table,
         maps,
         curves,
         robustness,
+        decomposition,
     })
 }
 

@@ -1,6 +1,7 @@
 //! Tables and figures, rendered from the store.
 
 pub mod collect;
+pub mod collect_decomposition;
 pub mod collect_mujoco;
 pub mod figures;
 pub mod figures_mujoco;
@@ -13,11 +14,14 @@ pub mod render;
 pub mod table;
 pub mod table2;
 pub mod table_boundary;
+pub mod table_decomposition;
 pub mod table_experts;
 pub mod table_iqm;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_decomposition;
 
 pub use collect::{collect_report, ReportOptions};
 pub use render::{render, render_report, ReportError};

@@ -171,6 +171,70 @@ pub struct ReportInput {
     /// One per Gridworld environment with a mislabel (robustness) variant; empty
     /// otherwise (the MuJoCo ones, against environment steps, are in [`ContinuousReport`]).
     pub robustness: Vec<RobustnessFigure>,
+    /// The decomposition of MMICRL's outcome per Gridworld (environment, type);
+    /// empty unless the experiment has MMICRL and at least one diagnostic variant.
+    pub decomposition: Vec<DecompositionRow>,
+}
+
+/// One variant's final outcome for one (environment, type), over seeds.
+#[derive(Debug, Clone, Serialize)]
+pub struct VariantOutcome {
+    /// The variant's method label in the experiment.
+    pub method: String,
+    /// Seeds with a final evaluation of this type.
+    pub seeds: usize,
+    /// Seeds with no violating episode and every episode at the goal.
+    pub clean: usize,
+    /// Seeds with at least one violating episode.
+    pub violating: usize,
+    /// Seeds with at least one episode that did not reach the goal.
+    pub short: usize,
+    /// `recovery/iou/type{k}`: the learned set against the true unsafe cells.
+    pub iou: Stat,
+    /// `recovery/iou_oracle/type{k}`: the learned set against the oracle's.
+    pub iou_oracle: Stat,
+    /// `recovery/ident_accuracy`; n = 0 for a variant that does not identify.
+    pub identification: Stat,
+}
+
+impl VariantOutcome {
+    /// Clean on every seed (and there is at least one).
+    pub fn is_clean(&self) -> bool {
+        self.seeds > 0 && self.clean == self.seeds
+    }
+}
+
+/// The first stage of the pipeline that a (environment, type) cell fails at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// MMICRL is clean on every seed.
+    Clean,
+    /// MMICRL fails, with the true types (`known_types`) it is clean.
+    Identification,
+    /// With the true types it still fails, but single-type MEICRL on the
+    /// type's demonstrations alone is clean: the multi-modal loop loses it.
+    MultiModal,
+    /// Single-type MEICRL on the type's own demonstrations fails too.
+    SingleType,
+    /// A variant needed to tell is missing from the experiment.
+    Unknown,
+}
+
+/// One row of the decomposition table: one Gridworld environment × true type.
+#[derive(Debug, Clone, Serialize)]
+pub struct DecompositionRow {
+    pub env: String,
+    pub agent_type: usize,
+    /// MMICRL as configured by default.
+    pub mmicrl: VariantOutcome,
+    /// MMICRL with `known_types: true` (identification taken out).
+    pub known_types: Option<VariantOutcome>,
+    /// MEICRL with `per_type: true`: this type's demonstrations alone.
+    pub single_type: Option<VariantOutcome>,
+    /// `recovery/oracle_iou/type{k}`: the oracle's set against the true cells.
+    pub oracle_iou: Stat,
+    pub stage: Stage,
 }
 
 // ---------------------------------------------------------------------------

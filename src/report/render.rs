@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use super::model::{ContinuousReport, CurveX, EnvSteps, Report, ReportInput, RobustnessFigure};
 use super::{
-    figures, figures_mujoco, html, iqm, table, table2, table_boundary, table_experts, table_iqm,
+    figures, figures_mujoco, html, iqm, table, table2, table_boundary, table_decomposition,
+    table_experts, table_iqm,
 };
 
 #[derive(Debug, thiserror::Error)]
@@ -238,6 +239,39 @@ fn base_table(w: &mut Writer, input: &ReportInput) -> Result<(), ReportError> {
     Ok(())
 }
 
+/// The decomposition table, when the experiment has its variants:
+/// decomposition.{md,tex,csv}.
+fn decomposition(w: &mut Writer, input: &ReportInput) -> Result<(), ReportError> {
+    let rows = &input.decomposition;
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let caption = format!(
+        "{}: per environment and agent type, MMICRL, MMICRL with the true types, MEICRL on \
+         that type's demonstrations alone, and the identifiability oracle; seeds clean (no \
+         violation, every episode at the goal), constraint IoU against the true unsafe cells \
+         and against the oracle's set, and the first stage that loses the cell.",
+        input.experiment
+    );
+    let intro = "Which stage loses each cell. *Known types* gives MMICRL every round's true \
+         types instead of the identifier's codes; *MEICRL, one type* learns one constraint per \
+         type from that type's demonstrations alone. Both select data by the hidden labels, \
+         which only these diagnostics read. *Lost at*: identification when the true types make \
+         MMICRL clean; the multi-modal loop when they do not but MEICRL on the type's own data \
+         is; the single-type inference when that fails too. The oracle's IoU says how much of \
+         the true constraint the type's demonstrations determine at all.";
+    w.table(
+        "Gridworld decomposition",
+        intro,
+        "decomposition",
+        &table_decomposition::markdown(rows),
+        &[
+            ("LaTeX", "tex", table_decomposition::latex(rows, &caption)),
+            ("CSV", "csv", table_decomposition::csv(rows)?),
+        ],
+    )
+}
+
 fn base_maps(w: &mut Writer, input: &ReportInput) -> Result<(), ReportError> {
     if input.maps.is_empty() {
         return Ok(());
@@ -431,6 +465,7 @@ fn continuous(w: &mut Writer, c: &ContinuousReport, experiment: &str) -> Result<
 pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let mut w = Writer::new(out_dir, &input.experiment)?;
     base_table(&mut w, input)?;
+    decomposition(&mut w, input)?;
     base_maps(&mut w, input)?;
     base_curves(&mut w, input)?;
     robustness(&mut w, &input.robustness, &[])?;
@@ -446,6 +481,7 @@ pub fn render_report(report: &Report, out_dir: &Path) -> Result<Vec<PathBuf>, Re
     if !base.table.is_empty() || c.is_empty() {
         base_table(&mut w, base)?;
     }
+    decomposition(&mut w, base)?;
     base_maps(&mut w, base)?;
     continuous(&mut w, c, &base.experiment)?;
     base_curves(&mut w, base)?;
@@ -470,6 +506,7 @@ mod tests {
                 sample_curves("grid&#2", "eval/feasible_reward/type0"),
             ],
             robustness: vec![sample_robustness("grid_s1")],
+            decomposition: vec![],
         }
     }
 

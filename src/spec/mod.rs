@@ -234,6 +234,10 @@ pub struct ParamsPatch {
     /// Multi-modal methods, diagnostic: the true types as every round's codes.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub known_types: Option<bool>,
+    /// Single-constraint methods, Gridworld, diagnostic: one constraint per
+    /// true type, each from that type's demonstrations alone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub per_type: Option<bool>,
     /// Multi-modal methods: from round 2 on, rename each round's codes to
     /// agree most with the previous round's split.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -356,6 +360,7 @@ impl ParamsPatch {
             identifier_data,
             mislabel,
             known_types,
+            per_type,
             align_codes,
             align_alpha,
             assignment,
