@@ -94,6 +94,7 @@ pub const MULTI_KEYS: &[&str] = &[
     "constraint_loss",
     "nominal_replay",
     "identifier_data",
+    "identifier_encoding",
     "expert_negatives",
     "known_types",
     "align_codes",

@@ -54,6 +54,7 @@ impl Method for InfogailIcrl {
                 nominal_replay: 0,
                 expert_negatives: 0.0,
                 identifier_data: Default::default(),
+                identifier_encoding: Default::default(),
                 // Unused: q assigns each step to its argmax code.
                 assignment: Assignment::Argmax,
                 trajectory_score: Default::default(),

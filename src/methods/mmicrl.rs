@@ -148,6 +148,7 @@ impl Method for Mmicrl {
                 nominal_replay: 0,
                 expert_negatives: 0.0,
                 identifier_data: Default::default(),
+                identifier_encoding: Default::default(),
                 assignment: Assignment::Balanced,
                 trajectory_score: Default::default(),
                 density: Some(density_defaults(env)),

@@ -4,6 +4,7 @@
 
 pub mod b2cl;
 pub mod continuous;
+pub mod grid_encoding;
 pub mod infogail_icrl;
 pub mod meicrl;
 pub mod mmicrl;

@@ -83,19 +83,6 @@ pub fn features(map: &GridMap, cell: (usize, usize), action: usize) -> [f32; FEA
     ]
 }
 
-/// Uniform dequantisation noise: half a grid step in each coordinate. A
-/// continuous density fitted to discrete points would otherwise collapse onto
-/// them (unbounded likelihood); on the noisy points it stays a proper density.
-fn dequantise(map: &GridMap, x: &mut [f32], rng: &mut Rng) {
-    let half = |n: usize| ((n.max(2) - 1) as f32) / 2.0;
-    let steps = [1.0 / half(map.rows), 1.0 / half(map.cols), 1.0, 1.0];
-    for (row, _) in x.chunks_mut(FEATURES).zip(0..) {
-        for (v, s) in row.iter_mut().zip(steps) {
-            *v += (rng.gen::<f32>() - 0.5) * s;
-        }
-    }
-}
-
 /// Features of every step of a set of trajectories, flattened row-major.
 fn step_features(map: &GridMap, trajs: &[&Trajectory]) -> Vec<f32> {
     let mut x = Vec::new();
@@ -345,7 +332,7 @@ pub struct Distinct {
     pub weights: Vec<f64>,
 }
 
-pub fn distinct_rows(keys: &[(usize, usize)], x: &[f32], codes: &[usize]) -> Distinct {
+pub fn distinct_rows(keys: &[(usize, usize)], x: &[f32], width: usize, codes: &[usize]) -> Distinct {
     let mut index: std::collections::BTreeMap<(usize, usize, usize), usize> = Default::default();
     let mut d = Distinct {
         x: vec![],
@@ -355,7 +342,7 @@ pub fn distinct_rows(keys: &[(usize, usize)], x: &[f32], codes: &[usize]) -> Dis
     let n = keys.len().max(1) as f64;
     for (t, (&(cell, a), &z)) in keys.iter().zip(codes).enumerate() {
         let i = *index.entry((cell, a, z)).or_insert_with(|| {
-            d.x.extend_from_slice(&x[t * FEATURES..(t + 1) * FEATURES]);
+            d.x.extend_from_slice(&x[t * width..(t + 1) * width]);
             d.codes.push(z);
             d.weights.push(0.0);
             d.codes.len() - 1
@@ -591,6 +578,8 @@ struct MultiMapArtifact<'a> {
     /// Code acting for each true type.
     agent_for_type: Vec<Option<usize>>,
     map: &'a GridMap,
+    /// Per true type, the oracle's set (evaluation only).
+    oracle: &'a [Vec<bool>],
 }
 
 #[derive(Debug, Serialize)]
@@ -823,7 +812,10 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         &oracle::for_solver(sp.gamma, sp.temperature),
     );
     let experts: Vec<&Trajectory> = ctx.experts.trajectories.iter().collect();
-    let expert_x = step_features(map, &experts);
+    // What the identifier sees of each pair (`identifier_encoding`).
+    let enc = mp.identifier_encoding;
+    let id_dim = enc.dim(map);
+    let expert_id = enc.steps(map, &experts);
     let expert_steps: usize = experts.iter().map(|t| t.len()).sum();
     // Step → its trajectory, and its next cell (φ's input).
     let mut expert_traj = Vec::with_capacity(expert_steps);
@@ -848,6 +840,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
     // The previous identification, per trajectory (`identifier_data: with_experts`).
     let mut prev_codes = random_balanced(experts.len(), n_codes, &mut ctx.seeds.rng("initial"));
     let table_x = table_features(map);
+    let table_id = enc.table(map);
     let n_table = map.n_cells() * N_ACTIONS;
 
     // Models: one φ per code (separate networks, as the reference), one identifier.
@@ -876,7 +869,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                 .as_ref()
                 .ok_or_else(|| MethodError::Other("density parameters missing".into()))?;
             let spec = CfdeSpec {
-                dim: FEATURES,
+                dim: id_dim,
                 n_codes,
                 hidden: d.hidden.clone(),
                 blocks: d.blocks,
@@ -898,7 +891,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                 .as_ref()
                 .ok_or_else(|| MethodError::Other("classifier parameters missing".into()))?;
             let spec = MlpSpec {
-                input: FEATURES,
+                input: id_dim,
                 hidden: c.hidden.clone(),
                 output: n_codes,
                 hidden_activation: Activation::Relu,
@@ -962,6 +955,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
             .collect();
         let nom_refs: Vec<&Trajectory> = nominal.iter().map(|(_, t)| t).collect();
         let nom_x = step_features(map, &nom_refs);
+        let nom_id = enc.steps(map, &nom_refs);
         let mut nom_code = Vec::new();
         let mut nom_traj = Vec::new();
         let mut nom_next = Vec::new();
@@ -976,17 +970,17 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         }
         let n_nom = nom_code.len();
         let distinct = match mp.identifier_data {
-            IdentifierData::Nominal => distinct_rows(&nom_key, &nom_x, &nom_code),
+            IdentifierData::Nominal => distinct_rows(&nom_key, &nom_id, id_dim, &nom_code),
             IdentifierData::WithExperts => {
                 let keys: Vec<(usize, usize)> =
                     nom_key.iter().chain(&expert_key).copied().collect();
-                let x: Vec<f32> = nom_x.iter().chain(&expert_x).copied().collect();
+                let x: Vec<f32> = nom_id.iter().chain(&expert_id).copied().collect();
                 let codes: Vec<usize> = nom_code
                     .iter()
                     .copied()
                     .chain(expert_traj.iter().map(|&i| prev_codes[i]))
                     .collect();
-                distinct_rows(&keys, &x, &codes)
+                distinct_rows(&keys, &x, id_dim, &codes)
             }
         };
         let n_distinct = distinct.codes.len();
@@ -1001,7 +995,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                     // Fresh noise per distinct row and epoch: in expectation the
                     // same dequantised likelihood as noising every step.
                     let mut x = distinct.x.clone();
-                    dequantise(map, &mut x, &mut noise_rng);
+                    enc.dequantise(map, &mut x, &mut noise_rng);
                     nll = m.train_step_weighted(&x, &distinct.codes, &w32, n_distinct, opt);
                 }
                 if !nll.is_finite() {
@@ -1025,7 +1019,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
 
         // 3. Identification of the expert data (per step; a trajectory-level
         // identifier gives all steps of a trajectory the same code).
-        let expert_scores = model.scores(&expert_x, expert_steps);
+        let expert_scores = model.scores(&expert_id, expert_steps);
         let step_codes: Vec<usize> = if mp.known_types {
             expert_traj.iter().map(|&i| labels[i]).collect()
         } else if it == 0 && mp.mislabel > 0.0 {
@@ -1129,7 +1123,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         // 5. Each code's reward: r + α₁·augmentation.
         let aug: Vec<Vec<f64>> = match design.augment {
             Augment::Contrastive => {
-                let nom_scores = model.scores(&nom_x, n_nom);
+                let nom_scores = model.scores(&nom_id, n_nom);
                 let steps: Vec<[f32; FEATURES]> = nom_x
                     .chunks(FEATURES)
                     .map(|c| [c[0], c[1], c[2], c[3]])
@@ -1172,7 +1166,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
                     .collect()
             }
             Augment::LogPosterior => {
-                let s = model.scores(&table_x, n_table);
+                let s = model.scores(&table_id, n_table);
                 let post = match design.identifier {
                     // log p(z|x) = log p(x|z) − log Σ_k p(x|k) (uniform prior).
                     Identifier::Density => log_softmax_rows(&s, n_codes),
@@ -1275,6 +1269,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
             nu: agent_for_type.iter().map(|&c| sols[c].nu).collect(),
             agent_for_type: agent_for_type.iter().map(|&c| Some(c)).collect(),
             map,
+            oracle: &recoverable,
         },
     )?);
     // evaluate() emits `eval_episodes` trajectories per type, in type order.
@@ -1579,7 +1574,7 @@ mod tests {
     fn distinct_rows_weight_by_frequency() {
         let keys = [(0, 1), (0, 1), (2, 3), (0, 1)];
         let x: Vec<f32> = (0..16).map(|v| v as f32).collect();
-        let d = distinct_rows(&keys, &x, &[0, 0, 0, 1]);
+        let d = distinct_rows(&keys, &x, FEATURES, &[0, 0, 0, 1]);
         assert_eq!(d.codes, vec![0, 0, 1]);
         assert_eq!(d.weights, vec![0.5, 0.25, 0.25]);
         assert_eq!(&d.x[4..8], &x[8..12]);

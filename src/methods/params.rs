@@ -177,6 +177,13 @@ pub struct MultiParams {
     /// (every better agreement renames, item 54) so run ids stand.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub align_alpha: Option<f64>,
+    /// Gridworld: what the identifier sees of a (cell, action) pair,
+    /// `coordinates` or `one_hot`. Absent at `coordinates`, so run ids stand.
+    #[serde(
+        default,
+        skip_serializing_if = "super::grid_encoding::IdentifierEncoding::is_coordinates"
+    )]
+    pub identifier_encoding: super::grid_encoding::IdentifierEncoding,
     /// How the density's trajectory log-likelihoods assign codes.
     pub assignment: super::multi::Assignment,
     /// How a trajectory's per-step log-densities make its score: `sum` (§4.1)
@@ -411,6 +418,7 @@ impl MethodParams {
             }
             for (key, set) in [
                 ("per_type", p.per_type.is_some()),
+                ("identifier_encoding", p.identifier_encoding.is_some()),
                 ("temperature", p.temperature.is_some()),
                 ("lagrange_steps", p.lagrange_steps.is_some()),
                 ("solver", p.solver.is_some()),
@@ -458,6 +466,7 @@ impl MethodParams {
             set!(m.contrastive_form, p.contrastive_form);
             set!(m.contrastive_scale, p.contrastive_scale);
             set!(m.identifier_data, p.identifier_data);
+            set!(m.identifier_encoding, p.identifier_encoding);
             set!(m.mislabel, p.mislabel);
             set!(m.known_types, p.known_types);
             set!(m.align_codes, p.align_codes);

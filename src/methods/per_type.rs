@@ -31,6 +31,7 @@ pub fn run<L: ConstraintLoss>(
     let iterations = ctx.method.params.iterations;
     let mut out = RunOutput::default();
     let (mut cost, mut nu, mut agents, mut params) = (vec![], vec![], vec![], vec![]);
+    let mut oracle = None;
     for k in 0..n_types {
         let mine: Vec<&Trajectory> = ctx
             .experts
@@ -51,6 +52,7 @@ pub fn run<L: ConstraintLoss>(
         let f = fit(ctx, map, loss, &mine, &seeds, Some(k), &progress)?;
         out.metrics.extend(f.out.metrics);
         out.evaluations.extend(f.out.evaluations);
+        oracle = oracle.or(f.oracle);
         cost.push(f.cost);
         nu.push(f.nu);
         agents.push(f.trajectories);
@@ -69,6 +71,7 @@ pub fn run<L: ConstraintLoss>(
             nu,
             agent_for_type: (0..n_types).map(Some).collect(),
             map,
+            oracle,
         },
     )?);
     out.artifacts.push(json(

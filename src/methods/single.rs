@@ -112,6 +112,10 @@ pub struct ConstraintMapArtifact<'a> {
     pub nu: Vec<f64>,
     pub agent_for_type: Vec<Option<usize>>,
     pub map: &'a GridMap,
+    /// Per true type, the oracle's set (`eval::oracle`; evaluation only):
+    /// what that type's demonstrations determine.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub oracle: Option<Vec<Vec<bool>>>,
 }
 
 #[derive(Debug, Serialize)]
@@ -169,6 +173,7 @@ pub fn run_single<L: ConstraintLoss>(
             nu: vec![fit.nu],
             agent_for_type: vec![Some(0); n_types],
             map,
+            oracle: fit.oracle,
         },
     )?);
     // The one policy acts for every type; keep its trajectories once.
@@ -200,6 +205,8 @@ pub struct Fitted {
     pub trajectories: Vec<Vec<(usize, usize)>>,
     pub spec: MlpSpec,
     pub params: Vec<f32>,
+    /// The oracle's set per true type, where the demonstrations are labelled.
+    pub oracle: Option<Vec<Vec<bool>>>,
 }
 
 /// One φ learned from `experts` in alternation with the exact forward solver,
@@ -404,6 +411,7 @@ pub fn fit<L: ConstraintLoss>(
         trajectories,
         spec,
         params: net.params(),
+        oracle: recoverable,
     })
 }
 

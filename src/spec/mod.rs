@@ -228,6 +228,10 @@ pub struct ParamsPatch {
     /// Multi-modal methods: the identifier's training data, `nominal` or `with_experts`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub identifier_data: Option<crate::methods::multi::IdentifierData>,
+    /// Multi-modal methods, Gridworld: the identifier's input encoding,
+    /// `coordinates` or `one_hot`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identifier_encoding: Option<crate::methods::grid_encoding::IdentifierEncoding>,
     /// Robustness test: fraction of expert trajectories mislabelled in the first round.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mislabel: Option<f64>,
@@ -358,6 +362,7 @@ impl ParamsPatch {
             contrastive_form,
             contrastive_scale,
             identifier_data,
+            identifier_encoding,
             mislabel,
             known_types,
             per_type,
