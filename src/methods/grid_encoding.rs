@@ -132,4 +132,41 @@ mod tests {
         e.push(&map, (3, 4), 5, &mut x);
         assert_eq!(x, features(&map, (3, 4), 5));
     }
+
+    #[test]
+    fn the_key_reaches_the_identifying_methods_on_the_gridworld_only() {
+        let plan = |methods: &str, env: &str| {
+            let text =
+                format!("name: t\nseeds: [1]\nenvironments:\n  - {env}\nmethods: {methods}\n");
+            let spec = crate::spec::Spec::parse(std::path::Path::new("t.yaml"), text)
+                .map_err(|e| e.to_string())?;
+            crate::plan::expand(&spec).map_err(|e| e.to_string())
+        };
+        let grid = "gridworld: {setting: 1}";
+        let multi = |p: &crate::plan::Plan| p.runs[0].config.method.params.multi.clone().unwrap();
+        let base = plan("[mmicrl]", grid).unwrap();
+        assert!(!serde_json::to_string(&multi(&base))
+            .unwrap()
+            .contains("identifier_encoding"));
+        for m in ["mmicrl", "mmicrl-ld", "infogail-icrl"] {
+            let p = plan(
+                &format!("[{{method: {m}, identifier_encoding: one_hot}}]"),
+                grid,
+            )
+            .unwrap();
+            assert_eq!(
+                multi(&p).identifier_encoding,
+                IdentifierEncoding::OneHot,
+                "{m}"
+            );
+            assert_ne!(p.runs[0].id, base.runs[0].id);
+        }
+        assert!(plan("[{method: meicrl, identifier_encoding: one_hot}]", grid).is_err());
+        let e = plan(
+            "[{method: mmicrl, identifier_encoding: one_hot}]",
+            "mujoco: {task: blocked-half-cheetah}",
+        )
+        .unwrap_err();
+        assert!(e.contains("`identifier_encoding` does not apply"), "{e}");
+    }
 }

@@ -332,7 +332,12 @@ pub struct Distinct {
     pub weights: Vec<f64>,
 }
 
-pub fn distinct_rows(keys: &[(usize, usize)], x: &[f32], width: usize, codes: &[usize]) -> Distinct {
+pub fn distinct_rows(
+    keys: &[(usize, usize)],
+    x: &[f32],
+    width: usize,
+    codes: &[usize],
+) -> Distinct {
     let mut index: std::collections::BTreeMap<(usize, usize, usize), usize> = Default::default();
     let mut d = Distinct {
         x: vec![],
