@@ -55,6 +55,7 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
         importance: None,
         multi: None,
         continuous: None,
+        per_type: false,
     }
 }
 
@@ -85,11 +86,15 @@ pub const COMMON_KEYS: &[&str] = &[
     "reg",
 ];
 
+/// Keys the single-constraint methods take on top of [`COMMON_KEYS`].
+pub const SINGLE_KEYS: &[&str] = &["per_type"];
+
 /// Keys every multi-modal method takes on top of [`COMMON_KEYS`].
 pub const MULTI_KEYS: &[&str] = &[
     "constraint_loss",
     "nominal_replay",
     "identifier_data",
+    "identifier_encoding",
     "expert_negatives",
     "known_types",
     "align_codes",
@@ -147,7 +152,8 @@ impl Method for B2cl {
         "Binary Classifier Constraint Learning: one BCE-trained constraint for the whole mixture"
     }
     fn accepts(&self) -> &'static [&'static str] {
-        COMMON_KEYS
+        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+        KEYS.get_or_init(|| [COMMON_KEYS, SINGLE_KEYS].concat())
     }
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
         match env {

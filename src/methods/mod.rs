@@ -4,12 +4,14 @@
 
 pub mod b2cl;
 pub mod continuous;
+pub mod grid_encoding;
 pub mod infogail_icrl;
 pub mod meicrl;
 pub mod mmicrl;
 pub mod mmicrl_ld;
 pub mod multi;
 pub mod params;
+pub mod per_type;
 pub mod single;
 
 use crate::envs::EnvConfig;

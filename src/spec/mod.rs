@@ -228,12 +228,20 @@ pub struct ParamsPatch {
     /// Multi-modal methods: the identifier's training data, `nominal` or `with_experts`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub identifier_data: Option<crate::methods::multi::IdentifierData>,
+    /// Multi-modal methods, Gridworld: the identifier's input encoding,
+    /// `coordinates` or `one_hot`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identifier_encoding: Option<crate::methods::grid_encoding::IdentifierEncoding>,
     /// Robustness test: fraction of expert trajectories mislabelled in the first round.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mislabel: Option<f64>,
     /// Multi-modal methods, diagnostic: the true types as every round's codes.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub known_types: Option<bool>,
+    /// Single-constraint methods, Gridworld, diagnostic: one constraint per
+    /// true type, each from that type's demonstrations alone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub per_type: Option<bool>,
     /// Multi-modal methods: from round 2 on, rename each round's codes to
     /// agree most with the previous round's split.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -354,8 +362,10 @@ impl ParamsPatch {
             contrastive_form,
             contrastive_scale,
             identifier_data,
+            identifier_encoding,
             mislabel,
             known_types,
+            per_type,
             align_codes,
             align_alpha,
             assignment,
