@@ -5,7 +5,7 @@ DB    ?= results/mmicrl.db
 JOBS  ?=
 BIN   := target/release/mmicrl-bench
 
-.PHONY: run test fuzz build plan report fmt lint clean-results mujoco sweep-report slurm-up
+.PHONY: run test fuzz build plan report fmt lint clean-results mujoco sweep-report slurm-up driving-data driving
 
 # MuJoCo's C library and the standard MJCF models, from the PyPI wheels of the
 # exact versions mujoco-rs pins (nothing else is downloaded, nothing installed
@@ -58,6 +58,17 @@ $(MJ_LIB) $(MJ_MODELS) &:
 	ln -sf libmujoco.so.$(MUJOCO_VERSION) $(MJ_LIB)
 	rm -rf $(VENDOR)/wheels
 	touch $(MJ_LIB) $(MJ_MODELS)
+
+## The licence-free default driving data (docs/driving.md): a seeded
+## leader-follower simulation written as highD recording 01 into data/driving/.
+DRIVING_DIR := data/driving
+driving-data: build
+	$(BIN) driving-data $(DRIVING_DIR) --seed 0 --recording 01
+
+## The driving experiment (paper §5.4) on the default data, and its report.
+driving: driving-data
+	$(BIN) --db $(DB) run experiments/driving.yaml $(if $(JOBS),--jobs $(JOBS))
+	$(BIN) --db $(DB) report experiments/driving.yaml
 
 ## A one-node Slurm on this machine for tests/slurm.rs (root; CI's .ci/run does it).
 slurm-up:

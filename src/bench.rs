@@ -246,7 +246,67 @@ pub fn physics(seconds: f64, batch: usize) -> Result<Vec<PhysicsRow>, String> {
             batch_env_steps_per_s: batched,
         });
     }
+    rows.push(driving_physics(seconds, batch)?);
     Ok(rows)
+}
+
+/// The driving environment's step rate on the default generated data (held
+/// in memory), uniform random accelerations. It has no physics engine: its
+/// raw figures are its own step rate.
+fn driving_physics(seconds: f64, batch: usize) -> Result<PhysicsRow, String> {
+    use crate::envs::driving::{self, generate, Driving, DrivingConfig, Scenes};
+    use crate::envs::{Action, Environment};
+    use rand::Rng as _;
+    let rec =
+        generate::recording(&generate::GenConfig::default(), "01").map_err(|e| e.to_string())?;
+    let cfg = DrivingConfig {
+        name: crate::methods::continuous::DRIVING.into(),
+        data: "generated".into(),
+        recordings: vec!["01".into()],
+        sha256: String::new(),
+        classes: vec!["Car".into(), "Truck".into()],
+        min_gaps: vec![20.0, 40.0],
+        horizon: 100,
+        frame_skip: 5,
+        accel: [-5.0, 3.0],
+        comfort: 0.05,
+    };
+    let scenes = std::sync::Arc::new(Scenes {
+        frame_rate: rec.frame_rate,
+        segments: driving::segments(&rec, cfg.frames_needed()),
+    });
+    let mut rng = crate::seed::SeedTree::new(1).rng("driving");
+    let mut step_for = |n_envs: usize| -> f64 {
+        let mut envs: Vec<Driving> = (0..n_envs.max(1))
+            .map(|_| Driving::from_scenes(cfg.clone(), scenes.clone()))
+            .collect();
+        for (i, e) in envs.iter_mut().enumerate() {
+            e.reset(i as u64);
+        }
+        let (mut n, t) = (0usize, Instant::now());
+        while t.elapsed().as_secs_f64() < seconds {
+            for (i, e) in envs.iter_mut().enumerate() {
+                let a = -5.0 + 8.0 * rng.gen::<f64>();
+                let s = e.step(&Action::Continuous(vec![a]));
+                n += 1;
+                if s.done {
+                    e.reset((n + i) as u64);
+                }
+            }
+        }
+        n as f64 / t.elapsed().as_secs_f64()
+    };
+    let single = step_for(1);
+    let batched = step_for(batch);
+    Ok(PhysicsRow {
+        task: cfg.name.clone(),
+        frame_skip: cfg.frame_skip,
+        mj_steps_per_s: single * cfg.frame_skip as f64,
+        raw_env_steps_per_s: single,
+        env_steps_per_s: single,
+        batch: batch.max(1),
+        batch_env_steps_per_s: batched,
+    })
 }
 
 fn mlp(input: usize, hidden: &[usize], output: usize, out_act: Activation) -> MlpSpec {

@@ -173,6 +173,20 @@ enum Cmd {
     },
     /// Per array task of a `slurm` folder: runs done, running (with iteration and latest metrics), failed (with the error), interrupted.
     Status { dir: PathBuf },
+    /// Write the default driving data (a seeded leader-follower simulation, docs/driving.md) as one highD recording.
+    DrivingData {
+        /// The folder of the three CSV files.
+        out: PathBuf,
+        /// The simulation's seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The recording's name (its files' prefix).
+        #[arg(long, default_value = "01")]
+        recording: String,
+        /// Leader-follower pairs per follower type.
+        #[arg(long, default_value_t = 24)]
+        pairs_per_type: usize,
+    },
     /// Render tables and figures of a spec's experiment from the store.
     Report {
         spec: PathBuf,
@@ -698,6 +712,32 @@ fn real_main() -> Result<i32> {
             cli_slurm::write_folder(&spec, &out, args, submit)
         }
         Cmd::Status { dir } => cli_slurm::print_status(&dir),
+        Cmd::DrivingData {
+            out,
+            seed,
+            recording,
+            pairs_per_type,
+        } => {
+            use mmicrl_bench::envs::driving::generate;
+            if recording.is_empty() || !recording.chars().all(|c| c.is_ascii_alphanumeric()) {
+                anyhow::bail!("--recording `{recording}`: expected letters and digits, e.g. 01");
+            }
+            if !(1..=10_000).contains(&pairs_per_type) {
+                anyhow::bail!("--pairs-per-type {pairs_per_type}: expected 1 to 10000");
+            }
+            let cfg = generate::GenConfig {
+                seed,
+                pairs_per_type,
+                ..generate::GenConfig::default()
+            };
+            generate::write(&cfg, &out, &recording)?;
+            outln!(
+                "wrote recording {recording} ({} leader-follower pairs, seed {seed}) into {}",
+                pairs_per_type * cfg.classes.len(),
+                out.display()
+            );
+            Ok(0)
+        }
         Cmd::Report {
             spec,
             out,

@@ -1373,6 +1373,24 @@ fn every_shipped_spec_plans() {
         .collect();
     specs.sort();
     assert!(specs.len() >= 10, "{specs:?}");
+    // The driving spec reads data/driving/, which `make driving-data` writes:
+    // here a copy of the spec reads a freshly written one.
+    let data = d.path().join("driving-data");
+    let o = run(&["driving-data", data.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    for s in &mut specs {
+        if s.file_name().is_some_and(|n| n == "driving.yaml") {
+            let body = std::fs::read_to_string(&*s).unwrap();
+            assert!(body.contains("../data/driving"), "{body}");
+            let copy = d.path().join("driving.yaml");
+            std::fs::write(
+                &copy,
+                body.replace("../data/driving", data.to_str().unwrap()),
+            )
+            .unwrap();
+            *s = copy;
+        }
+    }
     for s in &specs {
         let o = run(&[
             "--db",

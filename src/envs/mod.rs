@@ -1,6 +1,7 @@
 //! Environments. Each one is a file behind [`Environment`]; the true costs it
 //! returns are for experts and evaluation only: learners never see them.
 
+pub mod driving;
 pub mod gridworld;
 pub mod mujoco;
 
@@ -53,6 +54,16 @@ pub trait Environment: Send {
 pub enum EnvConfig {
     Gridworld(GridMap),
     Mujoco(mujoco::MujocoConfig),
+    Driving(driving::DrivingConfig),
+}
+
+/// Why an environment cannot be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EnvError {
+    #[error(transparent)]
+    Mujoco(#[from] mujoco::MujocoError),
+    #[error(transparent)]
+    Driving(#[from] driving::DrivingError),
 }
 
 impl EnvConfig {
@@ -61,6 +72,7 @@ impl EnvConfig {
         match self {
             EnvConfig::Gridworld(m) => &m.name,
             EnvConfig::Mujoco(m) => &m.task,
+            EnvConfig::Driving(d) => &d.name,
         }
     }
 
@@ -68,13 +80,20 @@ impl EnvConfig {
         match self {
             EnvConfig::Gridworld(m) => m.n_types(),
             EnvConfig::Mujoco(_) => 2,
+            EnvConfig::Driving(d) => d.n_types(),
         }
     }
 
-    pub fn make(&self) -> Result<Box<dyn Environment>, mujoco::MujocoError> {
+    /// Whether the methods take the continuous loop (MuJoCo, driving).
+    pub fn is_continuous(&self) -> bool {
+        !matches!(self, EnvConfig::Gridworld(_))
+    }
+
+    pub fn make(&self) -> Result<Box<dyn Environment>, EnvError> {
         Ok(match self {
             EnvConfig::Gridworld(m) => Box::new(Gridworld::new(m.clone())),
             EnvConfig::Mujoco(m) => Box::new(mujoco::Blocked::new(m)?),
+            EnvConfig::Driving(d) => Box::new(driving::Driving::new(d)?),
         })
     }
 }

@@ -8,6 +8,7 @@
 
 pub mod continuous;
 pub mod demos;
+pub mod driving;
 pub mod npz;
 
 use crate::envs::gridworld::{Cell, GridMap, DIAGONAL_PENALTY, N_ACTIONS};
@@ -26,6 +27,7 @@ pub enum ExpertConfig {
     Exact(ExactExpert),
     Learned(continuous::LearnedExpert),
     Imported(continuous::ImportedExpert),
+    Driving(driving::DrivingExpert),
 }
 
 impl ExpertConfig {
@@ -49,6 +51,7 @@ impl ExpertConfig {
             ExpertConfig::Exact(e) => e.env.clone(),
             ExpertConfig::Learned(l) => EnvConfig::Mujoco(l.env.clone()),
             ExpertConfig::Imported(i) => EnvConfig::Mujoco(i.env.clone()),
+            ExpertConfig::Driving(d) => EnvConfig::Driving(d.driving.clone()),
         }
     }
 }
@@ -265,6 +268,9 @@ pub fn generate_any(
             set,
             quality: vec![],
         }),
+        ExpertConfig::Driving(d) => {
+            driving::generate(d).map(|(set, quality)| ExpertData::Demos { set, quality })
+        }
     }
 }
 

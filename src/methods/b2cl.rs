@@ -152,7 +152,9 @@ impl Method for B2cl {
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
         match env {
             EnvConfig::Gridworld(_) => gridworld_defaults(profile),
-            EnvConfig::Mujoco(m) => super::continuous::mujoco_defaults(profile, m),
+            m @ (EnvConfig::Mujoco(_) | EnvConfig::Driving(_)) => {
+                super::continuous::mujoco_defaults(profile, m)
+            }
         }
     }
     fn run(&self, ctx: &RunContext) -> Result<RunOutput, MethodError> {

@@ -39,7 +39,6 @@ use super::params::{
 };
 use super::single::{json, ConstraintLoss, StepBatch};
 use super::{MethodError, Metric, RunContext, RunOutput};
-use crate::envs::mujoco::MujocoConfig;
 use crate::envs::{Action, ActionSpace, EnvConfig, Environment};
 use crate::eval;
 use crate::experts::demos::DemoTrajectory;
@@ -663,20 +662,19 @@ pub fn run_continuous<L: ConstraintLoss>(
     design: ContinuousDesign,
     loss: &L,
 ) -> Result<RunOutput, MethodError> {
-    let EnvConfig::Mujoco(mcfg) = ctx.env else {
+    let other = |e: &dyn std::fmt::Display| MethodError::Other(e.to_string());
+    let Some(axis) = ConstraintAxis::of(ctx.env).map_err(|e| other(&e))? else {
         return Err(MethodError::UnsupportedEnv {
             method: ctx.method.name.clone(),
             env: ctx.env.label().to_string(),
         });
     };
-    let other = |e: &dyn std::fmt::Display| MethodError::Other(e.to_string());
     let p = &ctx.method.params;
     let cp = p
         .continuous
         .as_ref()
         .ok_or_else(|| MethodError::Other("continuous parameters missing".into()))?;
     let multi = design.identifier.map(|_| p.multi.as_ref()).flatten_ok()?;
-    let threshold = mcfg.task().map_err(|e| other(&e))?.threshold();
     let n_types = ctx.env.n_types();
     let n_codes = if design.identifier.is_some() {
         n_types
@@ -767,18 +765,13 @@ pub fn run_continuous<L: ConstraintLoss>(
             norm.keeping(&keep)
         }
         IdentifierInputs::WithoutContactForces | IdentifierInputs::StateWithoutContactForces => {
-            let start = mcfg
-                .task()
-                .map_err(|e| other(&e))?
-                .contact_start()
-                .filter(|_| mcfg.contact_forces)
-                .ok_or_else(|| {
-                    MethodError::Other(format!(
-                        "`identifier_inputs: {}` needs an environment with real contact forces, not {}",
-                        cp.identifier_inputs.name(),
-                        ctx.env.label()
-                    ))
-                })?;
+            let start = axis.contact_start.ok_or_else(|| {
+                MethodError::Other(format!(
+                    "`identifier_inputs: {}` needs an environment with real contact forces, not {}",
+                    cp.identifier_inputs.name(),
+                    ctx.env.label()
+                ))
+            })?;
             match cp.identifier_inputs {
                 // The forces end the observation: from them on, all is 0.
                 IdentifierInputs::StateWithoutContactForces => norm.zeroing_from(start),
@@ -1270,7 +1263,7 @@ pub fn run_continuous<L: ConstraintLoss>(
             &expert_traj,
             &agent_for_type,
             d,
-            threshold,
+            &axis,
         );
         for (k, c) in boundary.crossing.iter().enumerate() {
             metrics.push((
@@ -1347,7 +1340,7 @@ pub fn run_continuous<L: ConstraintLoss>(
         &PositionsArtifact {
             positions,
             agent_for_type: agent_for_type.clone(),
-            threshold,
+            threshold: axis.threshold,
         },
     )?);
     if !ident_history.is_empty() {
@@ -1603,6 +1596,52 @@ fn negative_bce(phi: &[f32], w: f64) -> (f64, Vec<f32>) {
     (loss, g)
 }
 
+/// The observation's first dim, along which each type's true constraint is
+/// one boundary: MuJoCo's root x (type 0 feasible above −t, type 1 below t)
+/// or the driving gap (type k feasible above its minimum gap).
+pub struct ConstraintAxis {
+    /// Each type's true boundary.
+    pub truth: Vec<f64>,
+    /// Whether each type's infeasible side lies above its boundary.
+    pub infeasible_above: Vec<bool>,
+    /// The span the boundary search covers at least.
+    pub range: (f64, f64),
+    /// The positions artifact's threshold: MuJoCo's t, the driving's largest gap.
+    pub threshold: f64,
+    /// Where real contact forces start in the observation (Ant).
+    pub contact_start: Option<usize>,
+}
+
+impl ConstraintAxis {
+    /// The axis of a continuous environment; `None` for the Gridworld.
+    pub fn of(env: &EnvConfig) -> Result<Option<ConstraintAxis>, crate::envs::mujoco::MujocoError> {
+        Ok(match env {
+            EnvConfig::Gridworld(_) => None,
+            EnvConfig::Mujoco(m) => {
+                let task = m.task()?;
+                let t = task.threshold();
+                Some(ConstraintAxis {
+                    truth: vec![-t, t],
+                    infeasible_above: vec![false, true],
+                    range: (-2.0 * t, 2.0 * t),
+                    threshold: t,
+                    contact_start: task.contact_start().filter(|_| m.contact_forces),
+                })
+            }
+            EnvConfig::Driving(d) => {
+                let top = d.min_gaps.iter().copied().fold(0.0, f64::max);
+                Some(ConstraintAxis {
+                    truth: d.min_gaps.clone(),
+                    infeasible_above: vec![false; d.min_gaps.len()],
+                    range: (0.0, 2.0 * top),
+                    threshold: top,
+                    contact_start: None,
+                })
+            }
+        })
+    }
+}
+
 /// φ of each type's code along the root x, from that code's expert rows.
 #[allow(clippy::too_many_arguments)]
 fn boundary(
@@ -1613,12 +1652,10 @@ fn boundary(
     expert_traj: &[usize],
     agent_for_type: &[usize],
     d: usize,
-    threshold: f64,
+    axis: &ConstraintAxis,
 ) -> BoundaryArtifact {
     let xs_expert = expert_raw.chunks(d).map(|r| r[0] as f64);
-    let (lo, hi) = xs_expert.fold((-2.0 * threshold, 2.0 * threshold), |(a, b), x| {
-        (a.min(x), b.max(x))
-    });
+    let (lo, hi) = xs_expert.fold(axis.range, |(a, b), x| (a.min(x), b.max(x)));
     let xs: Vec<f64> = (0..=100)
         .map(|i| lo + (hi - lo) * i as f64 / 100.0)
         .collect();
@@ -1634,8 +1671,8 @@ fn boundary(
             .collect();
         let rows = spread_rows(if mine.is_empty() { expert_raw } else { &mine }, d, 200);
         let curve = phi_along_x(&phis[c.min(phis.len() - 1)], norm, &rows, d, &xs);
-        let t = if k == 0 { -threshold } else { threshold };
-        crossing.push(crossing_nearest(&xs, &curve, t, k != 0));
+        let t = axis.truth[k];
+        crossing.push(crossing_nearest(&xs, &curve, t, axis.infeasible_above[k]));
         truth.push(t);
         phi.push(curve);
     }
@@ -1701,8 +1738,27 @@ struct EnvDefaults {
     align_codes: bool,
 }
 
+/// The `env_defaults` key of the driving environment.
+pub const DRIVING: &str = "driving";
+
+/// The `env_defaults` key of a continuous environment.
+fn task_key(env: &EnvConfig) -> &str {
+    match env {
+        EnvConfig::Mujoco(m) => &m.task,
+        EnvConfig::Driving(_) => DRIVING,
+        EnvConfig::Gridworld(_) => "",
+    }
+}
+
 fn env_defaults(task: &str) -> EnvDefaults {
     match task {
+        // Not in the paper's settings (its driving experiment gives none):
+        // Blocked Point's, a task of the same size (100-step episodes, one
+        // action dim), with the experts' trajectory count of Half-Cheetah.
+        DRIVING => EnvDefaults {
+            rollouts: 20,
+            ..env_defaults("blocked-point")
+        },
         // Not in the paper: Half-Cheetah's settings (the environment where
         // MMICRL meets the bar), with budgets, lr and rollout for a 100-step
         // one-dimensional task.
@@ -1811,8 +1867,8 @@ pub fn reference_expert_rollouts(task: &str) -> usize {
 
 /// The parameters every method starts from on a MuJoCo environment; each
 /// method then adds its own part (`multi`, `importance`).
-pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {
-    let e = env_defaults(&env.task);
+pub fn mujoco_defaults(profile: Profile, env: &EnvConfig) -> MethodParams {
+    let e = env_defaults(task_key(env));
     let (iterations, forward_steps) = match profile {
         Profile::Paper => e.paper,
         Profile::Quick => e.quick,
@@ -1868,17 +1924,17 @@ pub fn mujoco_defaults(profile: Profile, env: &MujocoConfig) -> MethodParams {
 
 /// The identifying methods' part of a MuJoCo environment's defaults: what
 /// their identifier sees and whether rounds keep the codes' names.
-pub fn identification_defaults(env: &MujocoConfig) -> (IdentifierInputs, bool) {
-    let e = env_defaults(&env.task);
+pub fn identification_defaults(env: &EnvConfig) -> (IdentifierInputs, bool) {
+    let e = env_defaults(task_key(env));
     (e.identifier_inputs, e.align_codes)
 }
 
 /// The density settings on MuJoCo (3 MADE blocks of [64, 64], as the reference).
-pub fn mujoco_density(env: &MujocoConfig, profile: Profile) -> DensityParams {
+pub fn mujoco_density(env: &EnvConfig, profile: Profile) -> DensityParams {
     DensityParams {
         hidden: vec![64, 64],
         blocks: 3,
-        lr: env_defaults(&env.task).density_lr,
+        lr: env_defaults(task_key(env)).density_lr,
         epochs: match profile {
             Profile::Paper => 20,
             Profile::Quick => 5,
@@ -1891,13 +1947,13 @@ pub fn mujoco_density(env: &MujocoConfig, profile: Profile) -> DensityParams {
 }
 
 /// The reference's `use_expert_negative` weight for `env` (HC and Swimmer 0.5).
-pub fn mujoco_expert_negatives(env: &MujocoConfig) -> f64 {
-    env_defaults(&env.task).expert_negatives
+pub fn mujoco_expert_negatives(env: &EnvConfig) -> f64 {
+    env_defaults(task_key(env)).expert_negatives
 }
 
 /// The reference's probing-set size and contrastive weight for `env`.
-pub fn mujoco_probing(env: &MujocoConfig) -> (usize, f64) {
-    let e = env_defaults(&env.task);
+pub fn mujoco_probing(env: &EnvConfig) -> (usize, f64) {
+    let e = env_defaults(task_key(env));
     (e.n_probings, e.contrastive_weight)
 }
 
@@ -1912,6 +1968,7 @@ pub fn meicrl_importance() -> ImportanceParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::envs::mujoco::MujocoConfig;
     use crate::experts::demos::DemoSet;
     use crate::experts::Mixture;
     use crate::methods::{MethodConfig, RunOutput};

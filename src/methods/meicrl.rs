@@ -141,7 +141,7 @@ impl Method for Meicrl {
                 importance,
                 ..gridworld_defaults(profile)
             },
-            EnvConfig::Mujoco(m) => MethodParams {
+            m @ (EnvConfig::Mujoco(_) | EnvConfig::Driving(_)) => MethodParams {
                 importance,
                 ..super::continuous::mujoco_defaults(profile, m)
             },

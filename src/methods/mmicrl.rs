@@ -47,7 +47,7 @@ pub const GRIDWORLD_AUGMENT_WEIGHT: f64 = 1e-3;
 pub fn augment_weight(env: &EnvConfig) -> f64 {
     match env {
         EnvConfig::Gridworld(_) => GRIDWORLD_AUGMENT_WEIGHT,
-        EnvConfig::Mujoco(_) => 1.0,
+        EnvConfig::Mujoco(_) | EnvConfig::Driving(_) => 1.0,
     }
 }
 
@@ -57,7 +57,7 @@ pub fn multi_defaults(profile: Profile, env: &EnvConfig, mut multi: MultiParams)
             multi: Some(multi),
             ..gridworld_defaults(profile)
         },
-        EnvConfig::Mujoco(m) => {
+        m @ (EnvConfig::Mujoco(_) | EnvConfig::Driving(_)) => {
             // The MuJoCo CFDE, and a classifier sized and trained like it.
             let density = continuous::mujoco_density(m, profile);
             if multi.density.is_some() {
@@ -129,7 +129,7 @@ impl Method for Mmicrl {
         // n_probings 10 (train_MMICRL_WGW-v*) and the Gridworld's augmentation
         // weight; the MuJoCo configs' own values there.
         let (n_probings, weight) = match env {
-            EnvConfig::Mujoco(m) => continuous::mujoco_probing(m),
+            m @ (EnvConfig::Mujoco(_) | EnvConfig::Driving(_)) => continuous::mujoco_probing(m),
             EnvConfig::Gridworld(_) => (10, GRIDWORLD_AUGMENT_WEIGHT),
         };
         multi_defaults(

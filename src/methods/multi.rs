@@ -785,7 +785,7 @@ pub fn mislabelled(labels: &[usize], n_types: usize, fraction: f64, rng: &mut Rn
 }
 
 pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodError> {
-    if let EnvConfig::Mujoco(_) = ctx.env {
+    if ctx.env.is_continuous() {
         return super::continuous::run_multi_modal(ctx, design);
     }
     let EnvConfig::Gridworld(map) = ctx.env else {

@@ -141,7 +141,7 @@ pub fn run_single<L: ConstraintLoss>(
     ctx: &RunContext,
     loss: &L,
 ) -> Result<RunOutput, MethodError> {
-    if let EnvConfig::Mujoco(_) = ctx.env {
+    if ctx.env.is_continuous() {
         return super::continuous::run_single_constraint(ctx, loss);
     }
     let EnvConfig::Gridworld(map) = ctx.env else {

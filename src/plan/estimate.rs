@@ -85,8 +85,10 @@ pub struct Steps {
 
 /// The steps `c` will take (zero for a Gridworld run: it is priced per iteration).
 pub fn steps(c: &RunConfig) -> Steps {
-    let EnvConfig::Mujoco(m) = &c.env else {
-        return Steps::default();
+    let horizon = match &c.env {
+        EnvConfig::Mujoco(m) => m.horizon,
+        EnvConfig::Driving(d) => d.horizon,
+        EnvConfig::Gridworld(_) => return Steps::default(),
     };
     let p = &c.method.params;
     let Some(cp) = &p.continuous else {
@@ -100,7 +102,7 @@ pub fn steps(c: &RunConfig) -> Steps {
     let episodes = p.sample_rollouts as u64 + c.eval.episodes_per_type as u64 * n_types;
     Steps {
         train: iterations * n_codes * per_code,
-        rollout: iterations * episodes * m.horizon as u64,
+        rollout: iterations * episodes * horizon as u64,
     }
 }
 
@@ -111,8 +113,12 @@ pub fn core_seconds(c: &RunConfig, rates: &Rates) -> Option<f64> {
         EnvConfig::Gridworld(_) => {
             Some(c.method.params.iterations as f64 * rates.gridworld_seconds_per_iteration)
         }
-        EnvConfig::Mujoco(m) => {
-            let r = rates.mujoco.get(&m.task)?;
+        EnvConfig::Mujoco(_) | EnvConfig::Driving(_) => {
+            let task = match &c.env {
+                EnvConfig::Mujoco(m) => m.task.as_str(),
+                _ => crate::methods::continuous::DRIVING,
+            };
+            let r = rates.mujoco.get(task)?;
             let s = steps(c);
             Some(s.train as f64 / r.train_steps_per_s + s.rollout as f64 / r.rollout_steps_per_s)
         }

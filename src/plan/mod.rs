@@ -2,6 +2,7 @@
 //! environment × method variant × seed, each hashed (canonical JSON, SHA-256)
 //! into its run id. Two specs that resolve to the same run share its id.
 
+pub mod driving;
 pub mod estimate;
 pub mod filter;
 pub mod limits;
@@ -377,6 +378,9 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
         (None, EnvConfig::Mujoco(m)) => {
             crate::methods::continuous::reference_expert_rollouts(&m.task)
         }
+        (None, EnvConfig::Driving(_)) => crate::methods::continuous::reference_expert_rollouts(
+            crate::methods::continuous::DRIVING,
+        ),
     };
     let eval_episodes = f
         .eval_episodes
@@ -426,6 +430,10 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
                 (env, x, None)
             }
             EnvEntry::Mujoco(m) => resolve_mujoco(spec, m, expert_seed)?,
+            EnvEntry::Driving(d) => {
+                let (env, x) = driving::resolve(spec, d)?;
+                (env, x, None)
+            }
         };
         if !names.insert(env.label().to_string()) {
             return Err(spec.error_at(

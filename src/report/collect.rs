@@ -184,11 +184,12 @@ impl Loaded {
         v.iter().position(|x| x == s).unwrap_or(usize::MAX)
     }
 
+    /// A MuJoCo or driving environment: those have tables of their own.
     pub fn is_mujoco(&self, env: &str) -> bool {
         let e = Self::pos(&self.envs, env);
         matches!(
             self.configs.get(e).map(|c| &c.env),
-            Some(EnvConfig::Mujoco(_))
+            Some(EnvConfig::Mujoco(_) | EnvConfig::Driving(_))
         )
     }
 }
@@ -210,6 +211,7 @@ pub fn collect_report(
     Ok(Report {
         base: collect_base(store, &data)?,
         continuous: super::collect_mujoco::collect(store, &data, opts)?,
+        driving: super::driving::collect(store, &data)?,
     })
 }
 

@@ -493,6 +493,7 @@ fn positions_figures(
             .collect();
         figures.push(PositionsFigure {
             env: env.label.clone(),
+            quantity: None,
             edges,
             truth,
             panels,
@@ -502,7 +503,7 @@ fn positions_figures(
 }
 
 /// `bins` equal bins spanning `values` with 2% margins (±1 around a single value).
-fn bin_edges(values: impl Iterator<Item = f64>, bins: usize) -> Vec<f64> {
+pub(super) fn bin_edges(values: impl Iterator<Item = f64>, bins: usize) -> Vec<f64> {
     let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
         (a.min(x), b.max(x))
     });
@@ -522,7 +523,7 @@ fn bin_edges(values: impl Iterator<Item = f64>, bins: usize) -> Vec<f64> {
 
 /// The fraction of `xs` in each bin of `edges` (the last bin closed); all zero
 /// when `xs` is empty.
-fn histogram(xs: &[f64], edges: &[f64]) -> Vec<f64> {
+pub(super) fn histogram(xs: &[f64], edges: &[f64]) -> Vec<f64> {
     let bins = edges.len().saturating_sub(1);
     let mut counts = vec![0usize; bins];
     if bins == 0 {

@@ -76,9 +76,15 @@ impl<'a> PositionsPlan<'a> {
 
     fn title(&self) -> String {
         format!(
-            "{}: x of the states visited in the final evaluation (pooled over seeds)",
-            self.fig.env
+            "{}: {} of the states visited in the final evaluation (pooled over seeds)",
+            self.fig.env,
+            self.quantity()
         )
+    }
+
+    /// What the histogram bins: the root x, or the figure's own quantity.
+    fn quantity(&self) -> &str {
+        self.fig.quantity.as_deref().unwrap_or("x")
     }
 
     fn panel_count(&self) -> i32 {
@@ -113,7 +119,7 @@ impl<'a> PositionsPlan<'a> {
             .build_cartesian_2d(x0..x1, 0.0..self.y_max)?;
         chart
             .configure_mesh()
-            .x_desc("x")
+            .x_desc(self.quantity())
             .y_desc("fraction of states")
             .axis_desc_style(font(16.0))
             .label_style(font(13.0))
@@ -179,7 +185,7 @@ impl<'a> PositionsPlan<'a> {
                     vec![(x, cy), (x + 28, cy)],
                     colour.stroke_width(2),
                 ))?;
-                let label = format!("true boundary of z{k} (x = {t})");
+                let label = format!("true boundary of z{k} ({} = {t})", self.quantity());
                 area.draw_text(&label, &style, (x + 36, cy))?;
                 x += 36 + text_width(&font(15.0), &label) + 36;
             }
@@ -359,6 +365,7 @@ pub(crate) mod tests {
         };
         PositionsFigure {
             env: env.into(),
+            quantity: None,
             truth: vec![-3.0, 3.0],
             panels: vec![
                 PositionsPanel {

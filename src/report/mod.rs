@@ -2,6 +2,7 @@
 
 pub mod collect;
 pub mod collect_mujoco;
+pub mod driving;
 pub mod figures;
 pub mod figures_mujoco;
 pub mod html;

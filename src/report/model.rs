@@ -322,6 +322,9 @@ pub struct PositionsFigure {
     /// The true boundary of each type, drawn as vertical lines.
     pub truth: Vec<f64>,
     pub panels: Vec<PositionsPanel>,
+    /// What is binned, for the axis and title (None: the root x).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub quantity: Option<String>,
 }
 
 /// Paper Figure 4 for one environment: feasible reward and violation rate per type
@@ -366,4 +369,5 @@ impl ContinuousReport {
 pub struct Report {
     pub base: ReportInput,
     pub continuous: ContinuousReport,
+    pub driving: super::driving::DrivingReport,
 }

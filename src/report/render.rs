@@ -426,6 +426,47 @@ fn continuous(w: &mut Writer, c: &ContinuousReport, experiment: &str) -> Result<
     Ok(())
 }
 
+/// The driving table and Figures 6 and 7 (paper §5.4).
+fn driving(w: &mut Writer, d: &super::driving::DrivingReport) -> Result<(), ReportError> {
+    if d.is_empty() {
+        return Ok(());
+    }
+    w.table(
+        "Driving: testing performance and learned distance boundaries",
+        "Per agent type at the final iteration, mean ± std over seeds: feasible cumulative \
+         reward, constraint violation rate (episodes whose gap fell below the type's d_z), \
+         where φ of the type's code crosses 0.5 along the gap (over the seeds where it does; \
+         Found counts them) against the true d_z, and the identification accuracy of the \
+         methods that identify.",
+        "driving",
+        &super::driving::markdown(&d.rows),
+        &[],
+    )?;
+    w.dir("driving")?;
+    w.section(
+        "Figure 6: car distance in the demonstrations",
+        Some("Histogram of the gap of every demonstration step per agent type; the lines are the true minimum gaps."),
+    );
+    let mut stems = Stems::default();
+    for fig in &d.demos {
+        let stem = format!("driving/{}", stems.claim(&format!("demos-{}", fig.env)));
+        w.figure(&fig.env, &format!("{} gaps", fig.env), &stem, |p| {
+            figures_mujoco::positions_figure(fig, p)
+        })?;
+    }
+    w.section(
+        "Figure 7: car distance under the learned constraints",
+        Some("Histogram of the gap of every state each type's policy visits in the final evaluation, a panel per method; one figure per setting (environment × seed)."),
+    );
+    for fig in &d.policies {
+        let stem = format!("driving/{}", stems.claim(&format!("policy-{}", fig.env)));
+        w.figure(&fig.env, &format!("{} gaps", fig.env), &stem, |p| {
+            figures_mujoco::positions_figure(fig, p)
+        })?;
+    }
+    Ok(())
+}
+
 /// Writes table.{md,tex,csv}, maps/*.{png,svg}, curves/*.{png,svg},
 /// robustness_<env>.{png,svg} and README.md into `out_dir`; returns the written files, sorted.
 pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
@@ -443,11 +484,12 @@ pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, Repor
 pub fn render_report(report: &Report, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let (base, c) = (&report.base, &report.continuous);
     let mut w = Writer::new(out_dir, &base.experiment)?;
-    if !base.table.is_empty() || c.is_empty() {
+    if !base.table.is_empty() || (c.is_empty() && report.driving.is_empty()) {
         base_table(&mut w, base)?;
     }
     base_maps(&mut w, base)?;
     continuous(&mut w, c, &base.experiment)?;
+    driving(&mut w, &report.driving)?;
     base_curves(&mut w, base)?;
     robustness(&mut w, &base.robustness, &c.robustness)?;
     w.finish(true)

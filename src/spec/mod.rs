@@ -47,6 +47,34 @@ pub struct SpecFile {
 pub enum EnvEntry {
     Gridworld(GridworldEntry),
     Mujoco(MujocoEntry),
+    Driving(DrivingEntry),
+}
+
+/// Car following on highD-format data, e.g. `{driving: {data: ../data/driving}}`
+/// (docs/driving.md).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DrivingEntry {
+    /// The environment's label (default `driving`).
+    pub name: Option<String>,
+    /// The folder of the highD files, relative to the spec file.
+    pub data: Spanned<String>,
+    /// The recordings read (default `["01"]`: `01_tracks.csv` and its two meta files).
+    pub recordings: Option<Spanned<Vec<String>>>,
+    /// highD class of each agent type's experts (default `[Car, Truck]`).
+    pub classes: Option<Spanned<Vec<String>>>,
+    /// Minimum gap per agent type, metres (default `[20, 40]`).
+    pub min_gaps: Option<Spanned<Vec<f64>>>,
+    /// Steps per episode (default 100).
+    pub horizon: Option<Spanned<usize>>,
+    /// Data frames per step (default 5: 0.2 s at highD's 25 frames per second).
+    pub frame_skip: Option<Spanned<usize>>,
+    /// The acceleration range [min, max] in m/s² (default [-5, 3]).
+    pub accel: Option<Spanned<[f64; 2]>>,
+    /// Weight of the comfort term c (a − a_prev)² (default 0.05).
+    pub comfort: Option<Spanned<f64>>,
+    /// Demonstrations cut from the data per agent type at most (default 70).
+    pub demos_per_type: Option<Spanned<usize>>,
 }
 
 /// A MuJoCo Blocked environment, e.g. `{mujoco: {task: blocked-half-cheetah}}`.
