@@ -399,7 +399,9 @@ fn bad_input_names_file_line_and_expected_form() {
     let e = bad(&OK.replace("gridworld: {setting: 1}", "atari: {setting: 1}"));
     assert!(
         e.contains("spec.yaml:4:")
-            && e.contains("unknown variant `atari`, expected `gridworld` or `mujoco`"),
+            && e.contains(
+                "unknown variant `atari`, expected one of `gridworld`, `mujoco`, `driving`"
+            ),
         "{e}"
     );
     let e = bad(&OK.replace("gridworld: {setting: 1}", "mujoco: {setting: 1}"));

@@ -75,11 +75,13 @@ impl<'a> PositionsPlan<'a> {
     }
 
     fn title(&self) -> String {
-        format!(
-            "{}: {} of the states visited in the final evaluation (pooled over seeds)",
-            self.fig.env,
-            self.quantity()
-        )
+        match &self.fig.quantity {
+            Some(q) => format!("{}: {q} per agent type", self.fig.env),
+            None => format!(
+                "{}: x of the states visited in the final evaluation (pooled over seeds)",
+                self.fig.env
+            ),
+        }
     }
 
     /// What the histogram bins: the root x, or the figure's own quantity.

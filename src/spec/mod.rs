@@ -644,7 +644,9 @@ mod tests {
             .to_string();
         assert!(
             e.contains("exp.yaml:5:")
-                && e.contains("unknown variant `mujocoo`, expected `gridworld`"),
+                && e.contains(
+                    "unknown variant `mujocoo`, expected one of `gridworld`, `mujoco`, `driving`"
+                ),
             "{e}"
         );
     }
