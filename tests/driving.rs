@@ -165,6 +165,30 @@ fn bad_driving_data_is_a_located_error_at_plan_time() {
     ] {
         assert!(t.contains(want), "{want}: {t}");
     }
+    // Keys that disagree are refused before the data is read.
+    for (keys, want) in [
+        ("min_gaps: [20]", "`min_gaps` has 1 entries, `classes` 2"),
+        (
+            "classes: [Car, Car], min_gaps: [20, 40]",
+            "one distinct highD class",
+        ),
+        ("accel: [1, 3]", "min < 0 < max"),
+    ] {
+        let body = std::fs::read_to_string(&spec).unwrap();
+        let bad = d.path().join("bad.yaml");
+        std::fs::write(
+            &bad,
+            body.replace("horizon: 20", &format!("horizon: 20, {keys}")),
+        )
+        .unwrap();
+        let o = run(&["--db", db.to_str().unwrap(), "plan", bad.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(
+            text(&o).contains(want) && text(&o).contains("bad.yaml:6:"),
+            "{want}: {}",
+            text(&o)
+        );
+    }
     // A missing folder names the make target that writes it.
     std::fs::remove_dir_all(&data).unwrap();
     let o = run(&["--db", db.to_str().unwrap(), "plan", spec.to_str().unwrap()]);

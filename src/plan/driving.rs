@@ -47,14 +47,18 @@ fn positive(spec: &Spec, v: &Spanned<usize>, key: &str, max: usize) -> Result<us
     Ok(v.value)
 }
 
-/// The environment and its experts for a driving entry.
-pub fn resolve(spec: &Spec, e: &DrivingEntry) -> Result<(EnvConfig, ExpertConfig), SpecError> {
+/// Each agent type's class and minimum gap.
+fn types(spec: &Spec, e: &DrivingEntry) -> Result<(Vec<String>, Vec<f64>), SpecError> {
     let classes = match &e.classes {
         Some(c) => {
-            if c.value.is_empty() || c.value.iter().any(|s| s.is_empty()) {
+            let distinct: std::collections::BTreeSet<&String> = c.value.iter().collect();
+            if c.value.is_empty()
+                || c.value.iter().any(|s| s.is_empty())
+                || distinct.len() != c.value.len()
+            {
                 return Err(spec.error_at(
                     &c.referenced,
-                    "`classes` must name one highD class per agent type",
+                    "`classes` must name one distinct highD class per agent type",
                     "e.g. [Car, Truck]",
                 ));
             }
@@ -73,7 +77,12 @@ pub fn resolve(spec: &Spec, e: &DrivingEntry) -> Result<(EnvConfig, ExpertConfig
             ))
         }
     };
-    let recordings = match &e.recordings {
+    Ok((classes, min_gaps))
+}
+
+/// The recordings read (names of letters and digits only, so no path).
+fn recordings(spec: &Spec, e: &DrivingEntry) -> Result<Vec<String>, SpecError> {
+    Ok(match &e.recordings {
         Some(r) => {
             if r.value.is_empty()
                 || r.value
@@ -89,7 +98,13 @@ pub fn resolve(spec: &Spec, e: &DrivingEntry) -> Result<(EnvConfig, ExpertConfig
             r.value.clone()
         }
         None => vec!["01".into()],
-    };
+    })
+}
+
+/// The environment and its experts for a driving entry.
+pub fn resolve(spec: &Spec, e: &DrivingEntry) -> Result<(EnvConfig, ExpertConfig), SpecError> {
+    let (classes, min_gaps) = types(spec, e)?;
+    let recordings = recordings(spec, e)?;
     let horizon = match &e.horizon {
         Some(h) => positive(spec, h, "horizon", limits::MAX_HORIZON)?,
         None => 100,
