@@ -911,7 +911,13 @@ fn experts_are_trained_gated_stored_reused_and_exported() {
     let o = run(&["--db", db_s, "experts", spec2.to_str().unwrap()]);
     let t3 = text(&o);
     assert!(o.status.success(), "{t3}");
-    assert!(t3.contains("(imported)"), "{t3}");
+    // What the file holds, per type: 70 trajectories each, and no violation.
+    let imported: Vec<&str> = t3
+        .lines()
+        .filter(|l| l.contains("(imported, 70 trajectories)"))
+        .collect();
+    assert_eq!(imported.len(), 2, "{t3}");
+    assert!(imported.iter().all(|l| l.contains(" 0% ")), "{t3}");
 
     // An .npz of the wrong environment is refused with the dims in the message.
     let spec3 = write_spec(
@@ -923,8 +929,9 @@ fn experts_are_trained_gated_stored_reused_and_exported() {
     );
     let o = run(&["--db", db_s, "experts", spec3.to_str().unwrap()]);
     let t4 = text(&o);
-    assert!(!o.status.success(), "{t4}");
-    assert!(t4.contains("FAILED") && t4.contains("113"), "{t4}");
+    // Refused when the plan is made: bad input, located, with both dims.
+    assert_eq!(o.status.code(), Some(2), "{t4}");
+    assert!(t4.contains("obs_dim 18") && t4.contains("[N, 113]"), "{t4}");
 }
 
 #[test]
