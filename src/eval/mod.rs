@@ -347,6 +347,21 @@ mod tests {
         assert!(!e0.violated && e0.reached && (e0.feasible_reward - 0.8).abs() < 1e-12);
         let e1 = judge(&map, &t, 1, 0);
         assert!(e1.violated && (e1.feasible_reward + 0.1).abs() < 1e-12);
+        // Stopping short of the goal is not reaching it, however long the walk.
+        let t = Trajectory {
+            cells: (0..4).map(|c| (0, c)).collect(),
+            actions: vec![0; 3],
+            rewards: vec![0.0; 3],
+        };
+        assert!(!judge(&map, &t, 0, 0).reached);
+        // Nor is standing on it without entering it: a start at the goal
+        // collects no goal reward.
+        let t = Trajectory {
+            cells: vec![map.goal],
+            actions: vec![],
+            rewards: vec![],
+        };
+        assert!(!judge(&map, &t, 0, 0).reached);
     }
 
     #[test]
