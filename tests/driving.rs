@@ -2,25 +2,11 @@
 //! data written by `driving-data`, every method through the continuous loop,
 //! the report's driving table and figures, and located errors for bad data.
 
+mod common;
+
+use common::{run, text};
 use mmicrl_bench::store::Store;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mmicrl-bench"))
-        .env("MMICRL_LOG", "warn")
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
 
 fn write_data(dir: &Path) {
     let o = run(&[
