@@ -20,10 +20,6 @@ impl SeedTree {
         SeedTree { root }
     }
 
-    pub fn root(&self) -> u64 {
-        self.root
-    }
-
     /// The seed of the component named `path` (e.g. "expert/type0", "method/phi").
     pub fn seed(&self, path: &str) -> u64 {
         let mut h = Sha256::new();
