@@ -32,24 +32,47 @@ fn sh(cmd: &str, args: &[&str]) -> String {
     String::from_utf8_lossy(&o.stdout).to_string()
 }
 
-/// Takes the cluster for one test, after checking that it answers.
-fn cluster() -> std::sync::MutexGuard<'static, ()> {
-    let guard = CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
-    let up = Command::new("sinfo")
+/// What `sinfo` says of the node: its state lines, or why it did not answer.
+fn node_state() -> Result<String, String> {
+    let o = Command::new("sinfo")
         .args(["-h", "-o", "%T"])
         .output()
-        .map(|o| {
-            o.status.success()
-                && String::from_utf8_lossy(&o.stdout)
-                    .lines()
-                    .any(|l| ["idle", "mixed", "allocated"].contains(&l.trim()))
-        })
-        .unwrap_or(false);
+        .map_err(|e| format!("sinfo: {e}"))?;
+    let out = String::from_utf8_lossy(&o.stdout).trim().to_string();
+    if o.status.success() {
+        Ok(out)
+    } else {
+        Err(format!(
+            "{out} {}",
+            String::from_utf8_lossy(&o.stderr).trim()
+        ))
+    }
+}
+
+/// Whether a node in `state` takes jobs. A node that is finishing a job
+/// (`completing`) takes the next one once it is done; a trailing flag such
+/// as `*` (not responding) or `~` (powered down) rules it out.
+fn usable(state: &str) -> bool {
+    ["idle", "mixed", "allocated", "completing"].contains(&state.trim())
+}
+
+/// Takes the cluster for one test, after checking that it answers. A busy
+/// controller can miss one `sinfo`, and a node can be between jobs, so it
+/// asks for up to a minute before it gives up.
+fn cluster() -> std::sync::MutexGuard<'static, ()> {
+    let guard = CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
+    let t0 = Instant::now();
+    let mut last = node_state();
+    while !last.as_ref().is_ok_and(|s| s.lines().any(usable)) && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(Duration::from_millis(500));
+        last = node_state();
+    }
     assert!(
-        up,
-        "no Slurm cluster answers `sinfo`. These tests need a running single-node Slurm: start one with \
-         `sudo scripts/slurm-up.sh` (it installs Debian's slurm-wlm and munge with apt-get and starts \
-         munged, slurmctld and slurmd with a generated slurm.conf); CI's .ci/run does this before `make test`"
+        last.as_ref().is_ok_and(|s| s.lines().any(usable)),
+        "no Slurm cluster answers `sinfo` with a node that takes jobs (last answer: {last:?}). These tests \
+         need a running single-node Slurm: start one with `sudo scripts/slurm-up.sh` (it installs Debian's \
+         slurm-wlm and munge with apt-get and starts munged, slurmctld and slurmd with a generated \
+         slurm.conf); CI's .ci/run does this before `make test`"
     );
     guard
 }
