@@ -44,6 +44,10 @@ pub struct DrivingConfig {
     /// The label in plans and reports.
     pub name: String,
     /// The folder of the highD files, as resolved against the spec's folder.
+    /// Never serialised: the data is its content (`sha256`), so the folder a
+    /// sweep is started from, or a copy of the data elsewhere, changes no
+    /// run id.
+    #[serde(skip_serializing, default)]
     pub data: String,
     /// The recordings read, e.g. `["01"]`.
     pub recordings: Vec<String>,
