@@ -7,6 +7,7 @@ mod cli_slurm;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use mmicrl_bench::bench;
+use mmicrl_bench::envs::driving::generate;
 use mmicrl_bench::exec::{self, ExecOptions};
 use mmicrl_bench::plan::{self, filter::Filter, filter::Partition};
 use mmicrl_bench::report;
@@ -187,6 +188,12 @@ enum Cmd {
         /// Leader-follower pairs per follower type.
         #[arg(long, default_value_t = 24)]
         pairs_per_type: usize,
+        /// The followers' IDM jam distance above their minimum gap, metres (negative: below it, so that they would follow closer than they may).
+        #[arg(long, default_value_t = generate::MARGIN, allow_negative_numbers = true)]
+        margin: f64,
+        /// The buffer above the minimum gap that the followers' brake keeps, metres.
+        #[arg(long, default_value_t = generate::HOLD)]
+        hold: f64,
     },
     /// Render tables and figures of a spec's experiment from the store.
     Report {
@@ -695,17 +702,31 @@ fn real_main() -> Result<i32> {
             seed,
             recording,
             pairs_per_type,
+            margin,
+            hold,
         } => {
-            use mmicrl_bench::envs::driving::generate;
             if recording.is_empty() || !recording.chars().all(|c| c.is_ascii_alphanumeric()) {
                 anyhow::bail!("--recording `{recording}`: expected letters and digits, e.g. 01");
             }
             if !(1..=10_000).contains(&pairs_per_type) {
                 anyhow::bail!("--pairs-per-type {pairs_per_type}: expected 1 to 10000");
             }
+            let min_gap = generate::GenConfig::default()
+                .min_gaps
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            if !(margin.is_finite() && -min_gap <= margin && margin <= 50.0) {
+                anyhow::bail!("--margin {margin}: expected metres from -{min_gap} (a jam distance of 0) to 50");
+            }
+            if !(0.0..=10.0).contains(&hold) {
+                anyhow::bail!("--hold {hold}: expected metres from 0 to 10");
+            }
             let cfg = generate::GenConfig {
                 seed,
                 pairs_per_type,
+                margin,
+                hold,
                 ..generate::GenConfig::default()
             };
             generate::write(&cfg, &out, &recording)?;

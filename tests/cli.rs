@@ -1360,33 +1360,7 @@ fn a_killed_mujoco_run_continues_from_its_checkpoint_with_identical_results() {
 fn every_shipped_spec_plans() {
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("store.db");
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
-    let mut specs: Vec<PathBuf> = [dir.clone(), dir.join("studies")]
-        .iter()
-        .flat_map(|d| std::fs::read_dir(d).unwrap())
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
-        .collect();
-    specs.sort();
-    assert!(specs.len() >= 10, "{specs:?}");
-    // The driving spec reads data/driving/, which `make driving-data` writes:
-    // here a copy of the spec reads a freshly written one.
-    let data = d.path().join("driving-data");
-    let o = run(&["driving-data", data.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", text(&o));
-    for s in &mut specs {
-        if s.file_name().is_some_and(|n| n == "driving.yaml") {
-            let body = std::fs::read_to_string(&*s).unwrap();
-            assert!(body.contains("../data/driving"), "{body}");
-            let copy = d.path().join("driving.yaml");
-            std::fs::write(
-                &copy,
-                body.replace("../data/driving", data.to_str().unwrap()),
-            )
-            .unwrap();
-            *s = copy;
-        }
-    }
+    let specs = common::shipped_specs(d.path());
     for s in &specs {
         let o = run(&[
             "--db",

@@ -1,5 +1,5 @@
-//! The numbers a refactor must not move: the `plan --json` of every shipped
-//! spec, and every stored metric of short runs of all six methods on the
+//! The numbers a refactor must not move: the runs of every shipped spec's
+//! `plan --json`, and every stored metric of short runs of all six methods on the
 //! Gridworld (two and three agent types), Blocked Point, Half-Cheetah and the
 //! driving environment, each as a SHA-256 digest beside its run id.
 //!
@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{all_metrics, random_demos, repo_file, run, text, write_spec};
+use common::{all_metrics, random_demos, repo_file, run, shipped_specs, text, write_spec};
 use mmicrl_bench::store::Store;
 use sha2::{Digest, Sha256};
 use std::fmt::Write as _;
@@ -63,21 +63,20 @@ fn run_ok(args: &[&str]) -> String {
 
 #[test]
 fn every_shipped_spec_plans_to_the_same_runs() {
-    let mut specs = Vec::new();
-    for dir in ["experiments", "experiments/studies"] {
-        for e in std::fs::read_dir(repo_file(dir)).unwrap() {
-            let p = e.unwrap().path();
-            if p.extension().is_some_and(|x| x == "yaml") {
-                specs.push(p);
-            }
-        }
-    }
-    specs.sort();
-    assert!(specs.len() > 10);
+    let d = tempfile::tempdir().unwrap();
+    let specs = shipped_specs(d.path());
     let mut out = String::new();
     for p in specs {
         let plan = run_ok(&["plan", p.to_str().unwrap(), "--json"]);
-        let rel = p.strip_prefix(repo_file("")).unwrap().display().to_string();
+        // The runs, not the spec file's own hash (the driving copy's text
+        // names a temporary folder).
+        let mut plan: serde_json::Value = serde_json::from_str(&plan).unwrap();
+        plan.as_object_mut().unwrap().remove("spec_hash");
+        let plan = plan.to_string();
+        let rel = match p.strip_prefix(repo_file("")) {
+            Ok(r) => r.display().to_string(),
+            Err(_) => format!("experiments/{}", p.file_name().unwrap().to_string_lossy()),
+        };
         let _ = writeln!(out, "{rel} {}", sha(plan.as_bytes()));
     }
     insta::assert_snapshot!("plans", out);

@@ -135,3 +135,36 @@ pub fn all_metrics(db: &Path, experiment: &str) -> BTreeMap<String, Vec<(i64, St
         })
         .collect()
 }
+
+/// Every shipped spec (`experiments/` and `experiments/studies/`), sorted,
+/// with the driving spec replaced by a copy in `dir` that reads default data
+/// freshly written there (the shipped one reads `data/driving/`, which
+/// `make driving-data` writes).
+pub fn shipped_specs(dir: &Path) -> Vec<PathBuf> {
+    let root = repo_file("experiments");
+    let mut specs: Vec<PathBuf> = [root.clone(), root.join("studies")]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(d).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+        .collect();
+    specs.sort();
+    assert!(specs.len() >= 10, "{specs:?}");
+    let data = dir.join("driving-data");
+    let o = run(&["driving-data", data.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    for s in &mut specs {
+        if s.file_name().is_some_and(|n| n == "driving.yaml") {
+            let body = std::fs::read_to_string(&*s).unwrap();
+            assert!(body.contains("../data/driving"), "{body}");
+            let copy = dir.join("driving.yaml");
+            std::fs::write(
+                &copy,
+                body.replace("../data/driving", data.to_str().unwrap()),
+            )
+            .unwrap();
+            *s = copy;
+        }
+    }
+    specs
+}

@@ -10,9 +10,10 @@
 //! **follower** drives by the Intelligent Driver Model (Treiber et al. 2000),
 //! a = a_max [1 − (v/v₀)⁴ − (s*/s)²], s* = s₀ + vT + vΔv / (2√(a_max b)),
 //! with s the bumper-to-bumper gap; its jam distance s₀ is its type's
-//! minimum gap plus [`GenConfig::margin`], and where the IDM would leave a gap
-//! below the minimum gap after the frame it brakes just enough to keep it
-//! (a floor of −8 m/s²). Type k's followers have class `classes[k]` and
+//! minimum gap plus [`GenConfig::margin`] (by default −10 m: it would follow
+//! closer than it may), and where the IDM would leave a gap below the minimum
+//! gap plus [`GenConfig::hold`] after the frame it brakes just enough to keep
+//! that (a floor of −8 m/s²), so the constraint binds. Type k's followers have class `classes[k]` and
 //! length `lengths[k]`. Odd pairs drive towards −x (highD's upper lanes,
 //! `drivingDirection` 1), even ones towards +x.
 
@@ -21,6 +22,11 @@ use crate::seed::{standard_normal, SeedTree};
 use rand::Rng as _;
 use std::fmt::Write as _;
 use std::path::Path;
+
+/// The default [`GenConfig::margin`]: followers would keep 10 m less than they may.
+pub const MARGIN: f64 = -10.0;
+/// The default [`GenConfig::hold`].
+pub const HOLD: f64 = 0.5;
 
 /// The generator's settings; [`GenConfig::default`] is `make driving-data`'s.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,8 +42,10 @@ pub struct GenConfig {
     pub min_gaps: Vec<f64>,
     /// Follower length per type, metres.
     pub lengths: Vec<f64>,
-    /// IDM jam distance above the minimum gap.
+    /// IDM jam distance above the minimum gap (negative: below it).
     pub margin: f64,
+    /// The buffer above the minimum gap that the follower's brake keeps.
+    pub hold: f64,
     /// IDM desired speed v₀, time headway T, a_max and comfortable braking b.
     pub idm: [f64; 4],
     pub speed_range: (f64, f64),
@@ -57,7 +65,8 @@ impl Default for GenConfig {
             classes: vec!["Car".into(), "Truck".into()],
             min_gaps: vec![20.0, 40.0],
             lengths: vec![4.5, 16.0],
-            margin: 2.0,
+            margin: MARGIN,
+            hold: HOLD,
             idm: [50.0, 0.3, 1.5, 3.0],
             speed_range: (20.0, 33.0),
             target_seconds: 6.0,
@@ -121,9 +130,9 @@ fn simulate(cfg: &GenConfig, k: usize, n: usize, tree: &SeedTree) -> (Sim, Sim) 
             let v1 = (vf + a * dt).max(0.0);
             xl1 - leader_length - (xf + 0.5 * (vf + v1) * dt)
         };
-        if next_gap(af) < d {
-            // The acceleration that leaves exactly the minimum gap.
-            let room = xl1 - leader_length - xf - d;
+        if next_gap(af) < d + cfg.hold {
+            // The acceleration that leaves exactly the minimum gap and its buffer.
+            let room = xl1 - leader_length - xf - d - cfg.hold;
             af = (2.0 * (room - vf * dt) / (dt * dt)).clamp(-8.0, af);
         }
         lead.front.push(xl);

@@ -168,6 +168,36 @@ fn small_gen() -> GenConfig {
     }
 }
 
+/// The share of `cfg`'s follower frames within 1 m of the minimum gap plus
+/// the brake's buffer, per type.
+fn share_at_the_limit(cfg: &GenConfig) -> Vec<f64> {
+    let rec = generate::recording(cfg, "01").unwrap();
+    let segs = segments(&rec, 100);
+    (0..cfg.classes.len())
+        .map(|k| {
+            let limit = cfg.min_gaps[k] + cfg.hold;
+            let (mut near, mut all) = (0usize, 0usize);
+            for s in segs.iter().filter(|s| s.class == cfg.classes[k]) {
+                all += s.len();
+                near += (0..s.len()).filter(|&f| s.gap(f) < limit + 1.0).count();
+            }
+            near as f64 / all as f64
+        })
+        .collect()
+}
+
+#[test]
+fn the_default_followers_press_against_their_minimum_gap_and_those_that_keep_more_do_not() {
+    let bound = share_at_the_limit(&GenConfig::default());
+    assert!(bound.iter().all(|&p| p > 0.1), "{bound:?}");
+    let free = share_at_the_limit(&GenConfig {
+        margin: 2.0,
+        hold: 0.0,
+        ..GenConfig::default()
+    });
+    assert!(free.iter().all(|&p| p < 0.02), "{free:?}");
+}
+
 #[test]
 fn generated_followers_keep_their_types_minimum_gap_and_are_read_back() {
     let cfg = small_gen();
@@ -180,7 +210,11 @@ fn generated_followers_keep_their_types_minimum_gap_and_are_read_back() {
         let k = cfg.classes.iter().position(|c| *c == s.class).unwrap();
         let min = (0..s.len()).map(|f| s.gap(f)).fold(f64::INFINITY, f64::min);
         // The written positions are rounded to the millimetre.
-        assert!(min >= cfg.min_gaps[k] - 0.01, "{} min gap {min}", s.class);
+        assert!(
+            min >= cfg.min_gaps[k] + cfg.hold - 0.05,
+            "{} min gap {min}",
+            s.class
+        );
         assert!(min < cfg.min_gaps[k] + 30.0, "{} min gap {min}", s.class);
     }
     // Seeded: the same seed writes the same text, another seed other text.
