@@ -1361,7 +1361,7 @@ fn every_shipped_spec_plans() {
     let d = tempfile::tempdir().unwrap();
     let db = d.path().join("store.db");
     let specs = common::shipped_specs(d.path());
-    for s in &specs {
+    for (_, s) in &specs {
         let o = run(&[
             "--db",
             db.to_str().unwrap(),

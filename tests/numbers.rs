@@ -66,17 +66,13 @@ fn every_shipped_spec_plans_to_the_same_runs() {
     let d = tempfile::tempdir().unwrap();
     let specs = shipped_specs(d.path());
     let mut out = String::new();
-    for p in specs {
+    for (rel, p) in specs {
         let plan = run_ok(&["plan", p.to_str().unwrap(), "--json"]);
         // The runs, not the spec file's own hash (the driving copy's text
         // names a temporary folder).
         let mut plan: serde_json::Value = serde_json::from_str(&plan).unwrap();
         plan.as_object_mut().unwrap().remove("spec_hash");
         let plan = plan.to_string();
-        let rel = match p.strip_prefix(repo_file("")) {
-            Ok(r) => r.display().to_string(),
-            Err(_) => format!("experiments/{}", p.file_name().unwrap().to_string_lossy()),
-        };
         let _ = writeln!(out, "{rel} {}", sha(plan.as_bytes()));
     }
     insta::assert_snapshot!("plans", out);

@@ -137,10 +137,11 @@ pub fn all_metrics(db: &Path, experiment: &str) -> BTreeMap<String, Vec<(i64, St
 }
 
 /// Every shipped spec (`experiments/` and `experiments/studies/`), sorted,
-/// with the driving spec replaced by a copy in `dir` that reads default data
-/// freshly written there (the shipped one reads `data/driving/`, which
-/// `make driving-data` writes).
-pub fn shipped_specs(dir: &Path) -> Vec<PathBuf> {
+/// with each one that reads `data/driving/` (which `make driving-data`
+/// writes, and a study's second recording) replaced by a copy in `dir` that
+/// reads the same recordings freshly written there. Each comes with its
+/// path in the repository.
+pub fn shipped_specs(dir: &Path) -> Vec<(String, PathBuf)> {
     let root = repo_file("experiments");
     let mut specs: Vec<PathBuf> = [root.clone(), root.join("studies")]
         .iter()
@@ -151,20 +152,35 @@ pub fn shipped_specs(dir: &Path) -> Vec<PathBuf> {
     specs.sort();
     assert!(specs.len() >= 10, "{specs:?}");
     let data = dir.join("driving-data");
-    let o = run(&["driving-data", data.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", text(&o));
-    for s in &mut specs {
-        if s.file_name().is_some_and(|n| n == "driving.yaml") {
-            let body = std::fs::read_to_string(&*s).unwrap();
-            assert!(body.contains("../data/driving"), "{body}");
-            let copy = dir.join("driving.yaml");
-            std::fs::write(
-                &copy,
-                body.replace("../data/driving", data.to_str().unwrap()),
-            )
-            .unwrap();
-            *s = copy;
-        }
+    for (seed, recording) in [("0", "01"), ("1", "02")] {
+        let o = run(&[
+            "driving-data",
+            data.to_str().unwrap(),
+            "--seed",
+            seed,
+            "--recording",
+            recording,
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
     }
-    specs
+    let copies = dir.join("driving-specs");
+    std::fs::create_dir_all(&copies).unwrap();
+    let mut out = Vec::new();
+    for mut s in specs {
+        let rel = s.strip_prefix(repo_file("")).unwrap().display().to_string();
+        let body = std::fs::read_to_string(&s).unwrap();
+        if !body.contains("data/driving") {
+            out.push((rel, s));
+            continue;
+        }
+        let body = body
+            .replace("../../data/driving", data.to_str().unwrap())
+            .replace("../data/driving", data.to_str().unwrap());
+        assert!(!body.contains("data/driving,"), "{body}");
+        let copy = copies.join(s.file_name().unwrap());
+        std::fs::write(&copy, body).unwrap();
+        s = copy;
+        out.push((rel, s));
+    }
+    out
 }
