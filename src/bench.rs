@@ -117,8 +117,26 @@ pub fn ppo(
     let up_dfdx = pb::bench_update_with(dfdx, update_iters).map_err(e)?;
     let mut train = Vec::new();
     for task in tasks {
-        let mcfg = MujocoConfig::new(task).map_err(|e| e.to_string())?;
+        // Driving has no PPO experts: it takes Blocked Point's config, as its
+        // forward problem takes Point's defaults.
+        let driving = task == crate::methods::continuous::DRIVING;
+        let mcfg = MujocoConfig::new(if driving { "blocked-point" } else { task })
+            .map_err(|e| e.to_string())?;
         let ecfg = EnvConfig::Mujoco(mcfg.clone());
+        let scenes = if driving {
+            Some(driving_scenes()?)
+        } else {
+            None
+        };
+        let make = || -> Result<Box<dyn Environment>, String> {
+            match &scenes {
+                Some((c, s)) => Ok(Box::new(crate::envs::driving::Driving::from_scenes(
+                    c.clone(),
+                    s.clone(),
+                ))),
+                None => ecfg.make().map_err(|e| e.to_string()),
+            }
+        };
         let base =
             crate::experts::continuous::learned_defaults(&mcfg, crate::spec::Profile::Quick, 1);
         for (variant, kl, backend) in [
@@ -129,10 +147,8 @@ pub fn ppo(
             let mut cfg = base.ppo.clone();
             cfg.target_kl = kl;
             cfg.backend = backend;
-            let mut envs: Vec<Box<dyn Environment>> = (0..base.n_envs)
-                .map(|_| ecfg.make())
-                .collect::<Result<_, _>>()
-                .map_err(|e| e.to_string())?;
+            let mut envs: Vec<Box<dyn Environment>> =
+                (0..base.n_envs).map(|_| make()).collect::<Result<_, _>>()?;
             let ActionSpace::Box { low, high } = envs[0].action_space() else {
                 return Err("continuous action space expected".into());
             };
@@ -250,13 +266,16 @@ pub fn physics(seconds: f64, batch: usize) -> Result<Vec<PhysicsRow>, String> {
     Ok(rows)
 }
 
-/// The driving environment's step rate on the default generated data (held
-/// in memory), uniform random accelerations. It has no physics engine: its
-/// raw figures are its own step rate.
-fn driving_physics(seconds: f64, batch: usize) -> Result<PhysicsRow, String> {
-    use crate::envs::driving::{self, generate, Driving, DrivingConfig, Scenes};
-    use crate::envs::{Action, Environment};
-    use rand::Rng as _;
+/// The driving environment of `bench`: the default generated data, held in
+/// memory, with the default settings of a driving spec.
+fn driving_scenes() -> Result<
+    (
+        crate::envs::driving::DrivingConfig,
+        std::sync::Arc<crate::envs::driving::Scenes>,
+    ),
+    String,
+> {
+    use crate::envs::driving::{self, generate, DrivingConfig, Scenes};
     let rec =
         generate::recording(&generate::GenConfig::default(), "01").map_err(|e| e.to_string())?;
     let cfg = DrivingConfig {
@@ -275,6 +294,17 @@ fn driving_physics(seconds: f64, batch: usize) -> Result<PhysicsRow, String> {
         frame_rate: rec.frame_rate,
         segments: driving::segments(&rec, cfg.frames_needed()),
     });
+    Ok((cfg, scenes))
+}
+
+/// The driving environment's step rate on the default generated data (held
+/// in memory), uniform random accelerations. It has no physics engine: its
+/// raw figures are its own step rate.
+fn driving_physics(seconds: f64, batch: usize) -> Result<PhysicsRow, String> {
+    use crate::envs::driving::Driving;
+    use crate::envs::{Action, Environment};
+    use rand::Rng as _;
+    let (cfg, scenes) = driving_scenes()?;
     let mut rng = crate::seed::SeedTree::new(1).rng("driving");
     let mut step_for = |n_envs: usize| -> f64 {
         let mut envs: Vec<Driving> = (0..n_envs.max(1))

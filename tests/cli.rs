@@ -743,6 +743,33 @@ fn bench_prints_network_timings() {
 }
 
 #[test]
+fn bench_trains_ppo_lagrangian_on_the_driving_environment() {
+    let o = run(&[
+        "bench",
+        "--only",
+        "physics,ppo",
+        "--ppo-tasks",
+        "driving",
+        "--ppo-steps",
+        "1024",
+        "--physics-seconds",
+        "0.05",
+        "--iters",
+        "200",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = j["ppo"]["train"].as_array().unwrap();
+    assert_eq!(rows.len(), 3, "{j}");
+    for r in rows {
+        assert_eq!(r["task"], "driving", "{r}");
+        assert!(r["steps_per_s"].as_f64().unwrap() > 0.0, "{r}");
+        assert!(r["env_steps_per_s"].as_f64().unwrap() > 0.0, "{r}");
+    }
+}
+
+#[test]
 fn ctrl_c_keeps_finished_runs_and_marks_running_ones_interrupted() {
     stop_signal_keeps_finished_runs_and_marks_running_ones_interrupted("INT", 130);
 }
