@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{all_metrics, random_demos, repo_file, run, shipped_specs, text, write_spec};
+use common::{all_metrics, random_demos, run, shipped_specs, text, write_spec};
 use mmicrl_bench::store::Store;
 use sha2::{Digest, Sha256};
 use std::fmt::Write as _;
