@@ -1,5 +1,8 @@
 use super::*;
-use crate::envs::Step;
+use crate::envs::{Action, ActionSpace, Environment, Step};
+use crate::nn::Mlp;
+use rand::RngCore;
+use rand_chacha::rand_core::SeedableRng;
 
 /// 1-D point mass: x₀ ~ U(−1, 1), x ← x + 0.1·v (v ∈ [−1, 1]), reward
 /// −|x − 0.5|, horizon 50 (truncation); a constant true cost `cost` per step.
