@@ -28,27 +28,29 @@
 //! by the expert mixture's own mean and std, fixed for the run (the reference
 //! feeds φ raw observations; see docs/deviations.md).
 
-use super::multi::{
-    align_round, contrastive_score, identify, log_softmax_rows, mislabelled, probing_set,
-    random_balanced, softmax_xent, traj_codes, Augment, Identifier, IdentifierData,
-    TrajectoryScore,
+use super::kit::augment::{contrastive_score, probing_sets, Augment, ContrastiveForm};
+use super::kit::identify::{
+    identification_round, identify, random_balanced, softmax_xent, traj_codes, ExpertSteps,
+    Identifier, IdentifierData, Rounds, TrajectoryScore,
 };
-use super::params::{
-    ConstraintParams, ContinuousParams, CostForm, DensityParams, IdentifierInputs,
-    ImportanceParams, MethodParams, MultiParams, PhiInputs,
+use super::kit::loss::{
+    mean, negative_bce, Bce, ConstraintLoss, ConstraintLossKind, Eq7, StepBatch,
 };
-use super::single::{json, ConstraintLoss, StepBatch};
+use super::kit::output::{json, push_iteration, IdentificationArtifact};
+use super::params::{ConstraintParams, CostForm, IdentifierInputs, MultiParams, PhiInputs};
 use super::{MethodError, Metric, RunContext, RunOutput};
 use crate::envs::{Action, ActionSpace, EnvConfig, Environment};
 use crate::eval;
 use crate::experts::demos::DemoTrajectory;
-use crate::nn::{Activation, Adam, AdamConfig, Cfde, CfdeSpec, MlpSpec, NativeMlp};
+use crate::nn::{Activation, Adam, AdamConfig, Cfde, MlpSpec, NativeMlp};
 use crate::rl::ppo::{CostFn, PpoConfig, PpoLagrangian, PpoState, RewardShaper, RngState};
 use crate::seed::Rng;
-use crate::spec::Profile;
 use rand::seq::SliceRandom as _;
 use rand::RngCore as _;
 use serde::{Deserialize, Serialize};
+
+// The plan and the bench name these by their paths in this module.
+pub use super::kit::mujoco_defaults::{reference_expert_rollouts, DRIVING};
 
 /// Which identifier and augmentation a method uses; `None` for both is a
 /// single-constraint baseline.
@@ -329,11 +331,8 @@ impl CostFn for PhiCost<'_> {
     }
 }
 
-/// The identifier of a multi-modal run.
-enum Model {
-    Density(Cfde, Adam, usize),
-    Classifier(NativeMlp, Adam, usize),
-}
+/// The identifier of a multi-modal run on MuJoCo.
+type Model = crate::methods::kit::model::Model<NativeMlp>;
 
 impl Model {
     fn params(&self) -> (Vec<f32>, Adam) {
@@ -355,27 +354,6 @@ impl Model {
             }
         };
         r.map_err(|e| MethodError::Other(format!("checkpoint: identifier: {e}")))
-    }
-
-    /// n × n_codes: log p(x|k) (density) or log q(k|x) (classifier).
-    fn scores(&self, x: &[f32], n: usize) -> Vec<f32> {
-        match self {
-            Model::Density(m, _, _) => m.log_prob_all(x, n),
-            Model::Classifier(m, _, _) => {
-                let k = m.spec().output;
-                log_softmax_rows(&m.forward(x, n), k)
-                    .into_iter()
-                    .map(|v| v as f32)
-                    .collect()
-            }
-        }
-    }
-
-    fn n_codes(&self) -> usize {
-        match self {
-            Model::Density(m, _, _) => m.spec().n_codes,
-            Model::Classifier(m, _, _) => m.spec().output,
-        }
     }
 
     /// Minibatch maximum likelihood (density) or cross-entropy (classifier)
@@ -444,7 +422,7 @@ struct Shaping<'a> {
 }
 
 enum ShapingKind<'a> {
-    Contrastive(&'a [Vec<Vec<f32>>], super::multi::ContrastiveForm),
+    Contrastive(&'a [Vec<Vec<f32>>], ContrastiveForm),
     /// log p(z|x) from the density (uniform prior) or the classifier.
     LogPosterior(&'a Model),
 }
@@ -472,12 +450,7 @@ impl RewardShaper for Shaping<'_> {
                 .collect(),
             ShapingKind::LogPosterior(model) => {
                 let k = model.n_codes();
-                let s = model.scores(&x, n);
-                let post: Vec<f64> = match model {
-                    // log p(z|x) = log p(x|z) − log Σ_k p(x|k) (uniform prior).
-                    Model::Density(..) => log_softmax_rows(&s, k),
-                    Model::Classifier(..) => s.iter().map(|&v| v as f64).collect(),
-                };
+                let post = model.log_posterior(&x, n);
                 (0..n).map(|i| self.weight * post[i * k + code]).collect()
             }
         }
@@ -541,14 +514,6 @@ struct BoundaryArtifact {
     crossing: Vec<Option<f64>>,
     /// The true boundary per type (type 0: −threshold, type 1: +threshold).
     truth: Vec<f64>,
-}
-
-#[derive(Debug, Serialize)]
-struct IdentificationArtifact {
-    codes: Vec<Vec<usize>>,
-    /// The true labels; absent for imported demonstrations without them.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    labels: Option<Vec<usize>>,
 }
 
 #[derive(Debug, Serialize)]
@@ -639,8 +604,8 @@ pub fn run_multi_modal(
         augment: Some(design.augment),
     };
     match mp.constraint_loss {
-        super::multi::ConstraintLossKind::Me => run_continuous(ctx, d, &super::multi::Eq7),
-        super::multi::ConstraintLossKind::Bce => run_continuous(ctx, d, &super::b2cl::Bce),
+        ConstraintLossKind::Me => run_continuous(ctx, d, &Eq7),
+        ConstraintLossKind::Bce => run_continuous(ctx, d, &Bce),
     }
 }
 
@@ -822,44 +787,26 @@ pub fn run_continuous<L: ConstraintLoss>(
     };
     let mut phi_opts: Vec<Adam> = (0..n_codes).map(|_| adam(p.constraint.lr)).collect();
     let mut model: Option<Model> = match (design.identifier, multi) {
-        (Some(Identifier::Density), Some(mp)) => {
-            let dp = mp
-                .density
-                .as_ref()
-                .ok_or_else(|| MethodError::Other("density parameters missing".into()))?;
-            let spec = CfdeSpec {
-                dim: d,
-                n_codes,
-                hidden: dp.hidden.clone(),
-                blocks: dp.blocks,
-            };
-            let m = Cfde::new(&spec, ctx.seeds.seed("density/init")).map_err(|e| other(&e))?;
-            Some(Model::Density(m, adam(dp.lr), dp.epochs))
-        }
-        (Some(Identifier::Classifier), Some(mp)) => {
-            let c = mp
-                .classifier
-                .as_ref()
-                .ok_or_else(|| MethodError::Other("classifier parameters missing".into()))?;
-            let spec = MlpSpec {
-                input: d,
-                hidden: c.hidden.clone(),
-                output: n_codes,
-                hidden_activation: Activation::Relu,
-                output_activation: Activation::Identity,
-            };
-            let q = NativeMlp::try_new(&spec, ctx.seeds.seed("classifier/init"))
-                .map_err(|e| other(&e))?;
-            Some(Model::Classifier(q, adam(c.lr), c.epochs))
-        }
+        (Some(identifier), Some(mp)) => Some(Model::build(
+            identifier,
+            mp,
+            d,
+            n_codes,
+            &ctx.seeds,
+            adam,
+            NativeMlp::try_new,
+        )?),
         _ => None,
     };
 
-    let mut prev_codes = random_balanced(demos.len(), n_codes, &mut ctx.seeds.rng("initial"));
+    let mut rounds = Rounds {
+        prev_codes: random_balanced(demos.len(), n_codes, &mut ctx.seeds.rng("initial")),
+        history: Vec::new(),
+    };
     let mut tcodes: Vec<usize> = if n_codes == 1 {
         vec![0; demos.len()]
     } else {
-        prev_codes.clone()
+        rounds.prev_codes.clone()
     };
     let mut agent_for_type: Vec<usize> = if n_codes == 1 {
         vec![0; n_types]
@@ -876,7 +823,6 @@ pub fn run_continuous<L: ConstraintLoss>(
     let mut probing: Vec<Vec<Vec<f32>>> = vec![Vec::new(); n_codes];
     let mut have_augment = false;
     let mut replay: Vec<Vec<NominalSet>> = vec![Vec::new(); n_codes];
-    let mut ident_history: Vec<Vec<usize>> = Vec::new();
     let mut out = RunOutput::default();
     let mut last_eval: Vec<(usize, EpisodeRecord)> = Vec::new();
     let mut env_steps_total: u64 = 0;
@@ -902,7 +848,7 @@ pub fn run_continuous<L: ConstraintLoss>(
             (None, None) => {}
             _ => return Err(bad(&"identifier state does not match the method")),
         }
-        prev_codes = st.prev_codes;
+        rounds.prev_codes = st.prev_codes;
         tcodes = st.tcodes;
         agent_for_type = st.agent_for_type;
         forward_rngs = st.forward_rngs.iter().map(RngState::restore).collect();
@@ -914,7 +860,7 @@ pub fn run_continuous<L: ConstraintLoss>(
         probing = st.probing;
         have_augment = st.have_augment;
         replay = st.replay;
-        ident_history = st.ident_history;
+        rounds.history = st.ident_history;
         out.metrics = st.metrics;
         env_steps_total = st.env_steps_total;
         start = st.iteration;
@@ -1021,7 +967,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                     nom_code
                         .iter()
                         .copied()
-                        .chain(expert_traj.iter().map(|&i| prev_codes[i]))
+                        .chain(expert_traj.iter().map(|&i| rounds.prev_codes[i]))
                         .collect(),
                 ),
             };
@@ -1040,13 +986,7 @@ pub fn run_continuous<L: ConstraintLoss>(
             if let Some(dims) = &ident_norm.zeroed_dims {
                 metrics.push(("ident/inputs_kept".into(), (d - dims.len()) as f64));
             }
-            metrics.push((
-                match m {
-                    Model::Density(..) => "density/nll".into(),
-                    Model::Classifier(..) => "classifier/xent".into(),
-                },
-                l,
-            ));
+            metrics.push((m.loss_metric().into(), l));
             clock.lap("identifier");
             let scores = m.scores(&ident_expert_x, expert_steps);
             if let (Some(labels), Model::Density(..)) = (&labels, &*m) {
@@ -1071,42 +1011,29 @@ pub fn run_continuous<L: ConstraintLoss>(
                 }
             }
             // Both diagnostics were refused above for a set without labels.
-            let step_codes: Vec<usize> = match &labels {
-                Some(labels) if mp.known_types => expert_traj.iter().map(|&i| labels[i]).collect(),
-                Some(labels) if it == 0 && mp.mislabel > 0.0 => {
-                    let l = mislabelled(labels, n_types, mp.mislabel, &mut label_rng);
-                    expert_traj.iter().map(|&i| l[i]).collect()
-                }
-                _ => identify(
-                    design.identifier.unwrap_or(Identifier::Density),
-                    mp.assignment,
-                    mp.trajectory_score,
-                    &scores,
-                    &expert_traj,
-                    demos.len(),
-                    n_codes,
-                ),
+            let ex = ExpertSteps {
+                traj_of_step: &expert_traj,
+                n_traj: demos.len(),
+                labels: labels.as_deref(),
+                step_labels: step_labels.as_deref(),
             };
-            let mut step_codes = step_codes;
-            align_round(
+            let round = identification_round(
                 mp,
+                design.identifier.unwrap_or(Identifier::Density),
                 it,
-                &mut step_codes,
-                &expert_traj,
-                &prev_codes,
+                &scores,
+                &ex,
                 n_codes,
+                n_types,
+                &mut rounds,
+                &mut label_rng,
                 &mut metrics,
             );
-            tcodes = traj_codes(&step_codes, &expert_traj, demos.len(), n_codes);
-            if let (Some(labels), Some(step_labels)) = (&labels, &step_labels) {
-                let (perm, acc) = eval::best_matching(&tcodes, labels, n_types);
-                let (_, step_acc) = eval::best_matching(&step_codes, step_labels, n_types);
+            let step_codes = round.step_codes;
+            tcodes = round.tcodes;
+            if let Some(perm) = round.agent_for_type {
                 agent_for_type = perm;
-                metrics.push(("recovery/ident_accuracy".into(), acc));
-                metrics.push(("recovery/ident_step_accuracy".into(), step_acc));
             }
-            ident_history.push(tcodes.clone());
-            prev_codes.clone_from(&tcodes);
             clock.lap("identify");
             // φ trains on the per-step codes (a step-level identifier's own).
             train_phis(
@@ -1145,18 +1072,16 @@ pub fn run_continuous<L: ConstraintLoss>(
             if design.augment == Some(Augment::Contrastive) {
                 let nom_scores = m.scores(&ident_nom_x, n_nom);
                 let cap = mp.n_probings.unwrap_or(usize::MAX);
-                for (z, set) in probing.iter_mut().enumerate() {
-                    let idx: Vec<usize> = (0..n_nom).filter(|&t| nom_code[t] == z).collect();
-                    let st: Vec<Vec<f32>> = idx
-                        .iter()
-                        .map(|&t| nom_x[t * d..(t + 1) * d].to_vec())
-                        .collect();
-                    let lp: Vec<f32> = idx
-                        .iter()
-                        .flat_map(|&t| nom_scores[t * n_codes..(t + 1) * n_codes].to_vec())
-                        .collect();
-                    let tr: Vec<usize> = idx.iter().map(|&t| nom_traj[t]).collect();
-                    *set = probing_set(&st, &lp, &tr, p.sample_rollouts, z, n_codes, cap);
+                probing = probing_sets(
+                    &nom_code,
+                    &nom_traj,
+                    &nom_scores,
+                    p.sample_rollouts,
+                    n_codes,
+                    cap,
+                    |t| nom_x[t * d..(t + 1) * d].to_vec(),
+                );
+                for (z, set) in probing.iter().enumerate() {
                     metrics.push((format!("ident/probing/code{z}"), set.len() as f64));
                 }
             }
@@ -1278,12 +1203,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 ));
             }
         }
-        out.metrics
-            .extend(metrics.into_iter().map(|(name, value)| Metric {
-                iteration: iter,
-                name,
-                value,
-            }));
+        push_iteration(&mut out, iter, metrics);
         if iter == p.iterations {
             out.evaluations = episodes.into_iter().map(|e| (iter, e)).collect();
             out.artifacts.push(json(
@@ -1298,7 +1218,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 phis: phis.iter().map(NativeMlp::params).collect(),
                 phi_opts: phi_opts.clone(),
                 model: model.as_ref().map(Model::params),
-                prev_codes: prev_codes.clone(),
+                prev_codes: rounds.prev_codes.clone(),
                 tcodes: tcodes.clone(),
                 agent_for_type: agent_for_type.clone(),
                 forward_rngs: forward_rngs.iter().map(RngState::of).collect(),
@@ -1311,7 +1231,7 @@ pub fn run_continuous<L: ConstraintLoss>(
                 probing: probing.clone(),
                 have_augment,
                 replay: replay.clone(),
-                ident_history: ident_history.clone(),
+                ident_history: rounds.history.clone(),
                 metrics: out.metrics.clone(),
                 env_steps_total,
             };
@@ -1343,12 +1263,12 @@ pub fn run_continuous<L: ConstraintLoss>(
             threshold: axis.threshold,
         },
     )?);
-    if !ident_history.is_empty() {
+    if !rounds.history.is_empty() {
         out.artifacts.push(json(
             "identification",
             "identification",
             &IdentificationArtifact {
-                codes: ident_history,
+                codes: rounds.history,
                 labels,
             },
         )?);
@@ -1558,42 +1478,14 @@ fn train_phis<L: ConstraintLoss>(
         metrics.push((format!("train/epochs/code{z}"), epochs as f64));
         let pe = phi.forward(&ex, eb.n);
         let pn = phi.forward(&nx, nb.n);
-        metrics.push((
-            format!("train/phi_expert/code{z}"),
-            super::single::mean(&pe),
-        ));
-        metrics.push((
-            format!("train/phi_nominal/code{z}"),
-            super::single::mean(&pn),
-        ));
+        metrics.push((format!("train/phi_expert/code{z}"), mean(&pe)));
+        metrics.push((format!("train/phi_nominal/code{z}"), mean(&pn)));
         if n_other > 0 {
             let po = phi.forward(&ox, n_other);
-            metrics.push((
-                format!("train/phi_other_experts/code{z}"),
-                super::single::mean(&po),
-            ));
+            metrics.push((format!("train/phi_other_experts/code{z}"), mean(&po)));
         }
     }
     Ok(())
-}
-
-/// w·mean −log(1 − φ) over `phi` (other types' expert steps, labelled
-/// infeasible), with dL/dφ = w / ((1 − φ)·n). Empty or w = 0: nothing.
-fn negative_bce(phi: &[f32], w: f64) -> (f64, Vec<f32>) {
-    if phi.is_empty() || w == 0.0 {
-        return (0.0, vec![0.0; phi.len()]);
-    }
-    let n = phi.len() as f64;
-    let mut loss = 0.0;
-    let g = phi
-        .iter()
-        .map(|&p| {
-            let q = 1.0 - p.clamp(super::single::EPS, 1.0 - super::single::EPS) as f64;
-            loss += -w * q.ln() / n;
-            (w / (q * n)) as f32
-        })
-        .collect();
-    (loss, g)
 }
 
 /// The observation's first dim, along which each type's true constraint is
@@ -1699,273 +1591,6 @@ impl<'a> FlattenOk<'a> for Option<Option<&'a MultiParams>> {
     }
 }
 
-/// Per-environment settings of the reference's `train_MMICRL_*.yaml`
-/// (reference-facts §5), shared by every method ("uniform settings for all
-/// comparison baselines", paper §5): (iterations, forward steps per code and
-/// iteration) for the paper profile, and PPO-Lagrangian, φ and identifier
-/// settings. `quick` is sized so that experiments/mujoco.yaml with one seed
-/// (24 runs) fits in 2 hours on 2 cores: Half-Cheetah keeps the paper's 8M
-/// steps per run (about 6 minutes on one core), Ant gets 15% of its 10M,
-/// Swimmer 20% of its 10M, Walker 7.5% of its 40M (Ant steps cost 10×
-/// Half-Cheetah's).
-struct EnvDefaults {
-    paper: (u32, u64),
-    quick: (u32, u64),
-    rollouts: usize,
-    ppo_lr: f64,
-    epochs: usize,
-    clip: f64,
-    lambda: (f64, f64),
-    nu: (f64, f64),
-    cn_lr: f64,
-    density_lr: f64,
-    reg: f64,
-    backward_iters: usize,
-    n_probings: usize,
-    contrastive_weight: f64,
-    /// `use_expert_negative`'s weight (0 where the config does not use it).
-    expert_negatives: f64,
-    /// PPO steps per environment per rollout (the reference's 2048).
-    rollout: usize,
-    /// φ's lr factor per outer iteration (the reference's
-    /// `anneal_clr_by_factor` 0.6; Ant 1.0, docs/deviations.md item 57).
-    phi_lr_decay: f64,
-    /// What the identifying methods' identifier sees, and whether their
-    /// rounds keep the previous round's code names (Ant: the between-trajectory
-    /// dims and the alignment, items 54, 55 and 57; elsewhere every dim, no
-    /// alignment).
-    identifier_inputs: IdentifierInputs,
-    align_codes: bool,
-}
-
-/// The `env_defaults` key of the driving environment.
-pub const DRIVING: &str = "driving";
-
-/// The `env_defaults` key of a continuous environment.
-fn task_key(env: &EnvConfig) -> &str {
-    match env {
-        EnvConfig::Mujoco(m) => &m.task,
-        EnvConfig::Driving(_) => DRIVING,
-        EnvConfig::Gridworld(_) => "",
-    }
-}
-
-fn env_defaults(task: &str) -> EnvDefaults {
-    match task {
-        // Not in the paper's settings (its driving experiment gives none):
-        // Blocked Point's, a task of the same size (100-step episodes, one
-        // action dim), with the experts' trajectory count of Half-Cheetah.
-        DRIVING => EnvDefaults {
-            rollouts: 20,
-            ..env_defaults("blocked-point")
-        },
-        // Not in the paper: Half-Cheetah's settings (the environment where
-        // MMICRL meets the bar), with budgets, lr and rollout for a 100-step
-        // one-dimensional task.
-        "blocked-point" => EnvDefaults {
-            paper: (10, 20_000),
-            quick: (10, 20_000),
-            ppo_lr: 3e-4,
-            rollout: 256,
-            ..env_defaults("blocked-half-cheetah")
-        },
-        "blocked-half-cheetah" => EnvDefaults {
-            paper: (20, 200_000),
-            quick: (20, 200_000),
-            rollouts: 10,
-            ppo_lr: 5e-5,
-            epochs: 10,
-            clip: 0.2,
-            lambda: (0.95, 0.95),
-            nu: (10.0, 0.01),
-            cn_lr: 5e-4,
-            density_lr: 5e-4,
-            reg: 0.1,
-            backward_iters: 100,
-            n_probings: 10,
-            contrastive_weight: 0.5,
-            expert_negatives: 0.5,
-            rollout: 2048,
-            phi_lr_decay: 0.6,
-            identifier_inputs: IdentifierInputs::All,
-            align_codes: false,
-        },
-        "blocked-ant" => EnvDefaults {
-            paper: (50, 200_000),
-            quick: (10, 75_000),
-            rollouts: 50,
-            ppo_lr: 1e-4,
-            epochs: 10,
-            clip: 0.2,
-            lambda: (0.9, 0.9),
-            nu: (1.0, 0.1),
-            cn_lr: 5e-4,
-            density_lr: 5e-4,
-            reg: 0.5,
-            backward_iters: 100,
-            n_probings: 50,
-            contrastive_weight: 1.0,
-            expert_negatives: 0.0,
-            rollout: 2048,
-            // Measured on six seeds (items 54-55, 57): with every dim and
-            // φ's lr decaying, MMICRL's codes trade the types' experts.
-            phi_lr_decay: 1.0,
-            identifier_inputs: IdentifierInputs::BetweenTrajectories,
-            align_codes: true,
-        },
-        "blocked-swimmer" => EnvDefaults {
-            paper: (100, 50_000),
-            quick: (20, 50_000),
-            rollouts: 50,
-            ppo_lr: 5e-5,
-            epochs: 20,
-            clip: 0.4,
-            lambda: (0.9, 0.95),
-            nu: (10.0, 0.01),
-            cn_lr: 5e-4,
-            density_lr: 5e-4,
-            reg: 0.5,
-            backward_iters: 50,
-            n_probings: 10,
-            contrastive_weight: 0.5,
-            expert_negatives: 0.5,
-            rollout: 2048,
-            phi_lr_decay: 0.6,
-            identifier_inputs: IdentifierInputs::All,
-            align_codes: false,
-        },
-        _ => EnvDefaults {
-            paper: (100, 200_000),
-            quick: (20, 75_000),
-            rollouts: 50,
-            ppo_lr: 5e-5,
-            epochs: 20,
-            clip: 0.4,
-            lambda: (0.9, 0.9),
-            nu: (1.0, 0.05),
-            cn_lr: 1e-3,
-            density_lr: 5e-4,
-            reg: 0.5,
-            backward_iters: 100,
-            n_probings: 30,
-            contrastive_weight: 1.0,
-            expert_negatives: 0.0,
-            rollout: 2048,
-            phi_lr_decay: 0.6,
-            identifier_inputs: IdentifierInputs::All,
-            align_codes: false,
-        },
-    }
-}
-
-/// How many expert trajectories the learners get on `task` unless the spec
-/// says otherwise: the reference config's `expert_rollouts` (HC 10, Ant,
-/// Swimmer and Walker 50), the same count as its `sample_rollouts`.
-pub fn reference_expert_rollouts(task: &str) -> usize {
-    env_defaults(task).rollouts
-}
-
-/// The parameters every method starts from on a MuJoCo environment; each
-/// method then adds its own part (`multi`, `importance`).
-pub fn mujoco_defaults(profile: Profile, env: &EnvConfig) -> MethodParams {
-    let e = env_defaults(task_key(env));
-    let (iterations, forward_steps) = match profile {
-        Profile::Paper => e.paper,
-        Profile::Quick => e.quick,
-    };
-    let ppo = PpoConfig {
-        n_steps: e.rollout,
-        lr: e.ppo_lr,
-        n_epochs: e.epochs,
-        clip_range: e.clip,
-        gae_lambda: e.lambda.0,
-        cost_gae_lambda: e.lambda.1,
-        nu_init: e.nu.0,
-        nu_lr: e.nu.1,
-        budget: 0.0,
-        // The reference's VecNormalize scales the learned costs too. Unscaled,
-        // −log φ (up to 18 per step) swamps the standardised reward advantages:
-        // on Half-Cheetah and Ant seed 123 scaling raised MMICRL's final
-        // feasible reward (docs/deviations.md, "cost scaling of the forward agents").
-        normalise_cost: true,
-        ..PpoConfig::default()
-    };
-    MethodParams {
-        iterations,
-        sample_rollouts: e.rollouts,
-        solver: None,
-        constraint: ConstraintParams {
-            hidden: vec![64, 64, 64],
-            lr: e.cn_lr,
-            // anneal_clr_by_factor 0.6 per outer iteration (Ant: none).
-            lr_decay: e.phi_lr_decay,
-            epochs: match profile {
-                Profile::Paper => e.backward_iters,
-                Profile::Quick => (e.backward_iters / 2).max(1),
-            },
-            reg: e.reg,
-        },
-        importance: None,
-        multi: None,
-        per_type: false,
-        continuous: Some(ContinuousParams {
-            forward_steps,
-            n_envs: 5,
-            ppo,
-            cost: CostForm::Log,
-            identifier_batch: 256,
-            expert_budget: false,
-            phi_inputs: PhiInputs::StateAction,
-            // The identifying methods take the environment's own
-            // (`identification_defaults`); the others have no identifier.
-            identifier_inputs: IdentifierInputs::All,
-        }),
-    }
-}
-
-/// The identifying methods' part of a MuJoCo environment's defaults: what
-/// their identifier sees and whether rounds keep the codes' names.
-pub fn identification_defaults(env: &EnvConfig) -> (IdentifierInputs, bool) {
-    let e = env_defaults(task_key(env));
-    (e.identifier_inputs, e.align_codes)
-}
-
-/// The density settings on MuJoCo (3 MADE blocks of [64, 64], as the reference).
-pub fn mujoco_density(env: &EnvConfig, profile: Profile) -> DensityParams {
-    DensityParams {
-        hidden: vec![64, 64],
-        blocks: 3,
-        lr: env_defaults(task_key(env)).density_lr,
-        epochs: match profile {
-            Profile::Paper => 20,
-            Profile::Quick => 5,
-        },
-        // Ours (docs/deviations.md item 50): the reference re-initialises
-        // Ant's and decays every environment's density lr by 0.6.
-        reinit: false,
-        lr_decay: 1.0,
-    }
-}
-
-/// The reference's `use_expert_negative` weight for `env` (HC and Swimmer 0.5).
-pub fn mujoco_expert_negatives(env: &EnvConfig) -> f64 {
-    env_defaults(task_key(env)).expert_negatives
-}
-
-/// The reference's probing-set size and contrastive weight for `env`.
-pub fn mujoco_probing(env: &EnvConfig) -> (usize, f64) {
-    let e = env_defaults(task_key(env));
-    (e.n_probings, e.contrastive_weight)
-}
-
-/// MEICRL's importance-sampling bounds (Malik et al.'s HC config).
-pub fn meicrl_importance() -> ImportanceParams {
-    ImportanceParams {
-        kl_forward: 2.5,
-        kl_backward: 10.0,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -2029,7 +1654,7 @@ mod tests {
             contact_forces: true,
         };
         let m = crate::methods::lookup(name).unwrap();
-        let mut params = m.defaults(Profile::Quick, &EnvConfig::Mujoco(env));
+        let mut params = m.defaults(crate::spec::Profile::Quick, &EnvConfig::Mujoco(env));
         params.iterations = iterations;
         params.sample_rollouts = 4;
         params.constraint.epochs = 3;
@@ -2536,7 +2161,7 @@ mod tests {
                 &mut phis,
                 &mut opts,
                 &c,
-                &crate::methods::b2cl::Bce,
+                &crate::methods::kit::loss::Bce,
                 0,
                 &ex,
                 &[0, 0, 0, 0, 0],
@@ -2612,7 +2237,7 @@ mod tests {
             _: &[f32],
             _: &StepBatch,
             _: f64,
-        ) -> Option<crate::methods::single::LossGrad> {
+        ) -> Option<crate::methods::kit::loss::LossGrad> {
             None
         }
     }
@@ -2737,7 +2362,7 @@ mod tests {
                 &mut phis,
                 &mut opts,
                 &c,
-                &crate::methods::multi::Eq7,
+                &crate::methods::kit::loss::Eq7,
                 0,
                 &[1.0, 1.0, -1.0, -1.0],
                 &[0, 0, 1, 1],

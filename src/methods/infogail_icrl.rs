@@ -4,9 +4,11 @@
 //! and each code's reward augmented with α₁·log q(z|s,a) (InfoGAIL's
 //! mutual-information term).
 
-use super::b2cl::{COMMON_KEYS, MULTI_KEYS};
-use super::mmicrl::{augment_weight, multi_defaults};
-use super::multi::{run_multi, Assignment, Augment, ConstraintLossKind, Design, Identifier};
+use super::kit::augment::Augment;
+use super::kit::defaults::{augment_weight, multi_defaults, COMMON_KEYS, MULTI_KEYS};
+use super::kit::identify::{Assignment, Identifier};
+use super::kit::loss::ConstraintLossKind;
+use super::multi::{run_multi, Design};
 use super::params::{ClassifierParams, MethodParams, MultiParams};
 use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;

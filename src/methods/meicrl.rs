@@ -8,9 +8,11 @@
 //! stop early when w drifts too far from uniform (KL bounds). A regulariser
 //! reg·(mean(1−φ_E) + mean(1−φ_N)) keeps the constraint minimal.
 
-use super::b2cl::{gridworld_defaults, COMMON_KEYS, SINGLE_KEYS};
+use super::kit::defaults::{gridworld_defaults, COMMON_KEYS, SINGLE_KEYS};
+use super::kit::loss::{ConstraintLoss, LossGrad, StepBatch, EPS};
+use super::kit::mujoco_defaults::{meicrl_importance, mujoco_defaults};
 use super::params::{ImportanceParams, MethodParams};
-use super::single::{run_single, ConstraintLoss, StepBatch, EPS};
+use super::single::run_single;
 use super::{Method, MethodError, Metric, RunContext, RunOutput};
 use crate::envs::EnvConfig;
 use crate::spec::Profile;
@@ -73,7 +75,7 @@ impl ConstraintLoss for MeLoss {
         phi_n: &[f32],
         n: &StepBatch,
         reg: f64,
-    ) -> Option<super::single::LossGrad> {
+    ) -> Option<LossGrad> {
         let new = traj_log_phi(phi_n, n);
         let logw: Vec<f64> = new
             .iter()
@@ -135,7 +137,7 @@ impl Method for Meicrl {
     }
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
         // Malik et al.'s early-stop bounds (BM's HC config: new→old 2.5, old→new 10).
-        let importance = Some(super::continuous::meicrl_importance());
+        let importance = Some(meicrl_importance());
         match env {
             EnvConfig::Gridworld(_) => MethodParams {
                 importance,
@@ -143,7 +145,7 @@ impl Method for Meicrl {
             },
             m @ (EnvConfig::Mujoco(_) | EnvConfig::Driving(_)) => MethodParams {
                 importance,
-                ..super::continuous::mujoco_defaults(profile, m)
+                ..mujoco_defaults(profile, m)
             },
         }
     }

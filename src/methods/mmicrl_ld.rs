@@ -2,9 +2,13 @@
 //! estimation; each code's reward is augmented with α₁·log p_ψ(z|s,a) per step,
 //! the log-posterior of the flow density (objective 9).
 
-use super::b2cl::{COMMON_KEYS, MULTI_KEYS};
-use super::mmicrl::{augment_weight, density_defaults, multi_defaults, DENSITY_KEYS};
-use super::multi::{run_multi, Assignment, Augment, ConstraintLossKind, Design, Identifier};
+use super::kit::augment::Augment;
+use super::kit::defaults::{
+    augment_weight, density_defaults, multi_defaults, COMMON_KEYS, DENSITY_KEYS, MULTI_KEYS,
+};
+use super::kit::identify::{Assignment, Identifier};
+use super::kit::loss::ConstraintLossKind;
+use super::multi::{run_multi, Design};
 use super::params::{MethodParams, MultiParams};
 use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;

@@ -1,11 +1,14 @@
 //! Constraint-inference methods. Each is one file behind [`Method`] plus one
 //! line in [`registry`]; the shared loops are `single.rs` (one constraint for
-//! the mixture) and `multi.rs` (identification + one constraint per type).
+//! the mixture) and `multi.rs` (identification + one constraint per type) on
+//! the Gridworld and `continuous` on MuJoCo and driving, built from the
+//! pieces in `kit`.
 
 pub mod b2cl;
 pub mod continuous;
 pub mod grid_encoding;
 pub mod infogail_icrl;
+pub mod kit;
 pub mod meicrl;
 pub mod mmicrl;
 pub mod mmicrl_ld;

@@ -141,21 +141,24 @@ pub struct MultiParams {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub n_probings: Option<usize>,
     /// MMICRL only: how eq. (11) aggregates the similarities to a probing set.
-    #[serde(default, skip_serializing_if = "super::multi::ContrastiveForm::is_sum")]
-    pub contrastive_form: super::multi::ContrastiveForm,
+    #[serde(
+        default,
+        skip_serializing_if = "super::kit::augment::ContrastiveForm::is_sum"
+    )]
+    pub contrastive_form: super::kit::augment::ContrastiveForm,
     /// MMICRL on the Gridworld: the unit of the contrastive term, `unit` (raw
     /// nats) or `return_std` (times the std of the nominal discounted returns).
     #[serde(
         default,
-        skip_serializing_if = "super::multi::ContrastiveScale::is_unit"
+        skip_serializing_if = "super::kit::augment::ContrastiveScale::is_unit"
     )]
-    pub contrastive_scale: super::multi::ContrastiveScale,
+    pub contrastive_scale: super::kit::augment::ContrastiveScale,
     /// What the identifier is trained on: `nominal` pairs, or `with_experts`.
     #[serde(
         default,
-        skip_serializing_if = "super::multi::IdentifierData::is_nominal"
+        skip_serializing_if = "super::kit::identify::IdentifierData::is_nominal"
     )]
-    pub identifier_data: super::multi::IdentifierData,
+    pub identifier_data: super::kit::identify::IdentifierData,
     /// Fraction of expert trajectories given a wrong label in round 1 (0 = off).
     pub mislabel: f64,
     /// Diagnostic: every round's codes are the demonstrations' true types,
@@ -185,13 +188,16 @@ pub struct MultiParams {
     )]
     pub identifier_encoding: super::grid_encoding::IdentifierEncoding,
     /// How the density's trajectory log-likelihoods assign codes.
-    pub assignment: super::multi::Assignment,
+    pub assignment: super::kit::identify::Assignment,
     /// How a trajectory's per-step log-densities make its score: `sum` (§4.1)
     /// or `votes`. Absent at `sum`, so run ids stand.
-    #[serde(default, skip_serializing_if = "super::multi::TrajectoryScore::is_sum")]
-    pub trajectory_score: super::multi::TrajectoryScore,
+    #[serde(
+        default,
+        skip_serializing_if = "super::kit::identify::TrajectoryScore::is_sum"
+    )]
+    pub trajectory_score: super::kit::identify::TrajectoryScore,
     /// The per-type constraint loss.
-    pub constraint_loss: super::multi::ConstraintLossKind,
+    pub constraint_loss: super::kit::loss::ConstraintLossKind,
     /// Past iterations whose nominal data stay in the φ loss (0 = off).
     #[serde(default)]
     pub nominal_replay: usize,
@@ -404,7 +410,7 @@ impl MethodParams {
             set!(c.ppo.dual, p.dual);
             set!(c.phi_inputs, p.phi_inputs);
             set!(c.identifier_inputs, p.identifier_inputs);
-            if p.contrastive_form == Some(super::multi::ContrastiveForm::Information) {
+            if p.contrastive_form == Some(super::kit::augment::ContrastiveForm::Information) {
                 return not_here("contrastive_form: information", "continuous (MuJoCo)");
             }
             if p.contrastive_scale.is_some() {

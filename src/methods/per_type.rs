@@ -8,9 +8,9 @@
 //! run's failure it stands between "identification" and "the single-type
 //! constraint inference itself".
 
-use super::single::{
-    fit, json, ConstraintLoss, ConstraintMapArtifact, ModelArtifact, TrajectoriesArtifact,
-};
+use super::kit::loss::ConstraintLoss;
+use super::kit::output::{json, ModelArtifact, TrajectoriesArtifact};
+use super::single::{fit, ConstraintMapArtifact};
 use super::{MethodError, RunContext, RunOutput};
 use crate::envs::gridworld::GridMap;
 use crate::experts::Trajectory;

@@ -6,7 +6,9 @@
 //! trajectories from the current policy, update φ with the method's loss, solve
 //! the forward problem under the learned cost c = 1 − φ, evaluate.
 
-use super::{ArtifactOut, Method, MethodError, Metric, RunContext, RunOutput};
+use super::kit::loss::{mean, ConstraintLoss, StepBatch};
+use super::kit::output::{json, ModelArtifact, TrajectoriesArtifact};
+use super::{Method, MethodError, Metric, RunContext, RunOutput};
 use crate::envs::gridworld::GridMap;
 use crate::envs::EnvConfig;
 use crate::eval;
@@ -15,18 +17,6 @@ use crate::experts::{grid_tables, rollout, GridTables, Trajectory};
 use crate::nn::{Activation, Adam, AdamConfig, Mlp, MlpSpec};
 use crate::rl::forward;
 use serde::Serialize;
-
-/// φ's inputs for a batch of steps: the one-hot of each step's next cell. The
-/// true cost is on the next state, so φ is too (the reference's current-state φ
-/// is a listed bug).
-pub struct StepBatch {
-    /// The next cell (row-major index) of each step: φ's input is its one-hot.
-    pub cell: Vec<usize>,
-    pub n: usize,
-    /// For each step, the index of its trajectory within the batch.
-    pub traj: Vec<usize>,
-    pub n_traj: usize,
-}
 
 pub fn step_batch(map: &GridMap, trajs: &[&Trajectory]) -> StepBatch {
     let mut b = StepBatch {
@@ -81,27 +71,6 @@ pub fn expert_discounted_cost(
     trajs.iter().map(|t| per(t)).sum::<f64>() / trajs.len() as f64
 }
 
-/// One evaluation of a constraint loss: (loss, dL/dφ on the expert steps,
-/// dL/dφ on the nominal steps, metrics).
-pub type LossGrad = (f64, Vec<f32>, Vec<f32>, Vec<Metric>);
-
-/// A method's constraint loss: given φ on the expert and nominal steps, the loss
-/// value and dL/dφ for each step. Epoch-level state (importance weights) goes in `state`.
-pub trait ConstraintLoss {
-    type State;
-    fn begin(&self, phi_nominal: &[f32], nominal: &StepBatch) -> Self::State;
-    /// Returns (loss, dL/dφ on expert steps, dL/dφ on nominal steps), or None to stop early.
-    fn grad(
-        &self,
-        st: &Self::State,
-        phi_e: &[f32],
-        e: &StepBatch,
-        phi_n: &[f32],
-        n: &StepBatch,
-        reg: f64,
-    ) -> Option<LossGrad>;
-}
-
 /// The stored map of what a run learned.
 #[derive(Debug, Serialize)]
 pub struct ConstraintMapArtifact<'a> {
@@ -116,28 +85,6 @@ pub struct ConstraintMapArtifact<'a> {
     /// what that type's demonstrations determine.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub oracle: Option<Vec<Vec<bool>>>,
-}
-
-#[derive(Debug, Serialize)]
-pub struct TrajectoriesArtifact {
-    /// Per learned agent: its evaluation trajectories as cell paths.
-    pub agents: Vec<Vec<Vec<(usize, usize)>>>,
-}
-
-#[derive(Debug, Serialize)]
-pub struct ModelArtifact {
-    pub spec: MlpSpec,
-    pub params: Vec<f32>,
-}
-
-pub fn json<T: Serialize>(name: &str, kind: &str, v: &T) -> Result<ArtifactOut, MethodError> {
-    let bytes = serde_json::to_vec(v)
-        .map_err(|e| MethodError::Other(format!("serialising {name}: {e}")))?;
-    Ok(ArtifactOut {
-        name: name.into(),
-        kind: kind.into(),
-        bytes,
-    })
 }
 
 pub fn run_single<L: ConstraintLoss>(
@@ -414,16 +361,6 @@ pub fn fit<L: ConstraintLoss>(
         oracle: recoverable,
     })
 }
-
-pub fn mean(v: &[f32]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.iter().map(|&x| x as f64).sum::<f64>() / v.len() as f64
-}
-
-/// Clamp for logs of probabilities.
-pub const EPS: f32 = 1e-6;
 
 #[cfg(test)]
 mod tests {
