@@ -2,7 +2,7 @@
 //! artifacts every loop writes (φ's weights, evaluation trajectories, the
 //! identification per round) and the rows of one iteration's metrics.
 
-use crate::methods::{ArtifactOut, MethodError, Metric, RunOutput};
+use crate::methods::{ArtifactOut, MethodError, Metric};
 use crate::nn::MlpSpec;
 use serde::Serialize;
 
@@ -40,11 +40,10 @@ pub struct IdentificationArtifact {
 }
 
 /// Appends one iteration's metrics, in order, to the run's.
-pub fn push_iteration(out: &mut RunOutput, iteration: u32, metrics: Vec<(String, f64)>) {
-    out.metrics
-        .extend(metrics.into_iter().map(|(name, value)| Metric {
-            iteration,
-            name,
-            value,
-        }));
+pub fn push_iteration(out: &mut Vec<Metric>, iteration: u32, metrics: Vec<(String, f64)>) {
+    out.extend(metrics.into_iter().map(|(name, value)| Metric {
+        iteration,
+        name,
+        value,
+    }));
 }

@@ -1,0 +1,134 @@
+//! The loop shared by the multi-modal methods (MMICRL, MMICRL-LD, InfoGAIL-ICRL)
+//! on the Gridworld: Algorithm 2 with one code per agent type.
+//!
+//! Per outer iteration:
+//! 1. sample nominal trajectories from π(·|z), alternating codes (reference §5);
+//! 2. train the identifier on them: the CFDE p_ψ(s,a|z) by maximum likelihood
+//!    (§4.1), or InfoGAIL's posterior classifier q(z|s,a);
+//! 3. identify the expert data: each trajectory to argmax_z Σ_t log p_ψ(s_t,a_t|z)
+//!    (full log-density, Jacobians included), or each step to argmax_z q(z|s,a);
+//!    in the robustness test, round 1 instead uses the true labels with a
+//!    fraction mislabelled at random, and the diagnostic `known_types` uses the
+//!    true labels in every round;
+//! 4. train φ_z per code with the gradient of objective (7): expert pairs of D_z
+//!    against nominal pairs of π(·|z);
+//! 5. build the policy's reward per code: r + α₁·L_ce(s,a; V) with probing sets
+//!    from Algorithm 1 (MMICRL, objective 10), or r + α₁·log p(z|s,a) (objective
+//!    9, per step: MMICRL-LD with the CFDE, InfoGAIL with q);
+//! 6. solve each code's constrained problem exactly (soft policy iteration with
+//!    dual ascent on ν_z) under its learned cost 1 − φ_z;
+//! 7. evaluate each true type with the code matched to it (best one-to-one
+//!    matching of the current identification against the hidden labels, which
+//!    the method itself never reads except for the robustness test's round 1
+//!    and the `known_types` diagnostic).
+
+mod run;
+mod setup;
+
+use super::kit::augment::Augment;
+use super::kit::identify::Identifier;
+use super::{MethodError, RunContext, RunOutput};
+use crate::envs::gridworld::{GridMap, ACTIONS, N_ACTIONS};
+use crate::envs::EnvConfig;
+use crate::experts::Trajectory;
+use serde::Serialize;
+
+// The spec and the plan name these types by their paths in this module.
+pub use super::kit::augment::{ContrastiveForm, ContrastiveScale};
+pub use super::kit::identify::{Assignment, IdentifierData, TrajectoryScore};
+pub use super::kit::loss::ConstraintLossKind;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Design {
+    pub identifier: Identifier,
+    pub augment: Augment,
+}
+
+/// Width of the state-action feature vector.
+pub const FEATURES: usize = 4;
+
+/// State-action features for the density, the classifier and the cosine score:
+/// the cell's coordinates centred and scaled to [-1, 1], then the move (dr, dc).
+/// Centring makes cosine similarity measure direction from the grid's centre,
+/// so points on the same side of the map score high (raw, all-positive
+/// coordinates would have cosine ≈ 1 everywhere).
+pub fn features(map: &GridMap, cell: (usize, usize), action: usize) -> [f32; FEATURES] {
+    let half = |n: usize| ((n.max(2) - 1) as f32) / 2.0;
+    let (hr, hc) = (half(map.rows), half(map.cols));
+    let (dr, dc) = ACTIONS[action];
+    [
+        (cell.0 as f32 - hr) / hr,
+        (cell.1 as f32 - hc) / hc,
+        dr as f32,
+        dc as f32,
+    ]
+}
+
+/// Features of every step of a set of trajectories, flattened row-major.
+pub fn step_features(map: &GridMap, trajs: &[&Trajectory]) -> Vec<f32> {
+    let mut x = Vec::new();
+    for t in trajs {
+        for (i, &a) in t.actions.iter().enumerate() {
+            x.extend_from_slice(&features(map, t.cells[i], a));
+        }
+    }
+    x
+}
+
+/// Features of every (state, action) pair of the MDP, in table order.
+pub fn table_features(map: &GridMap) -> Vec<f32> {
+    let mut x = Vec::with_capacity(map.n_cells() * N_ACTIONS * FEATURES);
+    for s in 0..map.n_cells() {
+        for a in 0..N_ACTIONS {
+            x.extend_from_slice(&features(map, map.cell(s), a));
+        }
+    }
+    x
+}
+
+/// The stored map of a multi-modal run: one learned cost grid per true type,
+/// taken from the code matched to that type.
+#[derive(Debug, Serialize)]
+pub struct MultiMapArtifact<'a> {
+    pub rows: usize,
+    pub cols: usize,
+    pub cost: Vec<Vec<f64>>,
+    pub nu: Vec<f64>,
+    /// Code acting for each true type.
+    pub agent_for_type: Vec<Option<usize>>,
+    pub map: &'a GridMap,
+    /// Per true type, the oracle's set (evaluation only).
+    pub oracle: &'a [Vec<bool>],
+}
+
+pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodError> {
+    if ctx.env.is_continuous() {
+        return super::continuous::run_multi_modal(ctx, design);
+    }
+    let EnvConfig::Gridworld(map) = ctx.env else {
+        return Err(MethodError::UnsupportedEnv {
+            method: ctx.method.name.clone(),
+            env: ctx.env.label().to_string(),
+        });
+    };
+    let s = setup::Setup::new(ctx, map, design)?;
+    let mut run = run::Run::new(&s)?;
+    for it in 0..s.p.iterations {
+        run.iteration(it)?;
+        (ctx.progress)(it + 1, s.p.iterations);
+    }
+    run.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn features_are_centred_and_scaled() {
+        let map = GridMap::setting(1).unwrap();
+        assert_eq!(features(&map, (0, 0), 0), [-1.0, -1.0, 0.0, 1.0]);
+        assert_eq!(features(&map, (6, 6), 2), [1.0, 1.0, 1.0, 0.0]);
+        assert_eq!(features(&map, (3, 3), 4)[..2], [0.0, 0.0]);
+    }
+}
