@@ -2,10 +2,10 @@
 //! or the posterior classifier): `identifier_encoding`.
 //!
 //! The contrastive term's cosine similarities keep the coordinate features
-//! of `multi::features` whatever the encoding: this is only what the
+//! of `kit::grid::features` whatever the encoding: this is only what the
 //! identifier sees.
 
-use super::multi::{features, FEATURES};
+use super::kit::grid::{features, FEATURES};
 use crate::envs::gridworld::{GridMap, N_ACTIONS};
 use crate::experts::Trajectory;
 use crate::seed::Rng;

@@ -6,8 +6,10 @@
 //! trajectories from the current policy, update φ with the method's loss, solve
 //! the forward problem under the learned cost c = 1 − φ, evaluate.
 
+use super::kit::grid::{expert_discounted_cost, gather, phi_map, step_batch};
 use super::kit::loss::{mean, ConstraintLoss, StepBatch};
 use super::kit::output::{json, ModelArtifact, TrajectoriesArtifact};
+use super::params::ConstraintParams;
 use super::{Method, MethodError, Metric, RunContext, RunOutput};
 use crate::envs::gridworld::GridMap;
 use crate::envs::EnvConfig;
@@ -17,59 +19,6 @@ use crate::experts::{grid_tables, rollout, GridTables, Trajectory};
 use crate::nn::{Activation, Adam, AdamConfig, Mlp, MlpSpec};
 use crate::rl::forward;
 use serde::Serialize;
-
-pub fn step_batch(map: &GridMap, trajs: &[&Trajectory]) -> StepBatch {
-    let mut b = StepBatch {
-        cell: vec![],
-        n: 0,
-        traj: vec![],
-        n_traj: trajs.len(),
-    };
-    for (i, t) in trajs.iter().enumerate() {
-        for &c in &t.cells[1..] {
-            b.cell.push(map.index(c));
-            b.n += 1;
-            b.traj.push(i);
-        }
-    }
-    b
-}
-
-/// φ per step, looked up from φ per cell.
-pub fn gather(phi_cells: &[f32], b: &StepBatch) -> Vec<f32> {
-    b.cell.iter().map(|&c| phi_cells[c]).collect()
-}
-
-/// φ on every cell (as a next state), row-major. φ's input is the cell's
-/// one-hot row, so this is the network on the identity batch.
-pub fn phi_map(net: &Mlp, _map: &GridMap) -> Vec<f64> {
-    net.forward_one_hot()
-        .into_iter()
-        .map(|p| p as f64)
-        .collect()
-}
-
-/// The mean discounted learned cost of `trajs` under φ's cell map: what the
-/// experts incur by the learner's own reckoning (the cost of step t is that of
-/// the cell it enters, as the forward solver's).
-pub fn expert_discounted_cost(
-    map: &GridMap,
-    phi: &[f64],
-    trajs: &[&Trajectory],
-    sp: &super::params::SolverParams,
-) -> f64 {
-    if trajs.is_empty() {
-        return sp.budget;
-    }
-    let per = |t: &Trajectory| -> f64 {
-        t.cells[1..]
-            .iter()
-            .enumerate()
-            .map(|(i, &c)| sp.gamma.powi(i as i32) * sp.cost.cost(phi[map.index(c)]))
-            .sum()
-    };
-    trajs.iter().map(|t| per(t)).sum::<f64>() / trajs.len() as f64
-}
 
 /// The stored map of what a run learned.
 #[derive(Debug, Serialize)]
@@ -244,51 +193,18 @@ pub fn fit<L: ConstraintLoss>(
         let nominal_batch = step_batch(map, &nominal_refs);
         // 2. Constraint update.
         opt.set_lr(p.constraint.lr * p.constraint.lr_decay.powi(it as i32));
-        let phi_n0 = gather(&net.forward_one_hot(), &nominal_batch);
-        let state = loss.begin(&phi_n0, &nominal_batch);
-        let mut last_loss = f64::NAN;
-        let mut epochs_run = 0;
-        for _ in 0..p.constraint.epochs {
-            // φ depends on the cell only: one forward over the cells, then a lookup per step.
-            let phi_c = net.forward_one_hot();
-            let phi_e = gather(&phi_c, &expert_batch);
-            let phi_n = gather(&phi_c, &nominal_batch);
-            let Some((l, ge, gn, extra)) = loss.grad(
-                &state,
-                &phi_e,
-                &expert_batch,
-                &phi_n,
-                &nominal_batch,
-                p.constraint.reg,
-            ) else {
-                break;
-            };
-            if !l.is_finite() {
-                return Err(MethodError::Numerical(format!(
-                    "constraint loss is {l} at iteration {iter}"
-                )));
-            }
-            // One Adam step: the steps' dL/dφ summed per cell (exactly the gradient of
-            // the loss over all steps, since φ of a step is φ of its cell).
-            let mut g = vec![0.0f32; map.n_cells()];
-            for (b, gs) in [(&expert_batch, &ge), (&nominal_batch, &gn)] {
-                for (&c, &x) in b.cell.iter().zip(gs.iter()) {
-                    g[c] += x;
-                }
-            }
-            net.backward_step_one_hot(&g, &mut opt);
-            last_loss = l;
-            epochs_run += 1;
-            if epochs_run == p.constraint.epochs {
-                for m in extra {
-                    out.metrics.push(Metric {
-                        iteration: iter,
-                        name: format!("{}{suffix}", m.name),
-                        value: m.value,
-                    });
-                }
-            }
-        }
+        let (last_loss, epochs_run) = update_phi(
+            &mut net,
+            &mut opt,
+            loss,
+            &p.constraint,
+            map,
+            &expert_batch,
+            &nominal_batch,
+            iter,
+            &suffix,
+            &mut out.metrics,
+        )?;
         // 3. Forward solve under the new learned cost.
         let (s, ph, budget) = solve(&net, Some((sol.probs.clone(), sol.nu)));
         sol = s;
@@ -302,7 +218,6 @@ pub fn fit<L: ConstraintLoss>(
             ctx.eval_deterministic,
             &mut eval_rng,
         );
-        let sums = eval::summarize(&episodes, n_types);
         let mut push = |name: String, value: f64| {
             out.metrics.push(Metric {
                 iteration: iter,
@@ -310,22 +225,9 @@ pub fn fit<L: ConstraintLoss>(
                 value,
             })
         };
-        for &k in &types {
-            let s = &sums[k];
-            push(format!("eval/violation_rate/type{k}"), s.violation_rate);
-            push(format!("eval/feasible_reward/type{k}"), s.feasible_reward);
-            push(format!("eval/reach_rate/type{k}"), s.reach_rate);
-            push(
-                format!("recovery/iou/type{k}"),
-                eval::constraint_iou(&phi, &map.unsafe_mask(k)),
-            );
-            if let Some(o) = &recoverable {
-                let last = iter == p.iterations;
-                for (name, value) in oracle::metrics(&phi, &o[k], &map.unsafe_mask(k), k, last) {
-                    push(name, value);
-                }
-            }
-        }
+        let last = iter == p.iterations;
+        let oracle = recoverable.as_deref();
+        eval_metrics(map, &episodes, &types, &phi, oracle, last, &mut push);
         push(format!("train/loss{suffix}"), last_loss);
         push(format!("train/epochs{suffix}"), epochs_run as f64);
         push(
@@ -360,6 +262,94 @@ pub fn fit<L: ConstraintLoss>(
         params: net.params(),
         oracle: recoverable,
     })
+}
+
+/// φ's epochs of one iteration: the expert steps against the nominal steps
+/// under `loss`; the last epoch's loss and the epochs run. The loss's own
+/// metrics of the last epoch go to `metrics`, their names ending in `suffix`.
+#[allow(clippy::too_many_arguments)]
+fn update_phi<L: ConstraintLoss>(
+    net: &mut Mlp,
+    opt: &mut Adam,
+    loss: &L,
+    c: &ConstraintParams,
+    map: &GridMap,
+    expert_batch: &StepBatch,
+    nominal_batch: &StepBatch,
+    iter: u32,
+    suffix: &str,
+    metrics: &mut Vec<Metric>,
+) -> Result<(f64, usize), MethodError> {
+    let phi_n0 = gather(&net.forward_one_hot(), nominal_batch);
+    let state = loss.begin(&phi_n0, nominal_batch);
+    let mut last_loss = f64::NAN;
+    let mut epochs_run = 0;
+    for _ in 0..c.epochs {
+        // φ depends on the cell only: one forward over the cells, then a lookup per step.
+        let phi_c = net.forward_one_hot();
+        let phi_e = gather(&phi_c, expert_batch);
+        let phi_n = gather(&phi_c, nominal_batch);
+        let Some((l, ge, gn, extra)) =
+            loss.grad(&state, &phi_e, expert_batch, &phi_n, nominal_batch, c.reg)
+        else {
+            break;
+        };
+        if !l.is_finite() {
+            return Err(MethodError::Numerical(format!(
+                "constraint loss is {l} at iteration {iter}"
+            )));
+        }
+        // One Adam step: the steps' dL/dφ summed per cell (exactly the gradient of
+        // the loss over all steps, since φ of a step is φ of its cell).
+        let mut g = vec![0.0f32; map.n_cells()];
+        for (b, gs) in [(expert_batch, &ge), (nominal_batch, &gn)] {
+            for (&c, &x) in b.cell.iter().zip(gs.iter()) {
+                g[c] += x;
+            }
+        }
+        net.backward_step_one_hot(&g, opt);
+        last_loss = l;
+        epochs_run += 1;
+        if epochs_run == c.epochs {
+            for m in extra {
+                metrics.push(Metric {
+                    iteration: iter,
+                    name: format!("{}{suffix}", m.name),
+                    value: m.value,
+                });
+            }
+        }
+    }
+    Ok((last_loss, epochs_run))
+}
+
+/// The evaluation's metrics for each of `types`, with the one model's cell
+/// map `phi` and, where the demonstrations are labelled, the oracle's sets.
+fn eval_metrics(
+    map: &GridMap,
+    episodes: &[eval::Episode],
+    types: &[usize],
+    phi: &[f64],
+    recoverable: Option<&[Vec<bool>]>,
+    last: bool,
+    push: &mut dyn FnMut(String, f64),
+) {
+    let sums = eval::summarize(episodes, map.n_types());
+    for &k in types {
+        let s = &sums[k];
+        push(format!("eval/violation_rate/type{k}"), s.violation_rate);
+        push(format!("eval/feasible_reward/type{k}"), s.feasible_reward);
+        push(format!("eval/reach_rate/type{k}"), s.reach_rate);
+        push(
+            format!("recovery/iou/type{k}"),
+            eval::constraint_iou(phi, &map.unsafe_mask(k)),
+        );
+        if let Some(o) = recoverable {
+            for (name, value) in oracle::metrics(phi, &o[k], &map.unsafe_mask(k), k, last) {
+                push(name, value);
+            }
+        }
+    }
 }
 
 #[cfg(test)]

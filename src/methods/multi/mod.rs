@@ -28,9 +28,8 @@ mod setup;
 use super::kit::augment::Augment;
 use super::kit::identify::Identifier;
 use super::{MethodError, RunContext, RunOutput};
-use crate::envs::gridworld::{GridMap, ACTIONS, N_ACTIONS};
+use crate::envs::gridworld::GridMap;
 use crate::envs::EnvConfig;
-use crate::experts::Trajectory;
 use serde::Serialize;
 
 // The spec and the plan name these types by their paths in this module.
@@ -42,48 +41,6 @@ pub use super::kit::loss::ConstraintLossKind;
 pub struct Design {
     pub identifier: Identifier,
     pub augment: Augment,
-}
-
-/// Width of the state-action feature vector.
-pub const FEATURES: usize = 4;
-
-/// State-action features for the density, the classifier and the cosine score:
-/// the cell's coordinates centred and scaled to [-1, 1], then the move (dr, dc).
-/// Centring makes cosine similarity measure direction from the grid's centre,
-/// so points on the same side of the map score high (raw, all-positive
-/// coordinates would have cosine ≈ 1 everywhere).
-pub fn features(map: &GridMap, cell: (usize, usize), action: usize) -> [f32; FEATURES] {
-    let half = |n: usize| ((n.max(2) - 1) as f32) / 2.0;
-    let (hr, hc) = (half(map.rows), half(map.cols));
-    let (dr, dc) = ACTIONS[action];
-    [
-        (cell.0 as f32 - hr) / hr,
-        (cell.1 as f32 - hc) / hc,
-        dr as f32,
-        dc as f32,
-    ]
-}
-
-/// Features of every step of a set of trajectories, flattened row-major.
-pub fn step_features(map: &GridMap, trajs: &[&Trajectory]) -> Vec<f32> {
-    let mut x = Vec::new();
-    for t in trajs {
-        for (i, &a) in t.actions.iter().enumerate() {
-            x.extend_from_slice(&features(map, t.cells[i], a));
-        }
-    }
-    x
-}
-
-/// Features of every (state, action) pair of the MDP, in table order.
-pub fn table_features(map: &GridMap) -> Vec<f32> {
-    let mut x = Vec::with_capacity(map.n_cells() * N_ACTIONS * FEATURES);
-    for s in 0..map.n_cells() {
-        for a in 0..N_ACTIONS {
-            x.extend_from_slice(&features(map, map.cell(s), a));
-        }
-    }
-    x
 }
 
 /// The stored map of a multi-modal run: one learned cost grid per true type,
@@ -123,6 +80,7 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::methods::kit::grid::features;
 
     #[test]
     fn features_are_centred_and_scaled() {

@@ -4,12 +4,13 @@
 //! exact forward solve per code, evaluation, and the artifacts at the end.
 
 use super::setup::Setup;
-use super::{step_features, MultiMapArtifact, FEATURES};
+use super::MultiMapArtifact;
 use crate::eval::{self, oracle};
 use crate::experts::{rollout, Trajectory};
 use crate::methods::kit::augment::{
     contrastive_score, probing_sets, return_std, Augment, ContrastiveForm, ContrastiveScale,
 };
+use crate::methods::kit::grid::{expert_discounted_cost, phi_map, step_features, FEATURES};
 use crate::methods::kit::identify::{
     distinct_rows, identification_round, random_balanced, softmax_xent, Distinct, ExpertSteps,
     IdentifierData, Rounds,
@@ -19,7 +20,6 @@ use crate::methods::kit::model::Model;
 use crate::methods::kit::output::{
     json, push_iteration, IdentificationArtifact, ModelArtifact, TrajectoriesArtifact,
 };
-use crate::methods::single::{expert_discounted_cost, phi_map};
 use crate::methods::{MethodError, RunOutput};
 use crate::nn::{Adam, AdamConfig, Mlp};
 use crate::rl::forward::ForwardSolution;

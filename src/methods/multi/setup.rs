@@ -3,11 +3,12 @@
 //! them, the hidden labels and the oracle's sets, and the exact forward
 //! solve of one code.
 
-use super::{table_features, Design};
+use super::Design;
 use crate::envs::gridworld::{GridMap, N_ACTIONS};
 use crate::eval::oracle;
 use crate::experts::{grid_tables, GridTables, Trajectory};
 use crate::methods::grid_encoding::IdentifierEncoding;
+use crate::methods::kit::grid::table_features;
 use crate::methods::params::{MethodParams, MultiParams, SolverParams};
 use crate::methods::{MethodError, RunContext};
 use crate::nn::{Activation, MlpSpec};
