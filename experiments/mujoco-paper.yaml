@@ -3,7 +3,7 @@
 # type, Ant 50 × 200k, Swimmer 100 × 50k, Walker 100 × 200k, φ for the full
 # `backward_iters` epochs and the CFDE for 20 passes; the experts train for
 # the paper profile's longer budgets too. Everything else is mujoco.yaml's.
-# Days on 2 cores (README "MuJoCo" gives the measured and extrapolated times);
+# Days on 2 cores (docs/mujoco.md gives the measured and extrapolated times);
 # runs resume from their last outer iteration.
 name: mujoco-paper
 seeds: [123, 321, 456]

@@ -4,7 +4,7 @@
 # type's true constraint and shared by every run; `mmicrl-bench experts
 # experiments/mujoco.yaml` builds just them. `profile: quick` budgets are sized
 # for one seed in under 2 hours on 2 cores (measured: 73 min for
-# the 24 runs, at most 91 min with the experts; README "MuJoCo"); on the about
+# the 24 runs, at most 91 min with the experts; docs/mujoco.md); on the about
 # 5x slower machine one seed costs about 4.5 h of runs and
 # 5.5 h from nothing (docs/findings/machine-cost-of-a-quick-seed.md). `paper` is the reference's. Runs resume from their last
 # outer iteration when interrupted.

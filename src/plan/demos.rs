@@ -35,7 +35,7 @@ pub fn import(spec: &Spec, d: &Spanned<String>, env: &MujocoConfig) -> Result<Im
     let read = crate::experts::npz::read_demos(&bytes, &file).map_err(|e| {
         at(
             format!("demonstrations {e}"),
-            "a D4RL-style .npz (see the README's demonstration import)",
+            "a D4RL-style .npz (see docs/mujoco.md, importing demonstrations)",
         )
     })?;
     if !read.skipped.is_empty() {

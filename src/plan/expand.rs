@@ -103,7 +103,7 @@ fn eval_episodes(spec: &Spec) -> Result<usize, SpecError> {
         return Err(spec.error_at(
             &e.referenced,
             format!(
-                "`eval_episodes` is {}, above the limit of {} (see the README's resource limits)",
+                "`eval_episodes` is {}, above the limit of {} (see docs/failure-modes.md, resource limits)",
                 e.value,
                 limits::MAX_EPISODES
             ),
@@ -240,7 +240,7 @@ fn variant_params(
         spec.error_at(
             loc,
             format!("method `{label}` on `{}`: {e}", env.label()),
-            "see the README's parameter table",
+            "see docs/spec.md, method parameters",
         )
     };
     if let Some(o) = f.overrides.get(m.name()) {
@@ -255,14 +255,14 @@ fn variant_params(
         spec.error_at(
             &me.referenced,
             format!("method `{label}`: {e}"),
-            "see the README's parameter table",
+            "see docs/spec.md, method parameters",
         )
     })?;
     limits::run(&params, experts).map_err(|e| {
         spec.error_at(
             &me.referenced,
             format!("method `{label}` on `{}`: {e}", env.label()),
-            "sizes within the README's resource limits",
+            "sizes within the resource limits of docs/failure-modes.md",
         )
     })?;
     // Only Ant has contact forces, and only real ones can be left out.

@@ -1,7 +1,7 @@
 //! Resource limits checked at plan time, so that a small spec can never ask a
 //! run for gigabytes (an allocation that fails aborts the whole process and
 //! leaves its run `running`). Each limit is far above what the paper's
-//! experiments use and is documented in the README ("Failure modes").
+//! experiments use and is documented in docs/failure-modes.md ("Resource limits").
 
 use crate::experts::ExpertConfig;
 use crate::methods::params::MethodParams;
@@ -27,7 +27,7 @@ pub const MAX_DENSITY_BLOCKS: usize = 64;
 
 /// A limit exceeded: what, its value and the limit, for a located error.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{what} is {value}, above the limit of {limit} ({why}; see the README's resource limits)")]
+#[error("{what} is {value}, above the limit of {limit} ({why}; see docs/failure-modes.md, resource limits)")]
 pub struct LimitError {
     pub what: String,
     pub value: u128,
