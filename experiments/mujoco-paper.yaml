@@ -1,5 +1,5 @@
 # The paper's continuous experiment at the reference's budgets (profile
-# `paper`, reference-facts §5): HC 20 outer iterations × 200k steps per agent
+# `paper`, the reference code): HC 20 outer iterations × 200k steps per agent
 # type, Ant 50 × 200k, Swimmer 100 × 50k, Walker 100 × 200k, φ for the full
 # `backward_iters` epochs and the CFDE for 20 passes; the experts train for
 # the paper profile's longer budgets too. Everything else is mujoco.yaml's.

@@ -1,7 +1,7 @@
 # Blocked Ant with the reference's observation (docs/deviations.md item 26 and
 # docs/findings/blocked-ant-dual.md): the 84 contact-force dims held at 0, as in the
-# reference's data (MuJoCo 2.x never filled `cfrc_ext`; reference-facts lists
-# it among the env subtleties to reproduce), which also zeroes the contact
+# reference's data (MuJoCo 2.x never filled `cfrc_ext`; the reference's
+# environments depend on it), which also zeroes the contact
 # cost. New experts are trained for it. Compare with mujoco.yaml's Ant
 # (real contact forces, the default).
 name: mujoco-ant-contact

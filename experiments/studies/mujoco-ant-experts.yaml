@@ -2,7 +2,7 @@
 # spec so far gave every environment Half-Cheetah's reference value, 10 (5 per
 # agent type); the reference's Ant config (`train_MMICRL_AntWall.yaml`) uses 50
 # expert rollouts (25 per type), as its Swimmer and Walker configs do
-# (reference-facts §5). The hypothesis: with 5 trajectories per type, φ_z is
+# (the reference code). The hypothesis: with 5 trajectories per type, φ_z is
 # fitted to 2500 expert steps in 121 dims and can tell any other policy's
 # states from them. Measured: with 25 per type φ separates
 # less (nominal cost 0.55-0.66 against 0.76-1.11), but the cost still stays

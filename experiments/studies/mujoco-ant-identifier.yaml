@@ -6,7 +6,8 @@
 # 2, the reference), which in the first rounds come from two codes whose
 # policies do not yet differ. `identifier_data: with_experts` adds the expert
 # pairs under the previous round's codes (a hard-EM step on the experts
-# themselves; reference-facts lists "fit only to generated data" as a flaw),
+# themselves; the reference
+# fits only to generated data),
 # so that each code's density follows the experts it was given. MMICRL, quick
 # profile, the reference's 50 expert trajectories, no φ lr decay. The
 # baselines are mujoco-ant-lr-decay.yaml's `mmicrl-50-nodecay` (the same

@@ -2,7 +2,7 @@
 # profile's Ant experts train 2M steps per type at the reference's lr of 3e-5
 # and end 2-4 units from the origin (final root x +3.6 / −2.9, returns 1676 /
 # 973), where the reference's, on 50 × 200k = 10M steps, reach x ≈ +42…74 and
-# −39…−66 with returns of 15k-20k (reference-facts §3-4). The two types' states
+# −39…−66 with returns of 15k-20k (the reference code). The two types' states
 # then overlap for most of an episode, and MMICRL's identification of them
 # stays near chance (about 0.6; on Half-Cheetah, whose experts part by
 # hundreds of units, it is 1.0). Here the experts get the paper's 10M steps
