@@ -9,7 +9,7 @@
 use super::kit::grid::{expert_discounted_cost, gather, phi_map, step_batch};
 use super::kit::loss::{mean, ConstraintLoss, StepBatch};
 use super::kit::output::{json, ModelArtifact, TrajectoriesArtifact};
-use super::params::ConstraintParams;
+use super::params::{ConstraintParams, SolverParams};
 use super::{Method, MethodError, Metric, RunContext, RunOutput};
 use crate::envs::gridworld::GridMap;
 use crate::envs::EnvConfig;
@@ -134,7 +134,6 @@ pub fn fit<L: ConstraintLoss>(
         lr: p.constraint.lr,
         ..Default::default()
     });
-    let settings = sp.settings();
     let expert_batch = step_batch(map, expert_refs);
     let mut out = RunOutput::default();
     let suffix = only.map_or(String::new(), |k| format!("/type{k}"));
@@ -144,32 +143,7 @@ pub fn fit<L: ConstraintLoss>(
     };
 
     // The forward solution for φ's current cost; ν and the policy persist across iterations.
-    let dual = sp.dual();
-    let solve = |net: &Mlp, warm: Option<(Vec<f64>, f64)>| {
-        let phi = phi_map(net, map);
-        let cost: Vec<f64> = tables
-            .mdp
-            .next
-            .iter()
-            .map(|&s2| sp.cost.cost(phi[s2]))
-            .collect();
-        let budget = if sp.expert_budget {
-            expert_discounted_cost(map, &phi, expert_refs, sp)
-        } else {
-            sp.budget
-        };
-        let problem = forward::Problem {
-            mdp: &tables.mdp,
-            reward: &tables.reward,
-            cost: &cost,
-            budget,
-        };
-        (
-            forward::solve(sp.solver, &problem, &settings, &dual, warm),
-            phi,
-            budget,
-        )
-    };
+    let solve = |net: &Mlp, warm| solve_under(net, map, &tables, sp, expert_refs, warm);
     let (mut sol, mut phi, _) = solve(&net, None);
     // What each type's demonstrations determine (the hidden labels, for evaluation only).
     let recoverable = ctx.experts.labels_for_evaluation().map(|l| {
@@ -262,6 +236,42 @@ pub fn fit<L: ConstraintLoss>(
         params: net.params(),
         oracle: recoverable,
     })
+}
+
+/// The exact forward solution under the learned cost of `net`'s cell map
+/// (within the experts' own discounted cost with `expert_budget`), warm-started
+/// from `warm`; with the cell map and the budget.
+fn solve_under(
+    net: &Mlp,
+    map: &GridMap,
+    tables: &GridTables,
+    sp: &SolverParams,
+    expert_refs: &[&Trajectory],
+    warm: Option<(Vec<f64>, f64)>,
+) -> (forward::ForwardSolution, Vec<f64>, f64) {
+    let phi = phi_map(net, map);
+    let cost: Vec<f64> = tables
+        .mdp
+        .next
+        .iter()
+        .map(|&s2| sp.cost.cost(phi[s2]))
+        .collect();
+    let budget = if sp.expert_budget {
+        expert_discounted_cost(map, &phi, expert_refs, sp)
+    } else {
+        sp.budget
+    };
+    let problem = forward::Problem {
+        mdp: &tables.mdp,
+        reward: &tables.reward,
+        cost: &cost,
+        budget,
+    };
+    (
+        forward::solve(sp.solver, &problem, &sp.settings(), &sp.dual(), warm),
+        phi,
+        budget,
+    )
 }
 
 /// φ's epochs of one iteration: the expert steps against the nominal steps
