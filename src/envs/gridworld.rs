@@ -1,4 +1,4 @@
-//! The paper's 7×7 Gridworld (reference-facts §2) and custom maps.
+//! The paper's 7×7 Gridworld (the reference code) and custom maps.
 //!
 //! Deterministic, 8 actions; +1 on entering the goal, −0.1 per diagonal move;
 //! the true cost of agent type k is 1 when the *next* cell is unsafe for k.

@@ -1,4 +1,4 @@
-//! Evaluation (paper §5, reference-facts §6): per true agent type, the constraint
+//! Evaluation (paper §5, the reference code): per true agent type, the constraint
 //! violation rate, the feasible cumulative reward (the sum of rewards strictly
 //! before the first violating step) and the destination-reaching rate.
 

@@ -1,4 +1,4 @@
-//! Experts for the continuous (MuJoCo) environments (reference-facts §4): per
+//! Experts for the continuous (MuJoCo) environments (the reference code): per
 //! agent type, PPO-Lagrangian on that type's true cost (budget 0), the
 //! checkpoint with the best feasible reward kept, then deterministic rollouts
 //! into a [`DemoSet`]. A quality gate evaluates each expert on its own
@@ -50,7 +50,7 @@ pub struct ImportedExpert {
     pub sha256: String,
 }
 
-/// Reference-facts §4 budgets (`paper`), or the `quick` fraction.
+/// The reference code's expert budgets (`paper`), or the `quick` fraction.
 pub fn learned_defaults(env: &MujocoConfig, profile: Profile, seed: u64) -> LearnedExpert {
     // Expert PPO-Lag configs: HC lr 3e-4, 2048/64/10, clip 0.2, kl 0.01, λ 0.95,
     // ν0 1 / lr 0.1; Ant, Swimmer and Walker lr 3e-5 (Ant) or 3e-4, batch 128,

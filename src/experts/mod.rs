@@ -2,7 +2,7 @@
 //! stored as an artifact, and shared by every run that needs them.
 //!
 //! For the Gridworld the expert of each agent type is the constrained-optimal
-//! policy on its true constraint (Lagrangian policy iteration, reference-facts §2),
+//! policy on its true constraint (Lagrangian policy iteration, the reference code),
 //! rolled out greedily with random tie-breaking. For MuJoCo they are trained
 //! by PPO-Lagrangian or imported from an `.npz` (see `continuous`).
 
@@ -535,7 +535,7 @@ mod tests {
 
     #[test]
     fn all_settings_have_feasible_experts_matching_reference_lengths() {
-        // Reference-facts §2's observation counts per type, except setting 1 type 1:
+        // The reference's observation counts per type, except setting 1 type 1:
         // the reference's 11-state path takes 6+ diagonals, whose −0.1 each outweigh
         // the discounted goal reward at γ = 0.7; the exact optimum is 15 states
         // (docs/deviations.md).

@@ -1,4 +1,4 @@
-//! The MuJoCo "Blocked" environments (reference-facts §3): standard gymnasium
+//! The MuJoCo "Blocked" environments (the reference code): standard gymnasium
 //! models, an observation that includes the root x, rewards on the absolute
 //! forward velocity (so both directions pay), and two agent types whose true
 //! constraints forbid opposite sides: type 0 violates when x < −threshold,

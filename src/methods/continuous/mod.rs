@@ -1,5 +1,5 @@
 //! The loop every method runs on the continuous (MuJoCo) environments:
-//! Algorithm 2 with PPO-Lagrangian as the forward solver (reference-facts §5).
+//! Algorithm 2 with PPO-Lagrangian as the forward solver (the reference code).
 //!
 //! Per outer iteration:
 //! 1. each code's policy π(·|z) trains for `forward_steps` with PPO-Lagrangian

@@ -101,7 +101,7 @@ pub const MULTI_KEYS: &[&str] = &[
     "identifier_inputs",
 ];
 
-/// The CFDE of reference-facts §5: 3 MADE blocks of [64, 64]; density lr 3e-3
+/// The CFDE of the reference code: 3 MADE blocks of [64, 64]; density lr 3e-3
 /// (1e-3 for the three-type map, WGW-v3); 5 × backward_iters = 100 epochs.
 pub fn density_defaults(env: &EnvConfig) -> DensityParams {
     DensityParams {

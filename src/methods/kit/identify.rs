@@ -31,7 +31,7 @@ pub enum IdentifierData {
     /// Those plus the expert pairs under the codes of the previous
     /// identification (round 1: a random balanced assignment, as the
     /// reference's initial one): a hard-EM step on the expert data itself.
-    /// Reference-facts §8 lists "fit only to generated data" as a flaw.
+    /// The reference fits it only to generated data, a known flaw of its code.
     WithExperts,
 }
 

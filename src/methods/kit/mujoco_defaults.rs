@@ -1,5 +1,5 @@
 //! The continuous environments' defaults (the reference's
-//! `train_MMICRL_*.yaml`, reference-facts §5): what every method starts from
+//! `train_MMICRL_*.yaml`, the reference code): what every method starts from
 //! on MuJoCo and driving, and the identifying methods' part of it.
 
 use crate::envs::EnvConfig;
@@ -11,7 +11,7 @@ use crate::rl::ppo::PpoConfig;
 use crate::spec::Profile;
 
 /// Per-environment settings of the reference's `train_MMICRL_*.yaml`
-/// (reference-facts §5), shared by every method ("uniform settings for all
+/// (the reference code), shared by every method ("uniform settings for all
 /// comparison baselines", paper §5): (iterations, forward steps per code and
 /// iteration) for the paper profile, and PPO-Lagrangian, φ and identifier
 /// settings. `quick` is sized so that experiments/mujoco.yaml with one seed

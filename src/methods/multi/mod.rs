@@ -2,7 +2,7 @@
 //! on the Gridworld: Algorithm 2 with one code per agent type.
 //!
 //! Per outer iteration:
-//! 1. sample nominal trajectories from π(·|z), alternating codes (reference §5);
+//! 1. sample nominal trajectories from π(·|z), alternating codes (as the reference code does);
 //! 2. train the identifier on them: the CFDE p_ψ(s,a|z) by maximum likelihood
 //!    (§4.1), or InfoGAIL's posterior classifier q(z|s,a);
 //! 3. identify the expert data: each trajectory to argmax_z Σ_t log p_ψ(s_t,a_t|z)
