@@ -1,0 +1,216 @@
+//! The register-tiled matmul kernels, the dot-product kernel for narrow outputs, and transposes and column sums.
+
+use super::*;
+
+/// `C (m × q, row-major) = bias + A·B`, with `A(i, k) = a[i·rs + k·ks]` (so
+/// either orientation of a row-major matrix) and `B (k × q)` row-major; each
+/// row of C starts at `bias` (length q) or at zero. Sums run over k in order.
+pub(super) struct Gemm<'a> {
+    pub(super) m: usize,
+    pub(super) k: usize,
+    pub(super) q: usize,
+    pub(super) a: &'a [f32],
+    pub(super) rs: usize,
+    pub(super) ks: usize,
+    pub(super) b: &'a [f32],
+    pub(super) bias: Option<&'a [f32]>,
+}
+
+impl Gemm<'_> {
+    pub(super) fn run(&self, isa: Isa, c: &mut [f32]) {
+        assert_eq!(c.len(), self.m * self.q, "Gemm: output length");
+        assert_eq!(self.b.len(), self.k * self.q, "Gemm: B length");
+        if self.m == 0 || self.q == 0 {
+            return;
+        }
+        match isa {
+            Isa::Portable => self.tiles::<8, false>(c),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Isa::Avx2Fma` is only chosen after run-time detection of both features.
+            Isa::Avx2Fma => unsafe { self.tiles_avx2(c) },
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn tiles_avx2(&self, c: &mut [f32]) {
+        self.tiles::<16, true>(c)
+    }
+
+    #[inline(always)]
+    pub(super) fn tiles<const NR: usize, const FMA: bool>(&self, c: &mut [f32]) {
+        let mut pack4: Vec<[f32; 4]> = Vec::with_capacity(self.k);
+        let mut pack1: Vec<[f32; 1]> = Vec::new();
+        let mut i = 0;
+        while i + 4 <= self.m {
+            self.tile::<4, NR, FMA>(i, &mut pack4, c);
+            i += 4;
+        }
+        while i < self.m {
+            self.tile::<1, NR, FMA>(i, &mut pack1, c);
+            i += 1;
+        }
+    }
+
+    /// Rows `i0 .. i0 + MR` of C, in column chunks of NR accumulators each.
+    /// A's rows are packed first (`pack[k][r] = A(i0 + r, k)`), once per row tile.
+    #[inline(always)]
+    pub(super) fn tile<const MR: usize, const NR: usize, const FMA: bool>(
+        &self,
+        i0: usize,
+        pack: &mut Vec<[f32; MR]>,
+        c: &mut [f32],
+    ) {
+        let (q, rs, ks) = (self.q, self.rs, self.ks);
+        pack.clear();
+        pack.extend((0..self.k).map(|kk| std::array::from_fn(|r| self.a[(i0 + r) * rs + kk * ks])));
+        let mut j0 = 0;
+        while j0 < q {
+            let w = NR.min(q - j0);
+            // The accumulators are only ever indexed by constants, so that they
+            // live in registers; partial chunks go through padded copies.
+            let mut init = [0.0f32; NR];
+            if let Some(bias) = self.bias {
+                init[..w].copy_from_slice(&bias[j0..j0 + w]);
+            }
+            let acc = if w == NR {
+                microkernel::<MR, NR, FMA>(pack, self.b, q, j0, init)
+            } else {
+                microkernel_partial::<MR, NR, FMA>(pack, self.b, q, j0, w, init)
+            };
+            for (r, row) in acc.iter().enumerate() {
+                let at = (i0 + r) * q + j0;
+                if w == NR {
+                    c[at..at + NR].copy_from_slice(row);
+                } else {
+                    let row: [f32; NR] = *row;
+                    c[at..at + w].copy_from_slice(&row[..w]);
+                }
+            }
+            j0 += NR;
+        }
+    }
+}
+
+/// `Σ_k pack[k][r]·B[k, j0 + j]` over a full chunk of NR columns, from `init`.
+#[inline(always)]
+pub(super) fn microkernel<const MR: usize, const NR: usize, const FMA: bool>(
+    pack: &[[f32; MR]],
+    b: &[f32],
+    q: usize,
+    j0: usize,
+    init: [f32; NR],
+) -> [[f32; NR]; MR] {
+    let mut acc = [init; MR];
+    for (ap, brow) in pack.iter().zip(b.chunks_exact(q)) {
+        rank1::<MR, NR, FMA>(&mut acc, ap, &brow[j0..j0 + NR]);
+    }
+    acc
+}
+
+/// [`microkernel`] for the last `w < NR` columns (B read through a zero-padded row).
+#[inline(always)]
+pub(super) fn microkernel_partial<const MR: usize, const NR: usize, const FMA: bool>(
+    pack: &[[f32; MR]],
+    b: &[f32],
+    q: usize,
+    j0: usize,
+    w: usize,
+    init: [f32; NR],
+) -> [[f32; NR]; MR] {
+    let mut acc = [init; MR];
+    let mut bv = [0.0f32; NR];
+    for (ap, brow) in pack.iter().zip(b.chunks_exact(q)) {
+        bv[..w].copy_from_slice(&brow[j0..j0 + w]);
+        rank1::<MR, NR, FMA>(&mut acc, ap, &bv);
+    }
+    acc
+}
+
+/// `acc[r][j] += a[r]·b[j]`: one step of the k loop over the register tile.
+#[inline(always)]
+pub(super) fn rank1<const MR: usize, const NR: usize, const FMA: bool>(
+    acc: &mut [[f32; NR]; MR],
+    a: &[f32; MR],
+    b: &[f32],
+) {
+    let b = &b[..NR];
+    for (row, &ar) in acc.iter_mut().zip(a) {
+        for (c, &bj) in row.iter_mut().zip(b) {
+            *c = madd::<FMA>(ar, bj, *c);
+        }
+    }
+}
+
+/// `z (n × out) = bias + X·Wᵀ` by dot products over the inputs, for narrow
+/// outputs; `X (n × fan_in)`, `W (out × fan_in)`, both row-major.
+pub(super) fn dot_rows(isa: Isa, x: &[f32], w: &[f32], b: &[f32], fan_in: usize, z: &mut [f32]) {
+    match isa {
+        Isa::Portable => dot_rows_impl::<8, false>(x, w, b, fan_in, z),
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `Isa::Avx2Fma` is only chosen after run-time detection of both features.
+        Isa::Avx2Fma => unsafe { dot_rows_avx2(x, w, b, fan_in, z) },
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn dot_rows_avx2(x: &[f32], w: &[f32], b: &[f32], fan_in: usize, z: &mut [f32]) {
+    dot_rows_impl::<8, true>(x, w, b, fan_in, z)
+}
+
+#[inline(always)]
+pub(super) fn dot_rows_impl<const L: usize, const FMA: bool>(
+    x: &[f32],
+    w: &[f32],
+    b: &[f32],
+    fan_in: usize,
+    z: &mut [f32],
+) {
+    let out = b.len();
+    for (xr, zr) in x.chunks_exact(fan_in).zip(z.chunks_exact_mut(out)) {
+        for ((wr, zo), &bo) in w.chunks_exact(fan_in).zip(zr.iter_mut()).zip(b) {
+            let mut acc = [0.0f32; L];
+            let xc = xr.chunks_exact(L);
+            let wc = wr.chunks_exact(L);
+            let mut tail = 0.0f32;
+            for (&a, &v) in xc.remainder().iter().zip(wc.remainder()) {
+                tail = madd::<FMA>(a, v, tail);
+            }
+            for (a, v) in xc.zip(wc) {
+                for ((c, &aj), &vj) in acc.iter_mut().zip(a).zip(v) {
+                    *c = madd::<FMA>(aj, vj, *c);
+                }
+            }
+            // Fixed pairwise reduction of the lanes.
+            let mut width = L;
+            while width > 1 {
+                width /= 2;
+                let (lo, hi) = acc.split_at_mut(width);
+                for (c, &h) in lo.iter_mut().zip(hi.iter()) {
+                    *c += h;
+                }
+            }
+            *zo = bo + (acc[0] + tail);
+        }
+    }
+}
+
+/// `dst (cols × rows) = srcᵀ` for `src (rows × cols)`, both row-major.
+pub(super) fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
+    for (r, row) in src.chunks_exact(cols).enumerate().take(rows) {
+        for (c, &v) in row.iter().enumerate() {
+            dst[c * rows + r] = v;
+        }
+    }
+}
+
+/// `out[j] = Σ_i m[i, j]` over the rows of `m (· × width)`, in row order.
+pub(super) fn column_sums(m: &[f32], width: usize, out: &mut [f32]) {
+    out.fill(0.0);
+    for row in m.chunks_exact(width) {
+        for (o, &v) in out.iter_mut().zip(row) {
+            *o += v;
+        }
+    }
+}
