@@ -8,6 +8,7 @@ use mmicrl_bench::store::Store;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use crate::cli_args::SlurmCmdArgs;
 use std::io::Write as _;
 /// `println!` that hands a failed write (a closed pipe) back as an error.
 macro_rules! outln {
@@ -21,6 +22,36 @@ macro_rules! out {
     ($($t:tt)*) => {
         write!(std::io::stdout(), $($t)*)?
     };
+}
+
+/// The `slurm` command: writes (and with `--submit` submits) a submission
+/// folder, or with `--resubmit` submits again what is left of one.
+pub fn slurm(a: SlurmCmdArgs) -> Result<i32> {
+    if let Some(dir) = a.resubmit {
+        return resubmit(&dir);
+    }
+    let (Some(spec), Some(out)) = (a.spec, a.out) else {
+        bail!("slurm needs SPEC and --out DIR (or --resubmit DIR)");
+    };
+    let options = mmicrl_bench::slurm::SlurmOptions {
+        tasks: a.tasks.unwrap_or(1),
+        balance: a.balance,
+        cpus_per_task: a.cpus_per_task,
+        partition_name: a.partition_name,
+        time: a.time,
+        mem: a.mem,
+        account: a.account,
+        qos: a.qos,
+        array_limit: a.array_limit,
+        sbatch_args: a.sbatch_args,
+    };
+    let args = SlurmArgs {
+        tasks: a.tasks,
+        task_hours: a.task_hours,
+        options,
+        rates: a.rates,
+    };
+    write_folder(&spec, &out, args, a.submit)
 }
 
 /// The rates of `--rates FILE`, or the built-in ones.
