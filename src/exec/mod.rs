@@ -1,8 +1,10 @@
-//! The executor: runs every planned run that is not done, in a rayon pool, with
-//! progress bars; one writer (this thread) puts results into the store. A
-//! failing run records its error and the sweep goes on; Ctrl-C stops cleanly.
+//! The executor: runs every planned run that is not done, in a rayon pool,
+//! reporting progress (see [`reporter`]); one writer (this thread) puts
+//! results into the store. A failing run records its error and the sweep
+//! goes on; Ctrl-C stops cleanly.
 
 pub mod progress_line;
+pub mod reporter;
 pub mod signals;
 
 use crate::experts::{self, ExpertConfig, ExpertData, ExpertDataset, Mixture};
@@ -11,6 +13,7 @@ use crate::plan::{filter, PlannedRun, RunConfig};
 use crate::seed::SeedTree;
 use crate::store::{Provenance, RunState, Store, StoreError};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use reporter::{Outcome, SweepEvent};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
@@ -326,6 +329,8 @@ pub fn run_one(
     method.run(&ctx)
 }
 
+/// Runs every selected run that is not done (nor stale, unless
+/// `rerun_stale`), experts first; results go into the store as they come.
 pub fn execute(
     store: &Store,
     runs: &[PlannedRun],
@@ -341,20 +346,8 @@ pub fn execute(
         );
     }
     let prov = Provenance::current();
-    let states = store.run_states()?;
     let mut summary = Summary::default();
-    let mut todo: Vec<&PlannedRun> = Vec::new();
-    for r in runs
-        .iter()
-        .filter(|r| filter::any_matches(&opts.filters, r))
-    {
-        summary.selected += 1;
-        match status_of(states.get(&r.id), &prov.git_commit) {
-            Status::Done => summary.already_done += 1,
-            Status::Stale if !opts.rerun_stale => summary.stale_kept += 1,
-            _ => todo.push(r),
-        }
-    }
+    let todo = select_todo(store, runs, opts, &prov, &mut summary)?;
     if todo.is_empty() {
         summary.wall_seconds = start.elapsed().as_secs_f64();
         return Ok(summary);
@@ -375,37 +368,83 @@ pub fn execute(
     summary.experts_generated = made.generated;
     let (datasets, expert_errors) = (made.datasets, made.errors);
 
-    let mp = if opts.progress {
-        MultiProgress::new()
-    } else {
-        MultiProgress::with_draw_target(ProgressDrawTarget::hidden())
+    let mut sweep = Sweep {
+        store,
+        prov: &prov,
+        binary: binary_identity(),
+        by_id: todo.iter().map(|r| (r.id.as_str(), *r)).collect(),
+        reporter: reporter::reporter(opts.progress, todo.len()),
+        ended: 0,
+        total: todo.len(),
+        summary,
     };
-    let sweep = mp.add(ProgressBar::new(todo.len() as u64));
-    sweep.set_style(
-        ProgressStyle::with_template(
-            "{prefix:>8} [{bar:30}] {pos}/{len} runs, {elapsed} (eta {eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    sweep.set_prefix("sweep");
-    let run_style = ProgressStyle::with_template("{prefix:>8} {msg:40} [{bar:20}] it {pos}/{len}")
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> ");
-    let mut bars: BTreeMap<String, ProgressBar> = BTreeMap::new();
-    let mut started_at: BTreeMap<String, Instant> = BTreeMap::new();
-    // Without bars (stderr not a terminal), one plain line per iteration and run.
-    let lines = !opts.progress;
-    let mut latest_metrics: BTreeMap<String, Vec<(String, f64)>> = BTreeMap::new();
-    let mut ended = 0usize;
-    let by_id: BTreeMap<&str, &PlannedRun> = todo.iter().map(|r| (r.id.as_str(), *r)).collect();
+    let resumes = read_resumes(store, &todo, &sweep.binary)?;
+    sweep.summary.resumed = resumes.len();
 
-    // Checkpoints of earlier attempts, read here (the store stays on this
-    // thread); only this very binary's are used, since a run is a pure
-    // function of its config, its seed and the code.
-    let binary = binary_identity();
+    std::thread::scope(|scope| -> Result<(), ExecError> {
+        let (tx, rx) = mpsc::channel::<Event>();
+        let work = Work {
+            datasets: &datasets,
+            expert_errors: &expert_errors,
+            resumes: &resumes,
+            cancel: &cancel,
+        };
+        let todo_ref = &todo;
+        let pool = &pool;
+        scope.spawn(move || {
+            pool.scope(|s| {
+                for r in todo_ref.iter() {
+                    let tx = tx.clone();
+                    s.spawn(move |_| work.attempt(r, &tx));
+                }
+            });
+            drop(tx);
+        });
+        for ev in rx {
+            sweep.record(ev)?;
+        }
+        Ok(())
+    })?;
+    sweep.reporter.report(SweepEvent::Finished);
+    let mut summary = sweep.summary;
+    summary.wall_seconds = start.elapsed().as_secs_f64();
+    Ok(summary)
+}
+
+/// The runs to do, in order, counting the selected, done and kept-stale ones.
+fn select_todo<'r>(
+    store: &Store,
+    runs: &'r [PlannedRun],
+    opts: &ExecOptions,
+    prov: &Provenance,
+    summary: &mut Summary,
+) -> Result<Vec<&'r PlannedRun>, ExecError> {
+    let states = store.run_states()?;
+    let mut todo: Vec<&PlannedRun> = Vec::new();
+    for r in runs
+        .iter()
+        .filter(|r| filter::any_matches(&opts.filters, r))
+    {
+        summary.selected += 1;
+        match status_of(states.get(&r.id), &prov.git_commit) {
+            Status::Done => summary.already_done += 1,
+            Status::Stale if !opts.rerun_stale => summary.stale_kept += 1,
+            _ => todo.push(r),
+        }
+    }
+    Ok(todo)
+}
+
+/// Checkpoints of earlier attempts, read here (the store stays on this
+/// thread); only this very binary's are used, since a run is a pure
+/// function of its config, its seed and the code.
+fn read_resumes(
+    store: &Store,
+    todo: &[&PlannedRun],
+    binary: &str,
+) -> Result<BTreeMap<String, Vec<u8>>, ExecError> {
     let mut resumes: BTreeMap<String, Vec<u8>> = BTreeMap::new();
-    for r in &todo {
+    for r in todo {
         if let Some(c) = store.checkpoint(&r.id)? {
             if c.binary == binary {
                 tracing::info!("run {} resumes after iteration {}", &r.id[..8], c.iteration);
@@ -419,170 +458,162 @@ pub fn execute(
             }
         }
     }
-    summary.resumed = resumes.len();
+    Ok(resumes)
+}
 
-    std::thread::scope(|scope| -> Result<(), ExecError> {
-        let (tx, rx) = mpsc::channel::<Event>();
-        let cancel_ref = &cancel;
-        let datasets = &datasets;
-        let expert_errors = &expert_errors;
-        let todo_ref = &todo;
-        let pool = &pool;
-        let resumes = &resumes;
-        scope.spawn(move || {
-            pool.scope(|s| {
-                for r in todo_ref.iter() {
-                    let tx = tx.clone();
-                    s.spawn(move |_| {
-                        if cancel_ref.load(Ordering::SeqCst) {
-                            let _ = tx.send(Event::Skipped);
-                            return;
-                        }
-                        let key = r.config.experts.key();
-                        let _ = tx.send(Event::Started(r.id.clone()));
-                        let t0 = Instant::now();
-                        let res = match (datasets.get(&key), expert_errors.get(&key)) {
-                            (Some(d), _) => {
-                                let id = r.id.clone();
-                                let txp = std::sync::Mutex::new(tx.clone());
-                                let progress = move |i: u32, n: u32| {
-                                    if let Ok(t) = txp.lock() {
-                                        let _ = t.send(Event::Progress(id.clone(), i, n));
-                                    }
-                                };
-                                let id = r.id.clone();
-                                let txc = std::sync::Mutex::new(tx.clone());
-                                let checkpoint =
-                                    move |i: u32, state: Vec<u8>, latest: Vec<(String, f64)>| {
-                                        if let Ok(t) = txc.lock() {
-                                            let _ = t.send(Event::Checkpoint(
-                                                id.clone(),
-                                                i,
-                                                state,
-                                                latest,
-                                            ));
-                                        }
-                                    };
-                                let resume = resumes.get(&r.id).map(Vec::as_slice);
-                                // A panic inside a method is that run's failure, not the sweep's.
-                                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                                    run_one(
-                                        &r.config,
-                                        d,
-                                        &progress,
-                                        cancel_ref,
-                                        resume,
-                                        &checkpoint,
-                                    )
-                                })) {
-                                    Ok(r) => r,
-                                    Err(p) => Err(MethodError::Other(format!(
-                                        "panicked: {}",
-                                        panic_message(&p)
-                                    ))),
-                                }
-                            }
-                            (None, Some(e)) => {
-                                Err(MethodError::Other(format!("expert generation failed: {e}")))
-                            }
-                            (None, None) => Err(MethodError::Other("no expert dataset".into())),
-                        };
-                        let _ = tx.send(Event::Finished(
-                            r.id.clone(),
-                            res,
-                            t0.elapsed().as_secs_f64(),
-                        ));
-                    });
-                }
-            });
-            drop(tx);
-        });
-        for ev in rx {
-            match ev {
-                Event::Started(id) => {
-                    store.mark_running(&id, &prov)?;
-                    let r = by_id[id.as_str()];
-                    let b = mp.add(ProgressBar::new(r.config.method.params.iterations as u64));
-                    b.set_style(run_style.clone());
-                    b.set_prefix(id[..8].to_string());
-                    b.set_message(format!("{} {} seed {}", r.env, r.method, r.seed));
-                    bars.insert(id.clone(), b);
-                    started_at.insert(id, Instant::now());
-                }
-                Event::Checkpoint(id, i, state, latest) => {
-                    store.put_checkpoint(&id, i, &binary, &state, &latest)?;
-                    latest_metrics.insert(id, latest);
-                }
-                Event::Progress(id, i, n) => {
-                    if let Some(b) = bars.get(&id) {
-                        b.set_length(n as u64);
-                        b.set_position(i as u64);
-                    }
-                    if lines {
-                        let secs = started_at
-                            .get(&id)
-                            .map_or(0.0, |t| t.elapsed().as_secs_f64());
-                        let latest = latest_metrics.get(&id).map_or(&[][..], Vec::as_slice);
-                        let line = progress_line::iteration(by_id[id.as_str()], i, n, secs, latest);
-                        tracing::info!("{line}");
-                    }
-                }
-                Event::Finished(id, res, wall) => {
-                    if let Some(b) = bars.remove(&id) {
-                        b.finish_and_clear();
-                        mp.remove(&b);
-                    }
-                    let r = by_id[id.as_str()];
-                    latest_metrics.remove(&id);
-                    ended += 1;
-                    if lines {
-                        let how = match &res {
-                            Ok(_) => "done",
-                            Err(MethodError::Interrupted) => "interrupted",
-                            Err(_) => "failed",
-                        };
-                        let line = progress_line::finished(r, how, ended, todo.len(), wall);
-                        tracing::info!("{line}");
-                    }
-                    match res {
-                        Ok(out) => {
-                            store.finish_run(&id, &out, wall)?;
-                            summary.done += 1;
-                        }
-                        Err(MethodError::Interrupted) => {
-                            let why = match signals::received() {
-                                Some(s) => format!("interrupted by {}", s.as_str()),
-                                None => "interrupted".to_string(),
-                            };
-                            store.mark_ended(&id, "interrupted", &why, wall)?;
-                            summary.interrupted += 1;
-                        }
-                        Err(e) => {
-                            let msg = e.to_string();
-                            store.mark_ended(&id, "failed", &msg, wall)?;
-                            let _ = mp.println(format!(
-                                "run {} ({} {} seed {}) failed: {msg}",
-                                &id[..8],
-                                r.env,
-                                r.method,
-                                r.seed
-                            ));
-                            summary.failed.push((id.clone(), msg));
-                        }
-                    }
-                    sweep.inc(1);
-                }
-                Event::Skipped => {
-                    summary.interrupted += 1;
-                    sweep.inc(1);
-                }
+/// What a worker needs to attempt a run.
+#[derive(Clone, Copy)]
+struct Work<'a> {
+    datasets: &'a BTreeMap<String, Arc<ExpertData>>,
+    expert_errors: &'a BTreeMap<String, String>,
+    resumes: &'a BTreeMap<String, Vec<u8>>,
+    cancel: &'a AtomicBool,
+}
+
+impl Work<'_> {
+    /// Runs one run on a worker thread, sending its events to the writer.
+    fn attempt(&self, r: &PlannedRun, tx: &mpsc::Sender<Event>) {
+        if self.cancel.load(Ordering::SeqCst) {
+            let _ = tx.send(Event::Skipped);
+            return;
+        }
+        let key = r.config.experts.key();
+        let _ = tx.send(Event::Started(r.id.clone()));
+        let t0 = Instant::now();
+        let res = match (self.datasets.get(&key), self.expert_errors.get(&key)) {
+            (Some(d), _) => self.run_with(r, d, tx),
+            (None, Some(e)) => Err(MethodError::Other(format!("expert generation failed: {e}"))),
+            (None, None) => Err(MethodError::Other("no expert dataset".into())),
+        };
+        let _ = tx.send(Event::Finished(
+            r.id.clone(),
+            res,
+            t0.elapsed().as_secs_f64(),
+        ));
+    }
+
+    /// [`run_one`] with its progress and checkpoints sent to the writer; a
+    /// panic inside a method is that run's failure, not the sweep's.
+    fn run_with(
+        &self,
+        r: &PlannedRun,
+        d: &ExpertData,
+        tx: &mpsc::Sender<Event>,
+    ) -> Result<RunOutput, MethodError> {
+        let id = r.id.clone();
+        let txp = std::sync::Mutex::new(tx.clone());
+        let progress = move |i: u32, n: u32| {
+            if let Ok(t) = txp.lock() {
+                let _ = t.send(Event::Progress(id.clone(), i, n));
+            }
+        };
+        let id = r.id.clone();
+        let txc = std::sync::Mutex::new(tx.clone());
+        let checkpoint = move |i: u32, state: Vec<u8>, latest: Vec<(String, f64)>| {
+            if let Ok(t) = txc.lock() {
+                let _ = t.send(Event::Checkpoint(id.clone(), i, state, latest));
+            }
+        };
+        let resume = self.resumes.get(&r.id).map(Vec::as_slice);
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            run_one(&r.config, d, &progress, self.cancel, resume, &checkpoint)
+        })) {
+            Ok(r) => r,
+            Err(p) => Err(MethodError::Other(format!(
+                "panicked: {}",
+                panic_message(&p)
+            ))),
+        }
+    }
+}
+
+/// The writer's side of a sweep: the store, the reporter and the summary.
+struct Sweep<'a> {
+    store: &'a Store,
+    prov: &'a Provenance,
+    binary: String,
+    by_id: BTreeMap<&'a str, &'a PlannedRun>,
+    reporter: Box<dyn reporter::Reporter>,
+    ended: usize,
+    total: usize,
+    summary: Summary,
+}
+
+impl Sweep<'_> {
+    /// Records one event of a worker in the store, and reports it.
+    fn record(&mut self, ev: Event) -> Result<(), ExecError> {
+        match ev {
+            Event::Started(id) => {
+                self.store.mark_running(&id, self.prov)?;
+                self.reporter
+                    .report(SweepEvent::Started(self.by_id[id.as_str()]));
+            }
+            Event::Checkpoint(id, i, state, latest) => {
+                self.store
+                    .put_checkpoint(&id, i, &self.binary, &state, &latest)?;
+                self.reporter
+                    .report(SweepEvent::Metrics(self.by_id[id.as_str()], &latest));
+            }
+            Event::Progress(id, i, n) => {
+                let run = self.by_id[id.as_str()];
+                self.reporter.report(SweepEvent::Progress { run, i, n });
+            }
+            Event::Finished(id, res, wall) => self.finished(&id, res, wall)?,
+            Event::Skipped => {
+                self.summary.interrupted += 1;
+                self.reporter.report(SweepEvent::Advanced);
             }
         }
         Ok(())
-    })?;
-    sweep.finish_and_clear();
-    summary.wall_seconds = start.elapsed().as_secs_f64();
-    Ok(summary)
+    }
+
+    /// A run's end: its outcome into the store and the summary.
+    fn finished(
+        &mut self,
+        id: &str,
+        res: Result<RunOutput, MethodError>,
+        wall: f64,
+    ) -> Result<(), ExecError> {
+        let r = self.by_id[id];
+        self.ended += 1;
+        let outcome = match &res {
+            Ok(_) => Outcome::Done,
+            Err(MethodError::Interrupted) => Outcome::Interrupted,
+            Err(_) => Outcome::Failed,
+        };
+        self.reporter.report(SweepEvent::Ended {
+            run: r,
+            outcome,
+            ended: self.ended,
+            total: self.total,
+            wall,
+        });
+        match res {
+            Ok(out) => {
+                self.store.finish_run(id, &out, wall)?;
+                self.summary.done += 1;
+            }
+            Err(MethodError::Interrupted) => {
+                let why = match signals::received() {
+                    Some(s) => format!("interrupted by {}", s.as_str()),
+                    None => "interrupted".to_string(),
+                };
+                self.store.mark_ended(id, "interrupted", &why, wall)?;
+                self.summary.interrupted += 1;
+            }
+            Err(e) => {
+                let msg = e.to_string();
+                self.store.mark_ended(id, "failed", &msg, wall)?;
+                self.reporter.report(SweepEvent::Failed {
+                    run: r,
+                    error: &msg,
+                });
+                self.summary.failed.push((id.to_string(), msg));
+            }
+        }
+        self.reporter.report(SweepEvent::Advanced);
+        Ok(())
+    }
 }
 
 /// SHA-256 of the running executable: checkpoints are only valid for the
