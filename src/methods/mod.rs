@@ -7,6 +7,8 @@
 pub mod b2cl;
 pub mod continuous;
 pub mod grid_encoding;
+#[cfg(test)]
+mod grid_resume_tests;
 pub mod infogail_icrl;
 pub mod kit;
 pub mod meicrl;

@@ -10,10 +10,28 @@
 
 use super::kit::loss::ConstraintLoss;
 use super::kit::output::{json, ModelArtifact, TrajectoriesArtifact};
-use super::single::{fit, ConstraintMapArtifact};
+use super::single::{
+    bad_checkpoint, fit, latest, ConstraintMapArtifact, FitHooks, FitState, Fitted,
+};
 use super::{MethodError, RunContext, RunOutput};
 use crate::envs::gridworld::GridMap;
 use crate::experts::Trajectory;
+use serde::{Deserialize, Serialize};
+
+/// A per-type run's checkpoint: the fits of the types before the current
+/// one, and the current fit's state (none between two types).
+#[derive(Deserialize)]
+struct PerTypeState {
+    done: Vec<Fitted>,
+    current: Option<FitState>,
+}
+
+/// [`PerTypeState`] as written, borrowing what it holds.
+#[derive(Serialize)]
+struct SavedPerType<'a> {
+    done: &'a [Fitted],
+    current: Option<&'a FitState>,
+}
 
 /// One [`fit`] per true type on that type's demonstrations, each from its own
 /// seed subtree (`type{k}`); the metrics and evaluations of type k come from
@@ -32,7 +50,20 @@ pub fn run<L: ConstraintLoss>(
     let mut out = RunOutput::default();
     let (mut cost, mut nu, mut agents, mut params) = (vec![], vec![], vec![], vec![]);
     let mut oracle = None;
-    for k in 0..n_types {
+    let mut state: PerTypeState = match ctx.resume {
+        Some(b) => serde_json::from_slice(b).map_err(|e| bad_checkpoint(&e))?,
+        None => PerTypeState {
+            done: Vec::new(),
+            current: None,
+        },
+    };
+    if state.done.len() >= n_types {
+        return Err(bad_checkpoint(
+            &"it does not match this run's configuration",
+        ));
+    }
+    let total = iterations * n_types as u32;
+    for k in state.done.len()..n_types {
         let mine: Vec<&Trajectory> = ctx
             .experts
             .trajectories
@@ -49,9 +80,39 @@ pub fn run<L: ConstraintLoss>(
         let done = k as u32 * iterations;
         let progress = |iter: u32, of: u32| (ctx.progress)(done + iter, of * n_types as u32);
         let seeds = ctx.seeds.child(&format!("type{k}"));
-        let f = fit(ctx, map, loss, &mine, &seeds, Some(k), &progress)?;
-        out.metrics.extend(f.out.metrics);
-        out.evaluations.extend(f.out.evaluations);
+        let done_fits = &state.done;
+        let checkpoint = |st: &FitState| {
+            let at = done + st.iteration;
+            let bytes = serde_json::to_vec(&SavedPerType {
+                done: done_fits,
+                current: Some(st),
+            })
+            .map_err(|e| bad_checkpoint(&e))?;
+            (ctx.checkpoint)(at, bytes, latest(&st.metrics, st.iteration));
+            Ok(())
+        };
+        let hooks = FitHooks {
+            progress: &progress,
+            resume: state.current.take(),
+            checkpoint: &checkpoint,
+        };
+        let f = fit(ctx, map, loss, &mine, &seeds, Some(k), hooks)?;
+        state.done.push(f);
+        let at = done + iterations;
+        if at < total {
+            // Between two types: the finished fits, and none under way.
+            let bytes = serde_json::to_vec(&SavedPerType {
+                done: &state.done,
+                current: None,
+            })
+            .map_err(|e| bad_checkpoint(&e))?;
+            let last = state.done.last().map(|f| latest(&f.metrics, iterations));
+            (ctx.checkpoint)(at, bytes, last.unwrap_or_default());
+        }
+    }
+    for f in state.done {
+        out.metrics.extend(f.metrics);
+        out.evaluations.extend(f.evaluations);
         oracle = oracle.or(f.oracle);
         cost.push(f.cost);
         nu.push(f.nu);

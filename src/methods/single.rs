@@ -18,7 +18,8 @@ use crate::eval::oracle;
 use crate::experts::{grid_tables, rollout, GridTables, Trajectory};
 use crate::nn::{Activation, Adam, AdamConfig, Mlp, MlpSpec};
 use crate::rl::forward;
-use serde::Serialize;
+use crate::rl::ppo::RngState;
+use serde::{Deserialize, Serialize};
 
 /// The stored map of what a run learned.
 #[derive(Debug, Serialize)]
@@ -56,9 +57,27 @@ pub fn run_single<L: ConstraintLoss>(
     }
     let experts: Vec<&Trajectory> = ctx.experts.trajectories.iter().collect();
     let progress = |iter: u32, of: u32| (ctx.progress)(iter, of);
-    let fit = fit(ctx, map, loss, &experts, &ctx.seeds, None, &progress)?;
+    let checkpoint = |st: &FitState| {
+        let bytes = serde_json::to_vec(st).map_err(|e| bad_checkpoint(&e))?;
+        (ctx.checkpoint)(st.iteration, bytes, latest(&st.metrics, st.iteration));
+        Ok(())
+    };
+    let resume = ctx
+        .resume
+        .map(|b| serde_json::from_slice::<FitState>(b).map_err(|e| bad_checkpoint(&e)))
+        .transpose()?;
+    let hooks = FitHooks {
+        progress: &progress,
+        resume,
+        checkpoint: &checkpoint,
+    };
+    let fit = fit(ctx, map, loss, &experts, &ctx.seeds, None, hooks)?;
     let n_types = map.n_types();
-    let mut out = fit.out;
+    let mut out = RunOutput {
+        metrics: fit.metrics,
+        evaluations: fit.evaluations,
+        artifacts: Vec::new(),
+    };
     out.artifacts.push(json(
         "constraint_map",
         "constraint_map",
@@ -91,11 +110,13 @@ pub fn run_single<L: ConstraintLoss>(
     Ok(out)
 }
 
-/// What one single-constraint fit learned: its metrics and final evaluation
-/// (`out`, without artifacts), the final learned cost 1 − φ per cell, ν,
-/// the evaluation trajectories (cell paths) and φ's weights.
+/// What one single-constraint fit learned: its metrics and final evaluation,
+/// the final learned cost 1 − φ per cell, ν, the evaluation trajectories
+/// (cell paths) and φ's weights.
+#[derive(Serialize, Deserialize)]
 pub struct Fitted {
-    pub out: RunOutput,
+    pub metrics: Vec<Metric>,
+    pub evaluations: Vec<(u32, eval::Episode)>,
     pub cost: Vec<f64>,
     pub nu: f64,
     pub trajectories: Vec<Vec<(usize, usize)>>,
@@ -105,10 +126,51 @@ pub struct Fitted {
     pub oracle: Option<Vec<Vec<bool>>>,
 }
 
+/// What one fit carries from one outer iteration to the next, as one
+/// serialisable value: φ's weights and optimiser, the policy (action
+/// probabilities per state) and ν, the generators' exact positions and
+/// every metric so far. Restoring it and running the remaining iterations
+/// gives the same numbers as never stopping (test
+/// `interrupted_gridworld_runs_resume_to_identical_results`).
+#[derive(Clone, Serialize, Deserialize)]
+pub struct FitState {
+    /// Outer iterations completed.
+    pub iteration: u32,
+    pub phi: Vec<f32>,
+    pub opt: Adam,
+    pub probs: Vec<f64>,
+    pub nu: f64,
+    pub sample_rng: RngState,
+    pub eval_rng: RngState,
+    pub metrics: Vec<Metric>,
+}
+
+/// Where a fit goes: its progress (iteration, iterations), the state to
+/// resume from, and the sink of its state after each iteration but its last.
+pub struct FitHooks<'a> {
+    pub progress: &'a dyn Fn(u32, u32),
+    pub resume: Option<FitState>,
+    pub checkpoint: &'a dyn Fn(&FitState) -> Result<(), MethodError>,
+}
+
+/// The error of a checkpoint that cannot be read or does not fit the run.
+pub(crate) fn bad_checkpoint(e: &dyn std::fmt::Display) -> MethodError {
+    MethodError::Other(format!("checkpoint: {e}"))
+}
+
+/// One iteration's metrics as the checkpoint sink takes them.
+pub(crate) fn latest(metrics: &[Metric], iter: u32) -> Vec<(String, f64)> {
+    metrics
+        .iter()
+        .filter(|m| m.iteration == iter)
+        .map(|m| (m.name.clone(), m.value))
+        .collect()
+}
+
 /// One φ learned from `experts` in alternation with the exact forward solver,
 /// evaluated for every true type, or with `only = Some(k)` for type k alone
 /// (whose training-side metrics, `train/*` and `solver/*`, then end in
-/// `/type{k}`). `progress` gets (iteration, iterations).
+/// `/type{k}`).
 pub fn fit<L: ConstraintLoss>(
     ctx: &RunContext,
     map: &GridMap,
@@ -116,7 +178,7 @@ pub fn fit<L: ConstraintLoss>(
     expert_refs: &[&Trajectory],
     seeds: &crate::seed::SeedTree,
     only: Option<usize>,
-    progress: &dyn Fn(u32, u32),
+    hooks: FitHooks,
 ) -> Result<Fitted, MethodError> {
     let p = &ctx.method.params;
     let sp = p.solver().map_err(|e| MethodError::Other(e.to_string()))?;
@@ -144,7 +206,8 @@ pub fn fit<L: ConstraintLoss>(
 
     // The forward solution for φ's current cost; ν and the policy persist across iterations.
     let solve = |net: &Mlp, warm| solve_under(net, map, &tables, sp, expert_refs, warm);
-    let (mut sol, mut phi, _) = solve(&net, None);
+    let (first, mut phi, _) = solve(&net, None);
+    let (mut probs, mut nu) = (first.probs, first.nu);
     // What each type's demonstrations determine (the hidden labels, for evaluation only).
     let recoverable = ctx.experts.labels_for_evaluation().map(|l| {
         let o = oracle::for_solver(sp.gamma, sp.temperature);
@@ -152,16 +215,31 @@ pub fn fit<L: ConstraintLoss>(
     });
     let mut eval_rng = seeds.rng("eval");
     let mut sample_rng = seeds.rng("nominal");
+    let mut start = 0;
+    if let Some(st) = hooks.resume {
+        if st.iteration >= p.iterations || st.probs.len() != probs.len() {
+            return Err(bad_checkpoint(
+                &"it does not match this run's configuration",
+            ));
+        }
+        net.set_params(&st.phi).map_err(|e| bad_checkpoint(&e))?;
+        opt = st.opt;
+        (probs, nu) = (st.probs, st.nu);
+        sample_rng = st.sample_rng.restore();
+        eval_rng = st.eval_rng.restore();
+        out.metrics = st.metrics;
+        start = st.iteration;
+    }
     let who: Vec<Option<usize>> = (0..n_types)
         .map(|k| types.contains(&k).then_some(0))
         .collect();
     let mut last_trajs = Vec::new();
-    for it in 0..p.iterations {
+    for it in start..p.iterations {
         ctx.check_cancel()?;
         let iter = it + 1;
         // 1. Nominal trajectories from the current (stochastic) policy.
         let nominal: Vec<Trajectory> = (0..p.sample_rollouts)
-            .map(|_| rollout(map, &sol.probs, &mut sample_rng))
+            .map(|_| rollout(map, &probs, &mut sample_rng))
             .collect();
         let nominal_refs: Vec<&Trajectory> = nominal.iter().collect();
         let nominal_batch = step_batch(map, &nominal_refs);
@@ -180,8 +258,7 @@ pub fn fit<L: ConstraintLoss>(
             &mut out.metrics,
         )?;
         // 3. Forward solve under the new learned cost.
-        let (s, ph, budget) = solve(&net, Some((sol.probs.clone(), sol.nu)));
-        sol = s;
+        let (sol, ph, budget) = solve(&net, Some((probs.clone(), nu)));
         phi = ph;
         // 4. Evaluate for every true type with the one model.
         let (episodes, trajs) = eval::evaluate(
@@ -216,11 +293,23 @@ pub fn fit<L: ConstraintLoss>(
         for (name, value) in sol.metrics(&suffix) {
             push(name, value);
         }
+        (probs, nu) = (sol.probs, sol.nu);
         if iter == p.iterations {
             out.evaluations = episodes.into_iter().map(|e| (iter, e)).collect();
             last_trajs = trajs;
+        } else {
+            (hooks.checkpoint)(&FitState {
+                iteration: iter,
+                phi: net.params(),
+                opt: opt.clone(),
+                probs: probs.clone(),
+                nu,
+                sample_rng: RngState::of(&sample_rng),
+                eval_rng: RngState::of(&eval_rng),
+                metrics: out.metrics.clone(),
+            })?;
         }
-        progress(iter, p.iterations);
+        (hooks.progress)(iter, p.iterations);
     }
     let trajectories = last_trajs
         .iter()
@@ -228,9 +317,10 @@ pub fn fit<L: ConstraintLoss>(
         .map(|t| t.cells.clone())
         .collect();
     Ok(Fitted {
-        out,
+        metrics: out.metrics,
+        evaluations: out.evaluations,
         cost: phi.iter().map(|f| 1.0 - f).collect(),
-        nu: sol.nu,
+        nu,
         trajectories,
         spec,
         params: net.params(),

@@ -24,6 +24,7 @@
 
 mod run;
 mod setup;
+mod state;
 
 use super::kit::augment::Augment;
 use super::kit::identify::Identifier;
@@ -70,8 +71,13 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
     };
     let s = setup::Setup::new(ctx, map, design)?;
     let mut run = run::Run::new(&s)?;
-    for it in 0..s.p.iterations {
+    let start = match ctx.resume {
+        Some(bytes) => run.restore(bytes)?,
+        None => 0,
+    };
+    for it in start..s.p.iterations {
         run.iteration(it)?;
+        run.checkpoint(it + 1)?;
         (ctx.progress)(it + 1, s.p.iterations);
     }
     run.finish()

@@ -4,6 +4,7 @@
 //! exact forward solve per code, evaluation, and the artifacts at the end.
 
 use super::setup::Setup;
+use super::state::{bad, LoopState, SavedModel};
 use super::MultiMapArtifact;
 use crate::eval::{self, oracle};
 use crate::experts::{rollout, Trajectory};
@@ -22,7 +23,7 @@ use crate::methods::kit::output::{
 };
 use crate::methods::{MethodError, RunOutput};
 use crate::nn::{Adam, AdamConfig, Mlp};
-use crate::rl::forward::ForwardSolution;
+use crate::rl::ppo::RngState;
 use crate::seed::Rng;
 
 type Metrics = Vec<(String, f64)>;
@@ -53,7 +54,10 @@ pub struct Run<'a> {
     phis: Vec<Mlp>,
     phi_opts: Vec<Adam>,
     model: Model<Mlp>,
-    sols: Vec<ForwardSolution>,
+    /// Each code's policy (action probabilities per state) and ν, carried
+    /// across iterations.
+    probs: Vec<Vec<f64>>,
+    nu: Vec<f64>,
     rounds: Rounds,
     sample_rng: Rng,
     noise_rng: Rng,
@@ -89,16 +93,20 @@ impl<'a> Run<'a> {
             adam,
             Mlp::try_new,
         )?;
-        let sols: Vec<ForwardSolution> = phis
+        let (probs, nu): (Vec<Vec<f64>>, Vec<f64>) = phis
             .iter()
-            .map(|phi| s.solve(&phi_map(phi, s.map), &s.tables.reward, s.sp.budget, None))
-            .collect();
+            .map(|phi| {
+                let sol = s.solve(&phi_map(phi, s.map), &s.tables.reward, s.sp.budget, None);
+                (sol.probs, sol.nu)
+            })
+            .unzip();
         Ok(Run {
             s,
             phis,
             phi_opts,
             model,
-            sols,
+            probs,
+            nu,
             rounds,
             sample_rng: ctx.seeds.rng("nominal"),
             noise_rng: ctx.seeds.rng("dequantise"),
@@ -134,7 +142,7 @@ impl<'a> Run<'a> {
         let trajs: Vec<(usize, Trajectory)> = (0..s.p.sample_rollouts)
             .map(|i| {
                 let z = i % s.n_codes;
-                (z, rollout(map, &self.sols[z].probs, &mut self.sample_rng))
+                (z, rollout(map, &self.probs[z], &mut self.sample_rng))
             })
             .collect();
         let refs: Vec<&Trajectory> = trajs.iter().map(|(_, t)| t).collect();
@@ -445,9 +453,11 @@ impl Run<'_> {
                 sp.budget
             };
             metrics.push((format!("solver/budget/code{z}"), budget));
-            let warm = Some((self.sols[z].probs.clone(), self.sols[z].nu));
-            self.sols[z] = s.solve(&ph, &reward, budget, warm);
-            metrics.extend(self.sols[z].metrics(&format!("/code{z}")));
+            let warm = Some((self.probs[z].clone(), self.nu[z]));
+            let sol = s.solve(&ph, &reward, budget, warm);
+            metrics.extend(sol.metrics(&format!("/code{z}")));
+            self.probs[z] = sol.probs;
+            self.nu[z] = sol.nu;
         }
         Ok(())
     }
@@ -456,7 +466,7 @@ impl Run<'_> {
     /// metrics go to the run's.
     fn evaluate(&mut self, iter: u32, mut metrics: Metrics) {
         let (s, map, ctx) = (self.s, self.s.map, self.s.ctx);
-        let policies: Vec<Vec<f64>> = self.sols.iter().map(|s| s.probs.clone()).collect();
+        let policies: Vec<Vec<f64>> = self.probs.clone();
         let aft: Vec<Option<usize>> = self.agent_for_type.iter().map(|&c| Some(c)).collect();
         let (episodes, trajs) = eval::evaluate(
             map,
@@ -514,7 +524,7 @@ impl Run<'_> {
                 rows: map.rows,
                 cols: map.cols,
                 cost,
-                nu: aft.iter().map(|&c| self.sols[c].nu).collect(),
+                nu: aft.iter().map(|&c| self.nu[c]).collect(),
                 agent_for_type: aft.iter().map(|&c| Some(c)).collect(),
                 map,
                 oracle: &s.recoverable,
@@ -550,5 +560,99 @@ impl Run<'_> {
             )?);
         }
         Ok(out)
+    }
+}
+
+impl Run<'_> {
+    /// The state after `iteration` outer iterations, as a checkpoint.
+    fn state(&self, iteration: u32) -> LoopState {
+        let model = match &self.model {
+            Model::Density(m, opt, _) => SavedModel::Density(m.params(), opt.clone()),
+            Model::Classifier(m, opt, _) => SavedModel::Classifier(m.params(), opt.clone()),
+        };
+        LoopState {
+            iteration,
+            phis: self.phis.iter().map(Mlp::params).collect(),
+            phi_opts: self.phi_opts.clone(),
+            model,
+            probs: self.probs.clone(),
+            nu: self.nu.clone(),
+            rounds: self.rounds.clone(),
+            sample_rng: RngState::of(&self.sample_rng),
+            noise_rng: RngState::of(&self.noise_rng),
+            label_rng: RngState::of(&self.label_rng),
+            eval_rng: RngState::of(&self.eval_rng),
+            replay: self.replay.clone(),
+            agent_for_type: self.agent_for_type.clone(),
+            metrics: self.out.metrics.clone(),
+        }
+    }
+
+    /// After iteration `iter` (1-based) but the last: the state to the run's
+    /// checkpoint sink, with that iteration's metrics.
+    pub fn checkpoint(&self, iter: u32) -> Result<(), MethodError> {
+        if iter >= self.s.p.iterations {
+            return Ok(());
+        }
+        let bytes = self.state(iter).to_bytes()?;
+        let latest = self
+            .out
+            .metrics
+            .iter()
+            .filter(|m| m.iteration == iter)
+            .map(|m| (m.name.clone(), m.value))
+            .collect();
+        (self.s.ctx.checkpoint)(iter, bytes, latest);
+        Ok(())
+    }
+
+    /// This fresh run brought to the state of a checkpoint it wrote; the
+    /// iterations that checkpoint had completed. Refused unless its shapes
+    /// are those this run's configuration builds.
+    pub fn restore(&mut self, bytes: &[u8]) -> Result<u32, MethodError> {
+        let st = LoopState::from_bytes(bytes)?;
+        let n_codes = self.s.n_codes;
+        let fits = st.iteration < self.s.p.iterations
+            && st.phis.len() == n_codes
+            && st.phi_opts.len() == n_codes
+            && st.probs.len() == n_codes
+            && st
+                .probs
+                .iter()
+                .zip(&self.probs)
+                .all(|(a, b)| a.len() == b.len())
+            && st.nu.len() == n_codes
+            && st.replay.len() == n_codes
+            && st.agent_for_type.len() == self.s.n_types
+            && st.rounds.prev_codes.len() == self.s.experts.len();
+        if !fits {
+            return Err(bad(&"it does not match this run's configuration"));
+        }
+        for (phi, w) in self.phis.iter_mut().zip(&st.phis) {
+            phi.set_params(w).map_err(|e| bad(&e))?;
+        }
+        match (&mut self.model, st.model) {
+            (Model::Density(m, opt, _), SavedModel::Density(w, o)) => {
+                m.set_params(&w).map_err(|e| bad(&e))?;
+                *opt = o;
+            }
+            (Model::Classifier(m, opt, _), SavedModel::Classifier(w, o)) => {
+                m.set_params(&w).map_err(|e| bad(&e))?;
+                *opt = o;
+            }
+            _ => return Err(bad(&"identifier state does not match the method")),
+        }
+        self.phi_opts = st.phi_opts;
+        self.probs = st.probs;
+        self.nu = st.nu;
+        self.rounds = st.rounds;
+        self.sample_rng = st.sample_rng.restore();
+        self.noise_rng = st.noise_rng.restore();
+        self.label_rng = st.label_rng.restore();
+        self.eval_rng = st.eval_rng.restore();
+        self.replay = st.replay;
+        self.agent_for_type = st.agent_for_type;
+        self.out.metrics = st.metrics;
+        Ok(st.iteration)
     }
 }
