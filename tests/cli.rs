@@ -1693,3 +1693,88 @@ fn plan_estimates_and_slurm_writes_a_submission_folder() {
         text(&o)
     );
 }
+
+#[test]
+fn a_gridworld_run_stopped_by_sigint_after_a_checkpoint_resumes_to_identical_numbers() {
+    // SIGINT once the run's first checkpoint is in the store: the run stops
+    // at its next cancel check and is marked interrupted with its checkpoint
+    // kept; the next `run` continues from it and ends with exactly the
+    // numbers of an uninterrupted run.
+    let d = tempfile::tempdir().unwrap();
+    let spec = write_spec(
+        d.path(),
+        "name: gck\nseeds: [3]\nexpert_rollouts: 20\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 1}\nmethods:\n  - {method: mmicrl, iterations: 60, sample_rollouts: 10, epochs: 20, density_epochs: 5}\n",
+    );
+    let (db, fresh) = (d.path().join("g.db"), d.path().join("fresh.db"));
+    let mut child = bin()
+        .args(["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()])
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    loop {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        let written = Store::open(&db)
+            .ok()
+            .and_then(|s| {
+                let runs = s.experiment_runs("gck").ok()?;
+                s.checkpoint(&runs.first()?.run_id).ok()?
+            })
+            .is_some();
+        if written {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before its first checkpoint was seen"
+        );
+        assert!(t0.elapsed().as_secs() < 120);
+    }
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    let s = Store::open(&db).unwrap();
+    let r = s.experiment_runs("gck").unwrap();
+    assert_eq!(r[0].status, "interrupted");
+    let ck = s
+        .checkpoint(&r[0].run_id)
+        .unwrap()
+        .expect("a kept checkpoint");
+    assert!((1..60).contains(&ck.iteration), "{}", ck.iteration);
+    drop(s);
+    let o = run(&["--db", db.to_str().unwrap(), "plan", spec.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(t.contains(": resumes)"), "{t}");
+    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains("1 run(s) continued from their checkpoint"),
+        "{t}"
+    );
+    let o = run(&[
+        "--db",
+        fresh.to_str().unwrap(),
+        "run",
+        spec.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let metrics = |p: &Path| {
+        let s = Store::open(p).unwrap();
+        let r = s.experiment_runs("gck").unwrap();
+        assert_eq!(r[0].status, "done");
+        assert!(s.checkpoint(&r[0].run_id).unwrap().is_none());
+        let m: Vec<_> = s
+            .run_metrics(&r[0].run_id)
+            .unwrap()
+            .into_iter()
+            .map(|(it, n, v)| (it, n, v.to_bits()))
+            .collect();
+        m
+    };
+    let (a, b) = (metrics(&db), metrics(&fresh));
+    assert!(a.iter().any(|(it, _, _)| *it == 60));
+    assert_eq!(a, b);
+}
