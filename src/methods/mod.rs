@@ -78,9 +78,8 @@ pub enum MethodError {
 pub type CheckpointSink<'a> = dyn Fn(u32, Vec<u8>, Vec<(String, f64)>) + Sync + 'a;
 
 /// What a run gets: its config, its seeds, the unlabeled experts, a progress
-/// callback and a cancel flag, and (for the methods that checkpoint) the state
-/// to resume from and a sink for new checkpoints. Nothing else (no store, no
-/// spec, no globals).
+/// callback and a cancel flag, the state to resume from and a sink for new
+/// checkpoints. Nothing else (no store, no spec, no globals).
 pub struct RunContext<'a> {
     pub env: &'a EnvConfig,
     pub method: &'a MethodConfig,
