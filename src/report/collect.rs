@@ -219,7 +219,7 @@ pub fn collect_report(
 }
 
 fn collect_base(store: &Store, data: &Loaded) -> Result<ReportInput, CollectError> {
-    let (runs, envs, methods) = (&data.runs, &data.envs, &data.methods);
+    let (envs, methods) = (&data.envs, &data.methods);
     let pos = Loaded::pos;
     let metric_rows = &data.metric_rows;
     let finals = final_values(metric_rows);
@@ -255,6 +255,65 @@ fn collect_base(store: &Store, data: &Loaded) -> Result<ReportInput, CollectErro
         .collect();
 
     // Figure-2 maps: ground truth with experts, then each method's first done run.
+    let (maps, n_types_of) = map_figures(store, data)?;
+
+    // Learning curves: every eval/ and recovery/ metric, mean ± std over seeds per iteration.
+    let mut series: BTreeMap<(usize, String, usize), BTreeMap<i64, Vec<f64>>> = BTreeMap::new();
+    for m in metric_rows {
+        series
+            .entry((pos(envs, &m.env), m.name.clone(), pos(methods, &m.method)))
+            .or_default()
+            .entry(m.iteration)
+            .or_default()
+            .push(m.value);
+    }
+    let mut curves: Vec<CurvePlot> = Vec::new();
+    for ((e, metric, m), pts) in &series {
+        let curve = curve_of(methods, *m, pts);
+        match curves.last_mut() {
+            Some(p) if p.env == envs[*e] && &p.metric == metric => p.curves.push(curve),
+            _ => curves.push(CurvePlot {
+                env: envs[*e].clone(),
+                metric: metric.clone(),
+                curves: vec![curve],
+            }),
+        }
+    }
+
+    // Robustness (paper Figure 5): mislabel variants against the plain reference
+    // (the MuJoCo ones are drawn against environment steps, in collect_mujoco).
+    let robustness = robustness_figures(data, &series, &n_types_of);
+    let decomposition = super::collect_decomposition::rows(data, &finals);
+    Ok(ReportInput {
+        experiment: data.experiment.clone(),
+        table,
+        maps,
+        curves,
+        robustness,
+        decomposition,
+    })
+}
+
+/// The series' points as one method's curve, mean ± std over seeds per iteration.
+fn curve_of(methods: &[String], m: usize, pts: &BTreeMap<i64, Vec<f64>>) -> Curve {
+    Curve {
+        method: methods[m].clone(),
+        colour: m,
+        points: pts
+            .iter()
+            .map(|(&i, v)| (i as u32, Stat::from_values(v)))
+            .collect(),
+    }
+}
+
+/// Figure-2 maps of the Gridworld environments: ground truth with the
+/// experts, then each method's first done run; and every environment's
+/// number of agent types.
+fn map_figures<'d>(
+    store: &Store,
+    data: &'d Loaded,
+) -> Result<(Vec<MapFigure>, BTreeMap<&'d str, usize>), CollectError> {
+    let (runs, envs, methods) = (&data.runs, &data.envs, &data.methods);
     let mut maps = Vec::new();
     let mut n_types_of: BTreeMap<&str, usize> = BTreeMap::new();
     for (env, cfg) in envs.iter().zip(&data.configs) {
@@ -328,39 +387,18 @@ fn collect_base(store: &Store, data: &Loaded) -> Result<ReportInput, CollectErro
         });
     }
 
-    // Learning curves: every eval/ and recovery/ metric, mean ± std over seeds per iteration.
-    let mut series: BTreeMap<(usize, String, usize), BTreeMap<i64, Vec<f64>>> = BTreeMap::new();
-    for m in metric_rows {
-        series
-            .entry((pos(envs, &m.env), m.name.clone(), pos(methods, &m.method)))
-            .or_default()
-            .entry(m.iteration)
-            .or_default()
-            .push(m.value);
-    }
-    let curve_of = |m: usize, pts: &BTreeMap<i64, Vec<f64>>| Curve {
-        method: methods[m].clone(),
-        colour: m,
-        points: pts
-            .iter()
-            .map(|(&i, v)| (i as u32, Stat::from_values(v)))
-            .collect(),
-    };
-    let mut curves: Vec<CurvePlot> = Vec::new();
-    for ((e, metric, m), pts) in &series {
-        let curve = curve_of(*m, pts);
-        match curves.last_mut() {
-            Some(p) if p.env == envs[*e] && &p.metric == metric => p.curves.push(curve),
-            _ => curves.push(CurvePlot {
-                env: envs[*e].clone(),
-                metric: metric.clone(),
-                curves: vec![curve],
-            }),
-        }
-    }
+    Ok((maps, n_types_of))
+}
 
-    // Robustness (paper Figure 5): mislabel variants against the plain reference
-    // (the MuJoCo ones are drawn against environment steps, in collect_mujoco).
+/// Robustness figures of the Gridworld environments: the mislabel variants'
+/// curves against the plain reference's.
+fn robustness_figures(
+    data: &Loaded,
+    series: &BTreeMap<(usize, String, usize), BTreeMap<i64, Vec<f64>>>,
+    n_types_of: &BTreeMap<&str, usize>,
+) -> Vec<RobustnessFigure> {
+    let (runs, envs, methods) = (&data.runs, &data.envs, &data.methods);
+    let pos = Loaded::pos;
     let mut robustness = Vec::new();
     for (e, env) in envs.iter().enumerate() {
         if data.is_mujoco(env) {
@@ -378,7 +416,7 @@ fn collect_base(store: &Store, data: &Loaded) -> Result<ReportInput, CollectErro
                     let m = pos(methods, l);
                     series
                         .get(&(e, metric.clone(), m))
-                        .map(|pts| curve_of(m, pts))
+                        .map(|pts| curve_of(methods, m, pts))
                 })
                 .collect(),
             metric,
@@ -395,15 +433,7 @@ fn collect_base(store: &Store, data: &Loaded) -> Result<ReportInput, CollectErro
             identification: plot(IDENT_METRIC.to_string()),
         });
     }
-    let decomposition = super::collect_decomposition::rows(data, &finals);
-    Ok(ReportInput {
-        experiment: data.experiment.clone(),
-        table,
-        maps,
-        curves,
-        robustness,
-        decomposition,
-    })
+    robustness
 }
 
 #[cfg(test)]
