@@ -281,18 +281,8 @@ pub fn fit<L: ConstraintLoss>(
         eval_metrics(map, &episodes, &types, &phi, oracle, last, &mut push);
         push(format!("train/loss{suffix}"), last_loss);
         push(format!("train/epochs{suffix}"), epochs_run as f64);
-        push(
-            format!("train/phi_expert{suffix}"),
-            mean(&gather(&net.forward_one_hot(), &expert_batch)),
-        );
-        push(
-            format!("train/phi_nominal{suffix}"),
-            mean(&gather(&net.forward_one_hot(), &nominal_batch)),
-        );
-        push(format!("solver/budget{suffix}"), budget);
-        for (name, value) in sol.metrics(&suffix) {
-            push(name, value);
-        }
+        let batches = [&expert_batch, &nominal_batch];
+        train_metrics(&net, batches, &suffix, budget, &sol, &mut push);
         (probs, nu) = (sol.probs, sol.nu);
         if iter == p.iterations {
             out.evaluations = episodes.into_iter().map(|e| (iter, e)).collect();
@@ -326,6 +316,31 @@ pub fn fit<L: ConstraintLoss>(
         params: net.params(),
         oracle: recoverable,
     })
+}
+
+/// φ's mean on the expert and the nominal steps, the budget and the solver's
+/// certificate, as one iteration's metrics.
+fn train_metrics(
+    net: &Mlp,
+    [expert, nominal]: [&StepBatch; 2],
+    suffix: &str,
+    budget: f64,
+    sol: &forward::ForwardSolution,
+    push: &mut impl FnMut(String, f64),
+) {
+    let phi = net.forward_one_hot();
+    push(
+        format!("train/phi_expert{suffix}"),
+        mean(&gather(&phi, expert)),
+    );
+    push(
+        format!("train/phi_nominal{suffix}"),
+        mean(&gather(&phi, nominal)),
+    );
+    push(format!("solver/budget{suffix}"), budget);
+    for (name, value) in sol.metrics(suffix) {
+        push(name, value);
+    }
 }
 
 /// The exact forward solution under the learned cost of `net`'s cell map
