@@ -191,11 +191,11 @@ impl<L: ConstraintLoss> Run<'_, L> {
         let ident_nom_x = self.s.ident_norm.view(&nom.x).into_owned();
         self.train_identifier(mp, it, nom, &ident_nom_x, metrics)?;
         clock.lap("identifier");
-        let step_codes = self.identify_experts(mp, it, metrics);
+        let step_codes = self.identify_experts(mp, it, metrics)?;
         clock.lap("identify");
         self.fit_phis(mp, it, nom, &step_codes, metrics)?;
         clock.lap("phi");
-        self.augment(mp, nom, &ident_nom_x, metrics);
+        self.augment(mp, nom, &ident_nom_x, metrics)?;
         clock.lap("augment");
         Ok(())
     }
@@ -228,10 +228,7 @@ impl<L: ConstraintLoss> Run<'_, L> {
                     .collect(),
             ),
         };
-        let m = st
-            .model
-            .as_mut()
-            .expect("an identifying design has a model");
+        let m = st.model.as_mut().ok_or_else(no_model)?;
         if let (Model::Density(f, opt, _), Some(dp)) = (&mut *m, mp.density.as_ref()) {
             if dp.reinit && it > 0 {
                 // A fresh model per round: it fits this round's nominal
@@ -252,13 +249,15 @@ impl<L: ConstraintLoss> Run<'_, L> {
     }
 
     /// Phase 3: The experts split among the codes; returns each step's code.
-    fn identify_experts(&mut self, mp: &MultiParams, it: u32, metrics: &mut Metrics) -> Vec<usize> {
+    fn identify_experts(
+        &mut self,
+        mp: &MultiParams,
+        it: u32,
+        metrics: &mut Metrics,
+    ) -> Result<Vec<usize>, MethodError> {
         let s = self.s;
         let st = &mut self.st;
-        let m = st
-            .model
-            .as_ref()
-            .expect("an identifying design has a model");
+        let m = st.model.as_ref().ok_or_else(no_model)?;
         let scores = m.scores(&s.ident_expert_x, s.expert_traj.len());
         if let (Some(labels), Model::Density(..)) = (&s.labels, m) {
             // Evaluation only: what each way of scoring a trajectory would
@@ -304,7 +303,7 @@ impl<L: ConstraintLoss> Run<'_, L> {
         if let Some(perm) = round.agent_for_type {
             st.agent_for_type = perm;
         }
-        round.step_codes
+        Ok(round.step_codes)
     }
 
     /// Phase 4: φ per code on the per-step codes (a step-level identifier's own),
@@ -364,14 +363,11 @@ impl<L: ConstraintLoss> Run<'_, L> {
         nom: &Nominal,
         ident_nom_x: &[f32],
         metrics: &mut Metrics,
-    ) {
+    ) -> Result<(), MethodError> {
         let s = self.s;
         let st = &mut self.st;
         if s.design.augment == Some(Augment::Contrastive) {
-            let m = st
-                .model
-                .as_ref()
-                .expect("an identifying design has a model");
+            let m = st.model.as_ref().ok_or_else(no_model)?;
             let nom_scores = m.scores(ident_nom_x, nom.code.len());
             let cap = mp.n_probings.unwrap_or(usize::MAX);
             let d = s.d;
@@ -389,6 +385,7 @@ impl<L: ConstraintLoss> Run<'_, L> {
             }
         }
         st.have_augment = true;
+        Ok(())
     }
 
     /// 4 of a single-constraint baseline: one φ for the whole mixture.
@@ -451,4 +448,10 @@ impl PhaseClock {
             .collect::<Vec<_>>()
             .join(", ")
     }
+}
+
+/// An identifying design's loop state without its identifier model (a
+/// checkpoint that does not fit the run).
+fn no_model() -> MethodError {
+    MethodError::Other("checkpoint: an identifying design has no identifier model".into())
 }
