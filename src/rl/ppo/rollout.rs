@@ -194,168 +194,277 @@ impl PpoLagrangian {
         on_episode: &mut dyn FnMut(&EpisodeStats),
     ) -> Result<u64, RlError> {
         let n_envs = envs.len();
-        let (obs_dim, act_dim, in_dim) = (self.obs_dim, self.act_dim, self.in_dim());
-        let std: Vec<f64> = self.log_std.iter().map(|&s| (s as f64).exp()).collect();
-        let log_std: Vec<f64> = self.log_std.iter().map(|&s| s as f64).collect();
-        let mut mean64 = vec![0.0; act_dim];
-        // The shaper sees the whole rollout at once, after it is collected.
-        let rows = self.cfg.n_steps * n_envs;
-        let (mut sh_obs, mut sh_act) = match shaper {
-            Some(_) => (
-                Vec::with_capacity(rows * obs_dim),
-                Vec::with_capacity(rows * act_dim),
-            ),
-            None => (Vec::new(), Vec::new()),
-        };
-        let mut dones = vec![false; rows];
-        // Truncated rows whose final observations await normalisation.
-        let mut pending: Vec<(usize, Vec<f64>)> = Vec::new();
-        let mut next_raw = vec![0.0; obs_dim];
+        let mut s = Scratch::new(self, n_envs, shaper.is_some());
         let mut finished = 0u64;
         buf.terminal_rows.clear();
         buf.terminal_inputs.clear();
         for t in 0..self.cfg.n_steps {
             let row0 = t * n_envs;
             let mean = self.pi.forward(&live.inputs, n_envs);
+            let in_dim = self.in_dim();
             buf.inputs[row0 * in_dim..(row0 + n_envs) * in_dim].copy_from_slice(&live.inputs);
             for (e, env) in envs.iter_mut().enumerate() {
-                let i = row0 + e;
-                for (m64, &m) in mean64.iter_mut().zip(&mean[e * act_dim..(e + 1) * act_dim]) {
-                    *m64 = m as f64;
-                }
-                let a = &mut buf.actions[i * act_dim..(i + 1) * act_dim];
-                for j in 0..act_dim {
-                    a[j] = mean64[j] + std[j] * standard_normal(&mut self.rng);
-                }
-                buf.logp[i] = gaussian_log_prob(a, &mean64, &log_std);
-                if let Action::Continuous(v) = &mut live.actions[e] {
-                    for (j, (o, &x)) in v.iter_mut().zip(a.iter()).enumerate() {
-                        *o = x.clamp(self.action_low[j], self.action_high[j]);
-                    }
-                }
-                let step = env.step(&live.actions[e]);
-                check_step(env.name(), &step, obs_dim, code)?;
-                let applied: &[f64] = match &live.actions[e] {
-                    Action::Continuous(v) => v,
-                    Action::Discrete(_) => &[],
+                let step = StepAt {
+                    e,
+                    row: row0 + e,
+                    code,
                 };
-                let obs = &live.raw[e * obs_dim..(e + 1) * obs_dim];
-                let c = cost.cost(obs, applied, &step.obs, &step.costs, code);
-                if !c.is_finite() {
-                    return Err(RlError::NonFinite {
-                        what: format!("cost ({c})"),
-                        update: self.updates,
-                    });
-                }
-                if shaper.is_some() {
-                    sh_obs.extend_from_slice(obs);
-                    sh_act.extend_from_slice(applied);
-                }
-                buf.costs[i] = c;
-                buf.rewards[i] = step.reward;
-                self.env_steps += 1;
-                let acc = &mut live.episodes[e];
-                acc.add(step.reward, step.costs[code]);
-                dones[i] = step.done;
-                if step.done {
+                let done =
+                    self.step_one(env.as_mut(), live, buf, &mut s, &mean, step, cost, rng)?;
+                if let Some(stats) = done {
                     finished += 1;
-                    buf.ends[i] = if step.truncated {
-                        pending.push((i, step.obs));
-                        StepEnd::Truncated
-                    } else {
-                        StepEnd::Terminated
-                    };
-                    on_episode(&acc.finish(code, self.env_steps, step.truncated));
-                    *acc = EpisodeAcc::default();
-                    let reset = env.reset(rng.next_u64());
-                    check_obs(env.name(), &reset, obs_dim)?;
-                    next_raw.copy_from_slice(&reset);
-                } else {
-                    buf.ends[i] = StepEnd::Continue;
-                    next_raw.copy_from_slice(&step.obs);
+                    on_episode(&stats);
                 }
-                live.raw[e * obs_dim..(e + 1) * obs_dim].copy_from_slice(&next_raw);
             }
-            // VecNormalize: update with the observations to act on next, then
-            // normalise them (and any final observations) with the new statistics.
-            if self.cfg.normalise_obs {
-                self.obs_rms.update(&live.raw);
-            }
-            for e in 0..n_envs {
-                encode_into(
-                    &self.obs_rms,
-                    self.cfg.normalise_obs,
-                    self.cfg.clip_obs,
-                    &live.raw[e * obs_dim..(e + 1) * obs_dim],
-                    code,
-                    &mut live.inputs[e * in_dim..(e + 1) * in_dim],
-                );
-            }
-            for (i, final_obs) in pending.drain(..) {
-                let start = buf.terminal_inputs.len();
-                buf.terminal_inputs.resize(start + in_dim, 0.0);
-                encode_into(
-                    &self.obs_rms,
-                    self.cfg.normalise_obs,
-                    self.cfg.clip_obs,
-                    &final_obs,
-                    code,
-                    &mut buf.terminal_inputs[start..],
-                );
-                buf.terminal_rows.push(i);
-            }
-            // The same scaling for the costs: a rare violation then weighs as
-            // much in the cost advantages as a frequent one.
-            let costs = &buf.costs[row0..row0 + n_envs];
-            if self.cfg.normalise_cost {
-                for (ret, &c) in live.cost_returns.iter_mut().zip(costs) {
-                    *ret = *ret * self.cfg.cost_gamma + c;
-                }
-                self.cost_rms.update(&live.cost_returns);
-                for e in 0..n_envs {
-                    buf.critic_costs[row0 + e] =
-                        self.cost_rms.scale(costs[e], self.cfg.clip_reward);
-                    if dones[row0 + e] {
-                        live.cost_returns[e] = 0.0;
-                    }
-                }
-            } else {
-                buf.critic_costs[row0..row0 + n_envs].copy_from_slice(costs);
-            }
+            self.normalise_inputs(live, buf, &mut s.pending, code);
+            self.scale_costs(live, buf, &s.dones, row0, n_envs);
         }
         buf.last_inputs.copy_from_slice(&live.inputs);
-        // The shaping bonus of every step, in one call.
         if let Some(sh) = shaper {
-            let bonus = sh.bonus_batch(&sh_obs, &sh_act, rows, code);
-            if let Some(b) = bonus.iter().find(|b| !b.is_finite()) {
-                return Err(RlError::NonFinite {
-                    what: format!("reward bonus ({b})"),
-                    update: self.updates,
-                });
-            }
-            for (r, b) in buf.rewards[..rows].iter_mut().zip(&bonus) {
-                *r += b;
-            }
+            self.add_bonus(sh, buf, &s, code)?;
         }
-        // VecNormalize's reward scaling by the std of the discounted return,
-        // step by step in rollout order (nothing during the rollout reads it).
         if self.cfg.normalise_reward {
-            for t in 0..self.cfg.n_steps {
-                let row0 = t * n_envs;
-                for (e, ret) in live.returns.iter_mut().enumerate() {
-                    *ret = *ret * self.cfg.gamma + buf.rewards[row0 + e];
-                }
-                self.ret_rms.update(&live.returns);
-                for e in 0..n_envs {
-                    let out = &mut buf.rewards[row0 + e];
-                    *out = self.ret_rms.scale(*out, self.cfg.clip_reward);
-                    if dones[row0 + e] {
-                        live.returns[e] = 0.0;
-                    }
-                }
-            }
+            self.scale_rewards(live, buf, &s.dones, n_envs);
         }
         Ok(finished)
+    }
+
+    /// Samples env `at.e`'s action from the policy's `mean`, steps the env and
+    /// records the step in row `at.row` of `buf`; auto-resets the env when its
+    /// episode ends and returns that episode's statistics.
+    #[allow(clippy::too_many_arguments)]
+    fn step_one(
+        &mut self,
+        env: &mut dyn Environment,
+        live: &mut Live,
+        buf: &mut Buffer,
+        s: &mut Scratch,
+        mean: &[f32],
+        at: StepAt,
+        cost: &dyn CostFn,
+        rng: &mut Rng,
+    ) -> Result<Option<EpisodeStats>, RlError> {
+        let (obs_dim, act_dim) = (self.obs_dim, self.act_dim);
+        let StepAt { e, row: i, code } = at;
+        for (m64, &m) in s
+            .mean64
+            .iter_mut()
+            .zip(&mean[e * act_dim..(e + 1) * act_dim])
+        {
+            *m64 = m as f64;
+        }
+        let a = &mut buf.actions[i * act_dim..(i + 1) * act_dim];
+        for j in 0..act_dim {
+            a[j] = s.mean64[j] + s.std[j] * standard_normal(&mut self.rng);
+        }
+        buf.logp[i] = gaussian_log_prob(a, &s.mean64, &s.log_std);
+        if let Action::Continuous(v) = &mut live.actions[e] {
+            for (j, (o, &x)) in v.iter_mut().zip(a.iter()).enumerate() {
+                *o = x.clamp(self.action_low[j], self.action_high[j]);
+            }
+        }
+        let step = env.step(&live.actions[e]);
+        check_step(env.name(), &step, obs_dim, code)?;
+        let applied: &[f64] = match &live.actions[e] {
+            Action::Continuous(v) => v,
+            Action::Discrete(_) => &[],
+        };
+        let obs = &live.raw[e * obs_dim..(e + 1) * obs_dim];
+        let c = cost.cost(obs, applied, &step.obs, &step.costs, code);
+        if !c.is_finite() {
+            return Err(RlError::NonFinite {
+                what: format!("cost ({c})"),
+                update: self.updates,
+            });
+        }
+        if s.shaping {
+            s.sh_obs.extend_from_slice(obs);
+            s.sh_act.extend_from_slice(applied);
+        }
+        buf.costs[i] = c;
+        buf.rewards[i] = step.reward;
+        self.env_steps += 1;
+        let acc = &mut live.episodes[e];
+        acc.add(step.reward, step.costs[code]);
+        s.dones[i] = step.done;
+        let mut finished = None;
+        if step.done {
+            buf.ends[i] = if step.truncated {
+                s.pending.push((i, step.obs));
+                StepEnd::Truncated
+            } else {
+                StepEnd::Terminated
+            };
+            finished = Some(acc.finish(code, self.env_steps, step.truncated));
+            *acc = EpisodeAcc::default();
+            let reset = env.reset(rng.next_u64());
+            check_obs(env.name(), &reset, obs_dim)?;
+            s.next_raw.copy_from_slice(&reset);
+        } else {
+            buf.ends[i] = StepEnd::Continue;
+            s.next_raw.copy_from_slice(&step.obs);
+        }
+        live.raw[e * obs_dim..(e + 1) * obs_dim].copy_from_slice(&s.next_raw);
+        Ok(finished)
+    }
+
+    /// VecNormalize: updates the statistics with the observations to act on
+    /// next, then normalises them, and the truncated rows' final observations
+    /// in `pending`, with the new statistics.
+    fn normalise_inputs(
+        &mut self,
+        live: &mut Live,
+        buf: &mut Buffer,
+        pending: &mut Vec<(usize, Vec<f64>)>,
+        code: usize,
+    ) {
+        let (obs_dim, in_dim) = (self.obs_dim, self.in_dim());
+        if self.cfg.normalise_obs {
+            self.obs_rms.update(&live.raw);
+        }
+        for (raw, inputs) in live
+            .raw
+            .chunks_exact(obs_dim)
+            .zip(live.inputs.chunks_exact_mut(in_dim))
+        {
+            encode_into(
+                &self.obs_rms,
+                self.cfg.normalise_obs,
+                self.cfg.clip_obs,
+                raw,
+                code,
+                inputs,
+            );
+        }
+        for (i, final_obs) in pending.drain(..) {
+            let start = buf.terminal_inputs.len();
+            buf.terminal_inputs.resize(start + in_dim, 0.0);
+            encode_into(
+                &self.obs_rms,
+                self.cfg.normalise_obs,
+                self.cfg.clip_obs,
+                &final_obs,
+                code,
+                &mut buf.terminal_inputs[start..],
+            );
+            buf.terminal_rows.push(i);
+        }
+    }
+
+    /// The critic's costs of vector step `row0..row0 + n_envs`: scaled by the
+    /// std of the discounted cost return (as VecNormalize scales rewards), so
+    /// that a rare violation weighs as much in the cost advantages as a
+    /// frequent one; the raw costs otherwise.
+    fn scale_costs(
+        &mut self,
+        live: &mut Live,
+        buf: &mut Buffer,
+        dones: &[bool],
+        row0: usize,
+        n_envs: usize,
+    ) {
+        let costs = &buf.costs[row0..row0 + n_envs];
+        if !self.cfg.normalise_cost {
+            buf.critic_costs[row0..row0 + n_envs].copy_from_slice(costs);
+            return;
+        }
+        for (ret, &c) in live.cost_returns.iter_mut().zip(costs) {
+            *ret = *ret * self.cfg.cost_gamma + c;
+        }
+        self.cost_rms.update(&live.cost_returns);
+        for e in 0..n_envs {
+            buf.critic_costs[row0 + e] = self.cost_rms.scale(costs[e], self.cfg.clip_reward);
+            if dones[row0 + e] {
+                live.cost_returns[e] = 0.0;
+            }
+        }
+    }
+
+    /// Adds the shaping bonus of every step of the rollout, in one call.
+    fn add_bonus(
+        &self,
+        sh: &dyn RewardShaper,
+        buf: &mut Buffer,
+        s: &Scratch,
+        code: usize,
+    ) -> Result<(), RlError> {
+        let rows = s.dones.len();
+        let bonus = sh.bonus_batch(&s.sh_obs, &s.sh_act, rows, code);
+        if let Some(b) = bonus.iter().find(|b| !b.is_finite()) {
+            return Err(RlError::NonFinite {
+                what: format!("reward bonus ({b})"),
+                update: self.updates,
+            });
+        }
+        for (r, b) in buf.rewards[..rows].iter_mut().zip(&bonus) {
+            *r += b;
+        }
+        Ok(())
+    }
+
+    /// VecNormalize's reward scaling by the std of the discounted return,
+    /// step by step in rollout order (nothing during the rollout reads it).
+    fn scale_rewards(&mut self, live: &mut Live, buf: &mut Buffer, dones: &[bool], n_envs: usize) {
+        for t in 0..self.cfg.n_steps {
+            let row0 = t * n_envs;
+            for (e, ret) in live.returns.iter_mut().enumerate() {
+                *ret = *ret * self.cfg.gamma + buf.rewards[row0 + e];
+            }
+            self.ret_rms.update(&live.returns);
+            for e in 0..n_envs {
+                let out = &mut buf.rewards[row0 + e];
+                *out = self.ret_rms.scale(*out, self.cfg.clip_reward);
+                if dones[row0 + e] {
+                    live.returns[e] = 0.0;
+                }
+            }
+        }
+    }
+}
+
+/// Where one env step goes: env `e`, buffer row `row`, acting as agent `code`.
+#[derive(Debug, Clone, Copy)]
+struct StepAt {
+    e: usize,
+    row: usize,
+    code: usize,
+}
+
+/// One rollout's working buffers.
+struct Scratch {
+    /// The policy's action std and log-std, as f64.
+    std: Vec<f64>,
+    log_std: Vec<f64>,
+    /// One env's action mean, as f64.
+    mean64: Vec<f64>,
+    /// Whether a shaper sees the rollout: then its raw observations and
+    /// applied actions are kept, row by row.
+    shaping: bool,
+    sh_obs: Vec<f64>,
+    sh_act: Vec<f64>,
+    /// Whether each row ended an episode.
+    dones: Vec<bool>,
+    /// Truncated rows whose final observations await normalisation.
+    pending: Vec<(usize, Vec<f64>)>,
+    /// The next observation of the env being stepped.
+    next_raw: Vec<f64>,
+}
+
+impl Scratch {
+    fn new(ppo: &PpoLagrangian, n_envs: usize, shaping: bool) -> Self {
+        let rows = ppo.cfg.n_steps * n_envs;
+        let cap = |dim: usize| if shaping { rows * dim } else { 0 };
+        Scratch {
+            std: ppo.log_std.iter().map(|&s| (s as f64).exp()).collect(),
+            log_std: ppo.log_std.iter().map(|&s| s as f64).collect(),
+            mean64: vec![0.0; ppo.act_dim],
+            shaping,
+            sh_obs: Vec::with_capacity(cap(ppo.obs_dim)),
+            sh_act: Vec::with_capacity(cap(ppo.act_dim)),
+            dones: vec![false; rows],
+            pending: Vec::new(),
+            next_raw: vec![0.0; ppo.obs_dim],
+        }
     }
 }
 
