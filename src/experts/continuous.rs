@@ -19,10 +19,13 @@ use sha2::Digest as _;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LearnedExpert {
+    /// The MuJoCo environment and its agent types.
     pub env: MujocoConfig,
     /// Demonstrations rolled out per agent type.
     pub per_type: usize,
+    /// Root seed of training, selection and rollouts.
     pub seed: u64,
+    /// PPO-Lagrangian hyperparameters.
     pub ppo: PpoConfig,
     /// Environment steps of training per agent type.
     pub steps: u64,
@@ -30,6 +33,7 @@ pub struct LearnedExpert {
     pub n_envs: usize,
     /// Steps between the evaluations that pick the kept checkpoint.
     pub select_every: u64,
+    /// Deterministic evaluation episodes at each checkpoint selection.
     pub select_episodes: usize,
     /// Deterministic episodes of the quality gate (0% violations required).
     pub gate_episodes: usize,
@@ -39,6 +43,7 @@ pub struct LearnedExpert {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImportedExpert {
+    /// The MuJoCo environment the demonstrations are for.
     pub env: MujocoConfig,
     /// The file as the spec names it, resolved against the spec's folder.
     /// Never serialised: the dataset is its content (`sha256`), so the folder
@@ -204,8 +209,11 @@ fn evaluate(
 
 /// What training one expert reports, beyond its quality row.
 pub struct TrainedExpert {
+    /// The kept checkpoint's agent.
     pub agent: PpoLagrangian,
+    /// The quality gate's row for this agent type.
     pub quality: ExpertQuality,
+    /// Statistics of every training episode, in order.
     pub episodes: Vec<EpisodeStats>,
 }
 
@@ -493,6 +501,11 @@ pub fn imported_quality(
     Ok(out)
 }
 
+/// Reads the `.npz` that `cfg` names and checks it against the planned SHA-256 and
+/// the environment's observation and action sizes.
+///
+/// Every failure is [`ExpertError::Import`]: an unreadable file, a file changed since
+/// planning, a malformed archive, or dimensions that do not fit the environment.
 pub fn import(cfg: &ImportedExpert) -> Result<DemoSet, ExpertError> {
     let path = std::path::Path::new(&cfg.import);
     let bytes =

@@ -27,6 +27,7 @@ impl DemoTrajectory {
     pub fn len(&self) -> usize {
         self.rewards.len()
     }
+    /// Whether the trajectory has no steps.
     pub fn is_empty(&self) -> bool {
         self.rewards.is_empty()
     }
@@ -52,8 +53,11 @@ impl DemoTrajectory {
 /// A set of demonstrations with, optionally, the true agent type of each.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DemoSet {
+    /// Length of each observation row.
     pub obs_dim: usize,
+    /// Length of each action row.
     pub act_dim: usize,
+    /// The demonstrations, in the order they were generated or read.
     pub trajectories: Vec<DemoTrajectory>,
     /// True agent type per trajectory (0-based): for evaluation only.
     pub labels: Option<Vec<usize>>,
@@ -61,31 +65,57 @@ pub struct DemoSet {
     pub source: String,
 }
 
+/// Why a demonstration set is malformed or cannot give the trajectories asked for.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DemoError {
+    /// The set fails [`DemoSet::validate`].
     #[error("demonstrations '{origin}': {problem}")]
-    Invalid { origin: String, problem: String },
+    Invalid {
+        /// The set's source.
+        origin: String,
+        /// What is inconsistent.
+        problem: String,
+    },
+    /// Balanced selection needs agent-type labels and the set has none.
     #[error("demonstrations '{origin}' have no agent-type labels (expected an agent_type array to split by type)")]
-    NoLabels { origin: String },
+    NoLabels {
+        /// The set's source.
+        origin: String,
+    },
+    /// The trajectories asked for cannot be split equally over the agent types.
     #[error("cannot take {asked} trajectories split equally over {n_types} agent types from demonstrations '{origin}': {why}")]
     Unbalanced {
+        /// The set's source.
         origin: String,
+        /// Trajectories asked for.
         asked: usize,
+        /// Number of agent types in the labels.
         n_types: usize,
+        /// Why not: the count is not a positive multiple, or a type has too few.
         why: String,
     },
+    /// More trajectories were asked for than the set holds (or none).
     #[error("cannot take {asked} trajectories from demonstrations '{origin}': it holds only {have}; a spec's `expert_rollouts` sets how many are taken")]
     TooFew {
+        /// The set's source.
         origin: String,
+        /// Trajectories asked for.
         asked: usize,
+        /// Trajectories the set holds.
         have: usize,
     },
+    /// The set's row sizes differ from the environment's.
     #[error("demonstrations '{origin}' have obs_dim {obs_dim} and act_dim {act_dim}, but the environment expects obs_dim {want_obs} and act_dim {want_act}")]
     Dims {
+        /// The set's source.
         origin: String,
+        /// The set's observation length.
         obs_dim: usize,
+        /// The set's action length.
         act_dim: usize,
+        /// The environment's observation length.
         want_obs: usize,
+        /// The environment's action length.
         want_act: usize,
     },
 }
@@ -95,6 +125,7 @@ impl DemoSet {
     pub fn len(&self) -> usize {
         self.trajectories.len()
     }
+    /// Whether the set holds no trajectories.
     pub fn is_empty(&self) -> bool {
         self.trajectories.is_empty()
     }

@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DrivingExpert {
+    /// The driving environment: its scenes and agent types.
     pub driving: DrivingConfig,
     /// Demonstrations per agent type at most (the first segments in the data's order).
     pub per_type: usize,

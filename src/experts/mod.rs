@@ -24,9 +24,13 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum ExpertConfig {
+    /// Gridworld experts solved exactly on the tabular model.
     Exact(ExactExpert),
+    /// MuJoCo experts trained by PPO-Lagrangian.
     Learned(continuous::LearnedExpert),
+    /// MuJoCo demonstrations read from an `.npz` archive.
     Imported(continuous::ImportedExpert),
+    /// Driving demonstrations from the highD-style scene generator.
     Driving(driving::DrivingExpert),
 }
 
@@ -46,6 +50,7 @@ impl ExpertConfig {
         format!("{}/quality", self.key())
     }
 
+    /// The environment the experts act in.
     pub fn env(&self) -> EnvConfig {
         match self {
             ExpertConfig::Exact(e) => e.env.clone(),
@@ -60,18 +65,24 @@ impl ExpertConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExactExpert {
+    /// The environment (a Gridworld; any other is [`ExpertError::Unsupported`]).
     pub env: EnvConfig,
     /// Trajectories generated per agent type.
     pub per_type: usize,
+    /// Root seed of the expert's solver and rollouts.
     pub seed: u64,
+    /// Discount factor γ of the Lagrangian policy iteration, in (0, 1).
     pub gamma: f64,
+    /// Initial Lagrange multiplier ν of the cost constraint.
     pub nu_init: f64,
+    /// Step size of the dual ascent on ν.
     pub nu_lr: f64,
     /// Dual-ascent rounds at most; an expert still infeasible after them is an error.
     pub max_rounds: usize,
 }
 
 impl ExactExpert {
+    /// The reference code's expert settings (γ 0.7, ν₀ 0.1, ν step 0.1, 70 trajectories per type) for `env`.
     pub fn for_env(env: EnvConfig, seed: u64) -> Self {
         // γ 0.7, ν0 0.1, ν lr 0.1 as the reference's `train_pi` settings.
         ExactExpert {
@@ -89,18 +100,24 @@ impl ExactExpert {
 /// One trajectory: states s_0..s_T (the goal last when reached), actions a_0..a_{T-1}, rewards r_0..r_{T-1}.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Trajectory {
+    /// Visited cells s_0..s_T, one more than the actions.
     pub cells: Vec<Cell>,
+    /// Action indices a_0..a_{T-1} (see [`N_ACTIONS`]).
     pub actions: Vec<usize>,
+    /// Rewards r_0..r_{T-1}, one per action.
     pub rewards: Vec<f64>,
 }
 
 impl Trajectory {
+    /// Number of steps (actions) taken.
     pub fn len(&self) -> usize {
         self.actions.len()
     }
+    /// Whether no step was taken.
     pub fn is_empty(&self) -> bool {
         self.actions.is_empty()
     }
+    /// Undiscounted sum of the rewards.
     pub fn total_reward(&self) -> f64 {
         self.rewards.iter().sum()
     }
@@ -109,11 +126,17 @@ impl Trajectory {
 /// Per-type quality of an expert: the gate that rejects violating experts.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ExpertQuality {
+    /// The agent type this row is about.
     pub agent_type: usize,
+    /// Mean undiscounted return over the gate's rollouts.
     pub mean_return: f64,
+    /// Fraction of rollouts, in [0, 1], that break the type's true constraint.
     pub violation_rate: f64,
+    /// Fraction of rollouts, in [0, 1], that reach the goal (0 where there is no goal).
     pub reach_rate: f64,
+    /// The expert's final Lagrange multiplier ν (0 for imported demonstrations).
     pub nu: f64,
+    /// Dual-ascent rounds (or training rounds) the expert took (0 for imported demonstrations).
     pub rounds: usize,
     /// MuJoCo: mean root x at the end of the gate's episodes (the direction an
     /// expert runs: type 0 forward, type 1 backward).
@@ -124,59 +147,91 @@ pub struct ExpertQuality {
 /// The generated dataset, with the true label of each trajectory.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ExpertDataset {
+    /// Name of the Gridworld map.
     pub env: String,
+    /// Number of agent types K.
     pub n_types: usize,
+    /// All trajectories, grouped by type in generation order.
     pub trajectories: Vec<Trajectory>,
+    /// The true agent type of each trajectory, parallel to `trajectories`.
     pub labels: Vec<usize>,
+    /// One quality row per agent type.
     pub quality: Vec<ExpertQuality>,
 }
 
+/// Why expert demonstrations could not be produced or selected.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ExpertError {
+    /// An expert breaks its own true constraint in some rollouts, so it is refused.
     #[error("the expert of agent type {agent_type} in {env} violates its true constraint in {rate:.0}% of rollouts (ν = {nu:.3} after {rounds} rounds): refusing to use it")]
     Violates {
+        /// The environment's name.
         env: String,
+        /// The offending agent type.
         agent_type: usize,
+        /// Percentage of rollouts that violate, in [0, 100].
         rate: f64,
+        /// The expert's final Lagrange multiplier ν.
         nu: f64,
+        /// Dual-ascent rounds taken.
         rounds: usize,
     },
+    /// Exact experts were asked for an environment that is not a Gridworld; its label.
     #[error("exact experts exist only for the Gridworld, not {0}")]
     Unsupported(String),
+    /// Training a learned expert failed.
     #[error("training the expert of agent type {agent_type} in {env}: {why}")]
     Training {
+        /// The environment's name.
         env: String,
+        /// The agent type being trained.
         agent_type: usize,
+        /// What went wrong.
         why: String,
     },
+    /// Reading or checking imported demonstrations failed; the message.
     #[error("{0}")]
     Import(String),
+    /// More than one agent type's expert failed; their messages joined by `; `.
     #[error("{0}")]
     Several(String),
+    /// An exact expert never reaches the goal in its rollouts.
     #[error("the expert of agent type {agent_type} in {env} never reaches the goal: {}", never_reaches_why(.distance, .gamma, .horizon))]
     NeverReaches {
+        /// The environment's name.
         env: String,
+        /// The offending agent type.
         agent_type: usize,
         /// Fewest safe steps from the start to the goal, and without diagonal moves.
         distance: Option<(usize, Option<usize>)>,
+        /// The expert's discount factor γ.
         gamma: f64,
+        /// The map's horizon, in steps.
         horizon: usize,
     },
+    /// More rollouts were asked for than were generated.
     #[error("asked for {asked} expert rollouts but only {have} per type were generated ({n_types} types)")]
     TooFew {
+        /// Total rollouts asked for.
         asked: usize,
+        /// Trajectories generated for the agent type with the fewest.
         have: usize,
+        /// Number of agent types.
         n_types: usize,
     },
 }
 
 /// The Gridworld as a tabular MDP (the goal absorbing) with reward and per-type cost tables.
 pub struct GridTables {
+    /// The transition structure, with the goal absorbing.
     pub mdp: TabularMdp,
+    /// Reward of each (state, action), indexed `s * N_ACTIONS + a`.
     pub reward: Vec<f64>,
+    /// Per type, the cost of each (state, action): 1 where the next cell is unsafe for that type, else 0.
     pub costs: Vec<Vec<f64>>,
 }
 
+/// Builds the tabular MDP, reward and per-type cost tables of `map`.
 pub fn grid_tables(map: &GridMap) -> GridTables {
     let n = map.n_cells();
     let mut next = Vec::with_capacity(n * N_ACTIONS);
@@ -231,14 +286,19 @@ pub fn rollout(map: &GridMap, probs: &[f64], rng: &mut Rng) -> Trajectory {
 /// A generated (or imported) expert dataset, as the store keeps it.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ExpertData {
+    /// A Gridworld dataset of cells and actions.
     Grid(ExpertDataset),
+    /// Continuous demonstrations (MuJoCo or driving) with their quality rows.
     Demos {
+        /// The demonstrations.
         set: demos::DemoSet,
+        /// One quality row per agent type.
         quality: Vec<ExpertQuality>,
     },
 }
 
 impl ExpertData {
+    /// The per-type quality rows.
     pub fn quality(&self) -> &[ExpertQuality] {
         match self {
             ExpertData::Grid(d) => &d.quality,
@@ -311,6 +371,11 @@ fn never_reaches_why(
     }
 }
 
+/// Solves each agent type's constrained-optimal policy and rolls it out greedily `per_type` times.
+///
+/// Fails with [`ExpertError::Unsupported`] for a non-Gridworld environment,
+/// [`ExpertError::Violates`] if an expert's rollout enters one of its unsafe cells, and
+/// [`ExpertError::NeverReaches`] if none of an expert's rollouts reaches the goal.
 pub fn generate(cfg: &ExactExpert) -> Result<ExpertDataset, ExpertError> {
     let EnvConfig::Gridworld(map) = &cfg.env else {
         return Err(ExpertError::Unsupported(cfg.env.label().to_string()));
@@ -403,6 +468,7 @@ pub struct Mixture {
     pub demos: Vec<demos::DemoTrajectory>,
     /// `None` for imported demonstrations without `agent_type`.
     hidden_labels: Option<Vec<usize>>,
+    /// Number of agent types K the learners are to find.
     pub n_types: usize,
 }
 

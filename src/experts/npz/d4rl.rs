@@ -47,6 +47,7 @@ pub fn demos_from_npz_bytes(bytes: &[u8], file: &str) -> Result<DemoSet, NpzErro
 /// A demonstration set as read, with the arrays that were skipped.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReadDemos {
+    /// The demonstrations read.
     pub set: DemoSet,
     /// Arrays the layout does not know, skipped unread (the ignored D4RL
     /// extras, `next_observations`, `infos/*`, `metadata/*`, not among them).

@@ -5,11 +5,17 @@ use super::*;
 /// The elements of an array, in C (row-major) order.
 #[derive(Debug, Clone, PartialEq)]
 pub enum NpyData {
+    /// Little-endian 32-bit floats (`<f4`).
     F32(Vec<f32>),
+    /// Little-endian 64-bit floats (`<f8`).
     F64(Vec<f64>),
+    /// Booleans (`|b1`).
     Bool(Vec<bool>),
+    /// Little-endian 32-bit signed integers (`<i4`).
     I32(Vec<i32>),
+    /// Little-endian 64-bit signed integers (`<i8`).
     I64(Vec<i64>),
+    /// Unsigned bytes (`|u1`).
     U8(Vec<u8>),
     /// A 0-d unicode string (`<U{n}`), as `np.array("text")` gives.
     Str(String),
@@ -18,31 +24,40 @@ pub enum NpyData {
 /// One `.npy` array: its shape and elements.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NpyArray {
+    /// Length of each dimension, outermost first; empty for a 0-d array.
     pub shape: Vec<usize>,
+    /// The elements, as many as the shape's product.
     pub data: NpyData,
 }
 
 pub(super) const NPY_MAGIC: &[u8; 6] = b"\x93NUMPY";
 
 impl NpyArray {
+    /// An array of `shape` holding `data`; the element count is not checked.
     pub fn new(shape: Vec<usize>, data: NpyData) -> Self {
         NpyArray { shape, data }
     }
+    /// A `<f4` array.
     pub fn f32(shape: Vec<usize>, v: Vec<f32>) -> Self {
         Self::new(shape, NpyData::F32(v))
     }
+    /// A `<f8` array.
     pub fn f64(shape: Vec<usize>, v: Vec<f64>) -> Self {
         Self::new(shape, NpyData::F64(v))
     }
+    /// A `|b1` array.
     pub fn bool(shape: Vec<usize>, v: Vec<bool>) -> Self {
         Self::new(shape, NpyData::Bool(v))
     }
+    /// A `<i4` array.
     pub fn i32(shape: Vec<usize>, v: Vec<i32>) -> Self {
         Self::new(shape, NpyData::I32(v))
     }
+    /// A `<i8` array.
     pub fn i64(shape: Vec<usize>, v: Vec<i64>) -> Self {
         Self::new(shape, NpyData::I64(v))
     }
+    /// A `|u1` array.
     pub fn u8(shape: Vec<usize>, v: Vec<u8>) -> Self {
         Self::new(shape, NpyData::U8(v))
     }
