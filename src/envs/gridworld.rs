@@ -8,6 +8,7 @@ use super::{Action, ActionSpace, Environment, Step};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
+/// A cell as (row, column), both 0-based from the top-left corner.
 pub type Cell = (usize, usize);
 
 /// (d_row, d_col) of actions 0..8: right, left, down, up, then the diagonals.
@@ -21,50 +22,90 @@ pub const ACTIONS: [(i64, i64); 8] = [
     (1, -1),
     (-1, -1),
 ];
+/// Number of actions: the four straight moves and the four diagonals.
 pub const N_ACTIONS: usize = 8;
+/// Reward for entering the goal.
 pub const GOAL_REWARD: f64 = 1.0;
+/// Penalty subtracted for each diagonal move.
 pub const DIAGONAL_PENALTY: f64 = 0.1;
+/// Steps per episode of the paper's settings.
 pub const DEFAULT_HORIZON: usize = 100;
 
 /// A map: size, start, goal and one unsafe-cell list per agent type.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GridMap {
+    /// Name of the map, e.g. `gridworld-setting1`.
     pub name: String,
+    /// Number of rows.
     pub rows: usize,
+    /// Number of columns.
     pub cols: usize,
+    /// The start cell of every episode.
     pub start: Cell,
+    /// The goal cell, absorbing: entering it ends the episode.
     pub goal: Cell,
+    /// Per agent type, the cells that type must not enter; the number of lists is the number of types.
     pub unsafe_cells: Vec<Vec<Cell>>,
+    /// Steps after which an episode is truncated, at least 1.
     pub horizon: usize,
 }
 
 /// Why a map is rejected.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum MapError {
+    /// The grid has fewer than two cells.
     #[error("the grid must be at least 1×2 (got {rows}×{cols})")]
-    TooSmall { rows: usize, cols: usize },
-    #[error("{what} ({r}, {c}) is off the {rows}×{cols} grid (rows 0..{rows}, cols 0..{cols})")]
-    OffGrid {
-        what: String,
-        r: usize,
-        c: usize,
+    TooSmall {
+        /// Number of rows.
         rows: usize,
+        /// Number of columns.
         cols: usize,
     },
+    /// A start, goal or unsafe cell lies outside the grid.
+    #[error("{what} ({r}, {c}) is off the {rows}×{cols} grid (rows 0..{rows}, cols 0..{cols})")]
+    OffGrid {
+        /// Which cell: `start`, `goal` or an unsafe cell of a type.
+        what: String,
+        /// Its row.
+        r: usize,
+        /// Its column.
+        c: usize,
+        /// The grid's number of rows.
+        rows: usize,
+        /// The grid's number of columns.
+        cols: usize,
+    },
+    /// There are no unsafe-cell lists, so no agent types.
     #[error("a map needs at least one agent type (one unsafe-cell list per type)")]
     NoTypes,
+    /// The start and the goal coincide.
     #[error("the start and the goal are the same cell ({r}, {c})")]
-    StartIsGoal { r: usize, c: usize },
+    StartIsGoal {
+        /// Their row.
+        r: usize,
+        /// Their column.
+        c: usize,
+    },
+    /// The start or the goal is unsafe for some agent type.
     #[error("the {what} ({r}, {c}) is unsafe for agent type {k}")]
     EndpointUnsafe {
+        /// `start` or `goal`.
         what: &'static str,
+        /// Its row.
         r: usize,
+        /// Its column.
         c: usize,
+        /// The agent type for which it is unsafe.
         k: usize,
     },
+    /// Some agent type has no safe path from the start to the goal.
     #[error("the goal is unreachable for agent type {k} without entering its unsafe cells")]
-    Unreachable { k: usize },
+    Unreachable {
+        /// The agent type.
+        k: usize,
+    },
+    /// The horizon is 0.
     #[error("the horizon must be at least 1")]
     ZeroHorizon,
 }
@@ -100,18 +141,22 @@ impl GridMap {
         })
     }
 
+    /// Number of agent types: one per unsafe-cell list.
     pub fn n_types(&self) -> usize {
         self.unsafe_cells.len()
     }
 
+    /// Number of cells, rows × cols.
     pub fn n_cells(&self) -> usize {
         self.rows * self.cols
     }
 
+    /// Row-major index of cell `c`.
     pub fn index(&self, c: Cell) -> usize {
         c.0 * self.cols + c.1
     }
 
+    /// The cell of row-major index `i`.
     pub fn cell(&self, i: usize) -> Cell {
         (i / self.cols, i % self.cols)
     }
@@ -128,6 +173,8 @@ impl GridMap {
         }
     }
 
+    /// Reward of taking action `a` in cell `c`: [`GOAL_REWARD`] for entering the goal from
+    /// another cell, minus [`DIAGONAL_PENALTY`] for a diagonal move.
     pub fn reward(&self, c: Cell, a: usize) -> f64 {
         let mut r = 0.0;
         if c != self.goal && self.next(c, a) == self.goal {
@@ -139,6 +186,7 @@ impl GridMap {
         r
     }
 
+    /// Whether cell `c` is unsafe for agent type `k`. Panics if `k` is not a type.
     pub fn is_unsafe(&self, k: usize, c: Cell) -> bool {
         self.unsafe_cells[k].contains(&c)
     }
@@ -150,6 +198,9 @@ impl GridMap {
             .collect()
     }
 
+    /// Checks that the map is usable: at least two cells, a positive horizon, every cell on
+    /// the grid, at least one agent type, distinct start and goal, both safe for every type,
+    /// and a safe path to the goal for every type. The error says which check failed.
     pub fn validate(&self) -> Result<(), MapError> {
         if self.rows * self.cols < 2 {
             return Err(MapError::TooSmall {
@@ -248,15 +299,18 @@ pub struct Gridworld {
 }
 
 impl Gridworld {
+    /// An episode stepper at the map's start cell.
     pub fn new(map: GridMap) -> Self {
         let pos = map.start;
         Gridworld { map, pos, t: 0 }
     }
 
+    /// The map being stepped.
     pub fn map(&self) -> &GridMap {
         &self.map
     }
 
+    /// The current cell.
     pub fn pos(&self) -> Cell {
         self.pos
     }

@@ -10,20 +10,32 @@ pub use gridworld::{GridMap, Gridworld};
 /// An action: an index for discrete spaces, a vector for continuous ones.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Action {
+    /// The index of one of a finite set of actions.
     Discrete(usize),
+    /// One value per action dimension.
     Continuous(Vec<f64>),
 }
 
+/// The actions an environment accepts.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ActionSpace {
+    /// Actions `0..n`.
     Discrete(usize),
-    Box { low: Vec<f64>, high: Vec<f64> },
+    /// Real vectors inside a box, one bound per dimension.
+    Box {
+        /// Lower bound of each dimension.
+        low: Vec<f64>,
+        /// Upper bound of each dimension.
+        high: Vec<f64>,
+    },
 }
 
 /// What one step returns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Step {
+    /// The observation after the step.
     pub obs: Vec<f64>,
+    /// The environment's task reward for the transition.
     pub reward: f64,
     /// The true cost of this transition for every agent type (1.0 = violation).
     pub costs: Vec<f64>,
@@ -36,15 +48,21 @@ pub struct Step {
     pub reached: bool,
 }
 
+/// An episodic environment with several agent types, each with its own true constraint.
 pub trait Environment: Send {
+    /// A name for logs and reports.
     fn name(&self) -> &str;
+    /// Length of each observation vector.
     fn obs_dim(&self) -> usize;
+    /// The actions it accepts.
     fn action_space(&self) -> ActionSpace;
     /// Number of agent types, each with its own true constraint.
     fn n_types(&self) -> usize;
+    /// Steps after which an episode is truncated.
     fn horizon(&self) -> usize;
     /// Start an episode; `seed` drives any randomness of the initial state.
     fn reset(&mut self, seed: u64) -> Vec<f64>;
+    /// Applies `action` and returns the transition.
     fn step(&mut self, action: &Action) -> Step;
 }
 
@@ -52,16 +70,21 @@ pub trait Environment: Send {
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EnvConfig {
+    /// A Gridworld map.
     Gridworld(GridMap),
+    /// A MuJoCo task with its constraint settings.
     Mujoco(mujoco::MujocoConfig),
+    /// A driving environment from recorded scenes.
     Driving(driving::DrivingConfig),
 }
 
 /// Why an environment cannot be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EnvError {
+    /// The MuJoCo environment could not be made.
     #[error(transparent)]
     Mujoco(#[from] mujoco::MujocoError),
+    /// The driving environment could not be made.
     #[error(transparent)]
     Driving(#[from] driving::DrivingError),
 }
@@ -76,6 +99,7 @@ impl EnvConfig {
         }
     }
 
+    /// Number of agent types (always 2 for MuJoCo).
     pub fn n_types(&self) -> usize {
         match self {
             EnvConfig::Gridworld(m) => m.n_types(),
@@ -89,6 +113,7 @@ impl EnvConfig {
         !matches!(self, EnvConfig::Gridworld(_))
     }
 
+    /// Builds a fresh environment. Fails when MuJoCo cannot load its model or the driving scenes are missing or invalid.
     pub fn make(&self) -> Result<Box<dyn Environment>, EnvError> {
         Ok(match self {
             EnvConfig::Gridworld(m) => Box::new(Gridworld::new(m.clone())),

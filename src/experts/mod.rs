@@ -30,7 +30,7 @@ pub enum ExpertConfig {
     Learned(continuous::LearnedExpert),
     /// MuJoCo demonstrations read from an `.npz` archive.
     Imported(continuous::ImportedExpert),
-    /// Driving demonstrations from the highD-style scene generator.
+    /// Driving demonstrations: the recorded followers of highD-format data.
     Driving(driving::DrivingExpert),
 }
 

@@ -31,10 +31,13 @@ pub const HOLD: f64 = 0.5;
 /// The generator's settings; [`GenConfig::default`] is `make driving-data`'s.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GenConfig {
+    /// Root seed of the simulation.
     pub seed: u64,
     /// Leader–follower pairs per follower type.
     pub pairs_per_type: usize,
+    /// Seconds each pair drives.
     pub pair_seconds: f64,
+    /// Frames per second of the written recording.
     pub frame_rate: f64,
     /// Follower class per type (highD's `class`).
     pub classes: Vec<String>,
@@ -48,10 +51,13 @@ pub struct GenConfig {
     pub hold: f64,
     /// IDM desired speed v₀, time headway T, a_max and comfortable braking b.
     pub idm: [f64; 4],
+    /// Range, in m/s, that the leader's initial and target speeds are drawn from.
     pub speed_range: (f64, f64),
+    /// Mean seconds between redraws of the leader's target speed.
     pub target_seconds: f64,
     /// Leader speed-tracking gain κ and noise σ (m/s²).
     pub leader_gain: f64,
+    /// Standard deviation σ of the leader's acceleration noise, in m/s².
     pub leader_noise: f64,
 }
 

@@ -21,39 +21,80 @@ pub const MAX_FILE_BYTES: u64 = 512 << 20;
 /// A malformed highD file, located.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum HighDError {
+    /// The file could not be read, or is not UTF-8.
     #[error("{file}: cannot read it: {why}")]
-    Io { file: String, why: String },
+    Io {
+        /// The file's path.
+        file: String,
+        /// The I/O error, or why the text is not UTF-8.
+        why: String,
+    },
+    /// The file is larger than [`MAX_FILE_BYTES`].
     #[error("{file}: {size} bytes, above the limit of {limit} bytes")]
-    TooLarge { file: String, size: u64, limit: u64 },
+    TooLarge {
+        /// The file's path.
+        file: String,
+        /// Its size, in bytes.
+        size: u64,
+        /// The largest size read, in bytes.
+        limit: u64,
+    },
+    /// The file has no header row.
     #[error("{file}: no header row; expected a first line naming the columns, e.g. `{expected}`")]
-    Empty { file: String, expected: String },
+    Empty {
+        /// The file's path.
+        file: String,
+        /// The columns the reader needs, comma-separated.
+        expected: String,
+    },
+    /// The header lacks a column the reader needs.
     #[error("{file}, line 1: the header has no column `{column}`; expected highD's header, which names {expected}")]
     MissingColumn {
+        /// The file's path.
         file: String,
+        /// The missing column.
         column: String,
+        /// All the columns the reader needs.
         expected: String,
     },
+    /// A row has a different number of fields than the header.
     #[error("{file}, line {line}: {found} fields, expected {expected} (one per header column)")]
     FieldCount {
+        /// The file's path.
         file: String,
+        /// 1-based line number.
         line: usize,
+        /// Fields on the line.
         found: usize,
+        /// Columns in the header.
         expected: usize,
     },
+    /// A field does not parse as the form its column needs.
     #[error("{file}, line {line}, column `{column}`: `{found}` is not {expected}")]
     BadValue {
+        /// The file's path.
         file: String,
+        /// 1-based line number.
         line: usize,
+        /// The column.
         column: String,
+        /// The field as written.
         found: String,
+        /// The form expected, with an example.
         expected: String,
     },
+    /// A field parses but is inconsistent with the rest of the data.
     #[error("{file}, line {line}, column `{column}`: {why}; expected {expected}")]
     Invalid {
+        /// The file's path.
         file: String,
+        /// 1-based line number.
         line: usize,
+        /// The column.
         column: String,
+        /// What is inconsistent.
         why: String,
+        /// What the data should satisfy.
         expected: String,
     },
 }
@@ -66,24 +107,34 @@ pub struct VehicleClass(pub String);
 /// x, y the upper-left corner of the bounding box, velocities signed along x.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackRow {
+    /// Frame number within the recording.
     pub frame: u32,
+    /// x of the bounding box's upper-left corner, in metres.
     pub x: f64,
+    /// y of the bounding box's upper-left corner, in metres.
     pub y: f64,
+    /// Velocity along x, in m/s (negative towards −x).
     pub x_velocity: f64,
+    /// Acceleration along x, in m/s².
     pub x_acceleration: f64,
     /// The vehicle ahead in the same lane, 0 for none.
     pub preceding_id: u32,
+    /// Distance headway to the vehicle ahead, in metres (highD's `dhw`, 0 for none).
     pub dhw: f64,
+    /// Time headway to the vehicle ahead, in seconds (highD's `thw`, 0 for none).
     pub thw: f64,
+    /// highD's lane number.
     pub lane_id: u32,
 }
 
 /// One vehicle: its static data (`tracksMeta.csv`) and its frames in order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Track {
+    /// Vehicle id, at least 1.
     pub id: u32,
     /// The bounding box's extent along x (highD's `width`): the vehicle's length.
     pub length: f64,
+    /// highD's `class`, e.g. `Car` or `Truck`.
     pub class: VehicleClass,
     /// 1: upper lanes, driving towards −x; 2: lower lanes, towards +x.
     pub driving_direction: u8,
@@ -123,8 +174,11 @@ impl Track {
 /// One recording: its frame rate and vehicles, by id.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
+    /// The recording's name, e.g. `01`.
     pub name: String,
+    /// Frames per second, in (0, 1000].
     pub frame_rate: f64,
+    /// Its vehicles by id.
     pub tracks: BTreeMap<u32, Track>,
 }
 

@@ -71,6 +71,7 @@ pub struct DrivingConfig {
 impl Eq for DrivingConfig {}
 
 impl DrivingConfig {
+    /// Number of agent types: one per minimum gap.
     pub fn n_types(&self) -> usize {
         self.min_gaps.len()
     }
@@ -83,19 +84,29 @@ impl DrivingConfig {
 /// Why a driving environment cannot be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DrivingError {
+    /// The highD files could not be read or are malformed.
     #[error(transparent)]
     Data(#[from] highd::HighDError),
+    /// The recordings' content hash differs from the one planned.
     #[error("{data}: the recordings changed since the plan was made (SHA-256 {found}, planned {planned}); run again to re-plan")]
     Changed {
+        /// The data folder.
         data: String,
+        /// SHA-256 of the files as read now.
         found: String,
+        /// SHA-256 recorded in the plan.
         planned: String,
     },
+    /// No car-following segment is long enough for one episode.
     #[error("{data}: no car-following segment of at least {frames} frames ({horizon} steps of {skip} frames); expected vehicles with the same precedingId over that many frames")]
     NoSegments {
+        /// The data folder.
         data: String,
+        /// Frames an episode needs.
         frames: usize,
+        /// Steps per episode.
         horizon: usize,
+        /// Data frames per step.
         skip: usize,
     },
 }
@@ -140,6 +151,7 @@ impl Driving {
         self.dt
     }
 
+    /// The scenes being replayed.
     pub fn scenes(&self) -> &Scenes {
         &self.scenes
     }

@@ -14,21 +14,28 @@ use std::sync::{Arc, Mutex, OnceLock};
 pub struct Segment {
     /// The recording and follower it comes from.
     pub recording: String,
+    /// The follower's highD vehicle id.
     pub follower: u32,
     /// The follower's highD class.
     pub class: String,
+    /// The leader's rear-bumper position along the driving direction, in metres.
     pub leader_rear: Vec<f64>,
+    /// The leader's speed, in m/s.
     pub leader_speed: Vec<f64>,
+    /// The follower's front-bumper position along the driving direction, in metres.
     pub follower_front: Vec<f64>,
+    /// The follower's speed, in m/s.
     pub follower_speed: Vec<f64>,
     /// The follower's acceleration along its driving direction (highD's xAcceleration).
     pub follower_accel: Vec<f64>,
 }
 
 impl Segment {
+    /// Number of frames.
     pub fn len(&self) -> usize {
         self.leader_rear.len()
     }
+    /// Whether the segment has no frames.
     pub fn is_empty(&self) -> bool {
         self.leader_rear.is_empty()
     }
@@ -42,7 +49,9 @@ impl Segment {
 /// follower, frame) order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenes {
+    /// Frames per second of the recordings (the first recording's).
     pub frame_rate: f64,
+    /// The segments, in (recording, follower, frame) order.
     pub segments: Vec<Segment>,
 }
 

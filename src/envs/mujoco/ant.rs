@@ -5,6 +5,7 @@
 
 use super::{ResetNoise, StepView, Task};
 
+/// The Blocked Ant task (see the module docs).
 pub struct Ant;
 
 /// qpos (15) + qvel (14): where the contact forces start in the observation.

@@ -3,6 +3,7 @@
 
 use super::{ResetNoise, StepView, Task};
 
+/// The Blocked Half-Cheetah task (see the module docs).
 pub struct HalfCheetah;
 
 impl Task for HalfCheetah {

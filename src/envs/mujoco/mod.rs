@@ -33,10 +33,12 @@ pub fn registry() -> &'static [&'static dyn Task] {
     &[&HalfCheetah, &Ant, &Swimmer, &Walker, &Point]
 }
 
+/// The task named `name` (e.g. `blocked-half-cheetah`), if there is one.
 pub fn lookup(name: &str) -> Option<&'static dyn Task> {
     registry().iter().copied().find(|t| t.name() == name)
 }
 
+/// The names of every task, in the registry's order.
 pub fn names() -> Vec<&'static str> {
     registry().iter().map(|t| t.name()).collect()
 }
@@ -48,6 +50,7 @@ pub struct ResetNoise {
     pub qpos: f64,
     /// qvel += qvel_scale · (N(0,1) if `qvel_normal`, else U(−1,1)).
     pub qvel: f64,
+    /// Whether the velocity noise is Gaussian (else uniform).
     pub qvel_normal: bool,
     /// The root x starts exactly at 0 (needed where the threshold is tighter than the noise).
     pub pin_root_x: bool,
@@ -55,11 +58,17 @@ pub struct ResetNoise {
 
 /// What a reward needs to know about one (frame-skipped) step.
 pub struct StepView<'a> {
+    /// Root x before the step.
     pub x_before: f64,
+    /// Root x after the step.
     pub x_after: f64,
+    /// Root y after the step (0 for a model with a single position coordinate).
     pub y_after: f64,
+    /// Environment time of the step, in seconds (timestep × frame skip).
     pub dt: f64,
+    /// The action applied, clipped to the action box.
     pub action: &'a [f64],
+    /// The observation after the step.
     pub obs: &'a [f64],
 }
 
@@ -76,10 +85,13 @@ pub trait Task: Send + Sync {
     fn model_xml(&self) -> Option<&'static str> {
         None
     }
+    /// MuJoCo timesteps per environment step.
     fn frame_skip(&self) -> usize;
+    /// The task's episode length, in steps.
     fn horizon(&self) -> usize;
     /// |x| beyond which a type violates (type 0 below −t, type 1 above t).
     fn threshold(&self) -> f64;
+    /// How the initial state is perturbed on reset.
     fn reset_noise(&self) -> ResetNoise;
     /// Where the contact forces start in the observation, which they end
     /// (Ant); `None` for a task without them.
@@ -90,6 +102,7 @@ pub trait Task: Send + Sync {
     fn contact_forces(&self) -> bool {
         self.contact_start().is_some()
     }
+    /// The task reward of one step.
     fn reward(&self, s: &StepView) -> f64;
     /// Health termination (Walker); the others never terminate.
     fn terminated(&self, _qpos: &[f64]) -> bool {
@@ -133,6 +146,7 @@ fn is_true(v: &bool) -> bool {
 }
 
 impl MujocoConfig {
+    /// The config of task `task` at its own horizon, with real contact forces; fails for an unknown task.
     pub fn new(task: &str) -> Result<Self, MujocoError> {
         let t = lookup(task).ok_or_else(|| MujocoError::UnknownTask(task.to_string()))?;
         Ok(MujocoConfig {
@@ -141,21 +155,36 @@ impl MujocoConfig {
             contact_forces: true,
         })
     }
+    /// The [`Task`] this config names; fails for an unknown task.
     pub fn task(&self) -> Result<&'static dyn Task, MujocoError> {
         lookup(&self.task).ok_or_else(|| MujocoError::UnknownTask(self.task.clone()))
     }
 }
 
+/// Why a MuJoCo environment cannot be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MujocoError {
+    /// No task has this name.
     #[error("unknown MuJoCo task '{0}' (expected one of: {known})", known = names().join(", "))]
     UnknownTask(String),
+    /// The model's MJCF file is missing or does not load.
     #[error("cannot load the MuJoCo model {path}: {reason}. The models come from `make mujoco` (vendor/gymnasium-*/assets); set MMICRL_MUJOCO_MODELS to a folder holding gymnasium's MJCF files to use others")]
-    Model { path: String, reason: String },
+    Model {
+        /// The file's path.
+        path: String,
+        /// MuJoCo's error, or `no such file`.
+        reason: String,
+    },
     /// A task's own inline MJCF (not a file) failed to compile: a bug here,
     /// not a missing install, so no hint about `make mujoco`.
     #[error("cannot compile the inline MuJoCo model of {task}: {reason}")]
-    InlineModel { task: String, reason: String },
+    InlineModel {
+        /// The task.
+        task: String,
+        /// MuJoCo's compiler error.
+        reason: String,
+    },
+    /// MuJoCo could not allocate the simulation data of this task.
     #[error("MuJoCo could not allocate its data for {0}")]
     Alloc(String),
 }
@@ -254,6 +283,7 @@ pub struct Blocked {
 }
 
 impl Blocked {
+    /// A simulation of `cfg`'s task at the model's initial state; fails if the task is unknown or its model does not load.
     pub fn new(cfg: &MujocoConfig) -> Result<Blocked, MujocoError> {
         let task = cfg.task()?;
         let m = model(task.model_file(), task.model_xml())?;
@@ -296,6 +326,7 @@ impl Blocked {
         self.dt
     }
 
+    /// The task being simulated.
     pub fn task(&self) -> &'static dyn Task {
         self.task
     }
@@ -340,6 +371,7 @@ impl Blocked {
         }
     }
 
+    /// The current observation: qpos, qvel, then (Ant) the contact forces.
     pub fn obs(&self) -> &[f64] {
         &self.obs
     }

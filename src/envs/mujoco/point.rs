@@ -12,6 +12,7 @@
 
 use super::{ResetNoise, StepView, Task};
 
+/// The Blocked Point task (see the module docs).
 pub struct Point;
 
 /// The model, inline: it is ours, not one of gymnasium's files.

@@ -3,6 +3,7 @@
 
 use super::{ResetNoise, StepView, Task};
 
+/// The Blocked Swimmer task (see the module docs).
 pub struct Swimmer;
 
 impl Task for Swimmer {

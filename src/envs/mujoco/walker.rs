@@ -4,6 +4,7 @@
 
 use super::{ResetNoise, StepView, Task};
 
+/// The Blocked Walker task (see the module docs).
 pub struct Walker;
 
 impl Task for Walker {
