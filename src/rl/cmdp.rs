@@ -65,6 +65,7 @@ pub enum Status {
 /// What the returned policy is proven to be.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Certificate {
+    /// How the search ended.
     pub status: Status,
     /// J_c(π) of the returned policy, by its own policy evaluation.
     pub cost: f64,
@@ -90,10 +91,13 @@ impl Certificate {
 /// The solver's answer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExactSolution {
+    /// The policy π(a|s), indexed `s * n_actions + a` (where the budget binds, the occupancy mixture of two Lagrangian policies).
     pub probs: Vec<f64>,
+    /// The Lagrange multiplier ν the search ended at.
     pub nu: f64,
     /// Discounted reward J_r(π) from the start (no entropy term).
     pub value: f64,
+    /// What the policy is proven to be.
     pub certificate: Certificate,
     /// Soft value iterations run (one per ν tried).
     pub evaluations: usize,

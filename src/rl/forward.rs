@@ -27,7 +27,9 @@ impl SolverKind {
 /// What either solver returns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ForwardSolution {
+    /// The policy π(a|s), indexed `s * n_actions + a`.
     pub probs: Vec<f64>,
+    /// The Lagrange multiplier ν the solver ended at.
     pub nu: f64,
     /// Discounted learned cost from the start.
     pub cost: f64,
@@ -63,9 +65,13 @@ impl ForwardSolution {
 /// from the start at most `budget`.
 #[derive(Debug, Clone, Copy)]
 pub struct Problem<'a> {
+    /// The known dynamics.
     pub mdp: &'a TabularMdp,
+    /// Reward of each (state, action).
     pub reward: &'a [f64],
+    /// The (learned) cost of each (state, action).
     pub cost: &'a [f64],
+    /// Budget ε on the discounted cost from the start.
     pub budget: f64,
 }
 

@@ -11,21 +11,30 @@ use rand::Rng as _;
 /// A deterministic MDP: `next[s * n_actions + a]`; terminal states are absorbing with value 0.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TabularMdp {
+    /// Number of states.
     pub n_states: usize,
+    /// Number of actions, the same in every state.
     pub n_actions: usize,
+    /// Successor of each (state, action), indexed `s * n_actions + a`.
     pub next: Vec<usize>,
+    /// Whether each state is terminal.
     pub terminal: Vec<bool>,
+    /// The start state of every episode.
     pub start: usize,
 }
 
+/// Settings of the policy-iteration solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverSettings {
+    /// Discount factor γ, in [0, 1).
     pub gamma: f64,
     /// Entropy weight β; 0 = hard (greedy) policy iteration.
     pub temperature: f64,
     /// Convergence tolerance of policy evaluation (max-norm change).
     pub tol: f64,
+    /// Most policy-evaluation sweeps per evaluation.
     pub max_eval_sweeps: usize,
+    /// Most improvement steps of policy iteration.
     pub max_improvements: usize,
 }
 
@@ -44,9 +53,13 @@ impl Default for SolverSettings {
 /// A stochastic policy `probs[s * n_actions + a]` with its values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {
+    /// π(a|s), indexed `s * n_actions + a`; each state's row sums to 1.
     pub probs: Vec<f64>,
+    /// State values of the policy (entropy bonus included when β > 0).
     pub v: Vec<f64>,
+    /// Q(s, a) = r(s, a) + γ·V(next(s, a)), indexed `s * n_actions + a`.
     pub q: Vec<f64>,
+    /// Improvement steps taken.
     pub improvements: usize,
 }
 
@@ -192,7 +205,9 @@ pub fn soft_policy_iteration_from(
 /// Settings of the dual ascent on ν.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DualSettings {
+    /// Initial Lagrange multiplier ν (negative values start at 0).
     pub nu_init: f64,
+    /// Step size of the dual ascent on ν.
     pub nu_lr: f64,
     /// Budget ε on the discounted cost from the start state.
     pub budget: f64,
@@ -202,14 +217,18 @@ pub struct DualSettings {
     pub stop_when_feasible: bool,
 }
 
+/// The result of [`lagrangian`]: the policy, its ν and its start-state values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LagrangianSolution {
+    /// The policy solved for r − ν·c at the returned ν.
     pub solution: Solution,
+    /// The final Lagrange multiplier ν, ≥ 0.
     pub nu: f64,
     /// Discounted cost from the start state of the returned policy.
     pub cost: f64,
     /// Discounted reward from the start state of the returned policy.
     pub value: f64,
+    /// ν updates done.
     pub rounds: usize,
 }
 

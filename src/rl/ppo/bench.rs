@@ -16,7 +16,9 @@ use super::{
 use crate::envs::{Action, ActionSpace, Environment, Step};
 use crate::seed::Rng;
 
+/// Observation length of the benchmarks (Half-Cheetah's).
 pub const BENCH_OBS_DIM: usize = 18;
+/// Action length of the benchmarks (Half-Cheetah's).
 pub const BENCH_ACT_DIM: usize = 6;
 
 fn bench_agent(cfg: &PpoConfig) -> Result<PpoLagrangian, RlError> {
@@ -163,6 +165,7 @@ pub struct SyntheticEnv {
 }
 
 impl SyntheticEnv {
+    /// An environment at the zero state that truncates after `horizon` steps.
     pub fn new(horizon: usize) -> SyntheticEnv {
         SyntheticEnv {
             state: vec![0.0; BENCH_OBS_DIM],
@@ -224,9 +227,13 @@ impl Environment for SyntheticEnv {
 /// End-to-end learning throughput on [`SyntheticEnv`].
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LearnBench {
+    /// Environments stepped in lockstep.
     pub n_envs: usize,
+    /// Env steps learned from.
     pub env_steps: u64,
+    /// Wall time of the `learn` call, in seconds.
     pub seconds: f64,
+    /// Env steps per second of wall time.
     pub steps_per_second: f64,
     /// The split reported by `learn`.
     pub stats: LearnStats,

@@ -15,14 +15,19 @@ pub struct PpoConfig {
     pub n_steps: usize,
     /// Minibatch size (the last minibatch of an epoch may be smaller).
     pub batch_size: usize,
+    /// Passes over each rollout's data per update.
     pub n_epochs: usize,
     /// PPO clip range ε.
     pub clip_range: f64,
     /// Early stop of the epoch loop at approx-KL > 1.5·target_kl; `None` disables.
     pub target_kl: Option<f64>,
+    /// Discount factor γ of the reward, in [0, 1].
     pub gamma: f64,
+    /// GAE λ of the reward advantages, in [0, 1].
     pub gae_lambda: f64,
+    /// Discount factor γ of the cost, in [0, 1].
     pub cost_gamma: f64,
+    /// GAE λ of the cost advantages, in [0, 1].
     pub cost_gae_lambda: f64,
     /// Initial Lagrange multiplier ν.
     pub nu_init: f64,
@@ -36,11 +41,17 @@ pub struct PpoConfig {
     pub budget: f64,
     /// Hidden widths of each of the three networks.
     pub hidden: Vec<usize>,
+    /// Weight of the entropy bonus in the policy loss.
     pub ent_coef: f64,
+    /// Weight of each value network's MSE loss.
     pub vf_coef: f64,
+    /// Largest global gradient norm per network (+∞ disables clipping).
     pub max_grad_norm: f64,
+    /// Initial log standard deviation of every action dimension.
     pub log_std_init: f64,
+    /// Normalise observations by their running mean and variance.
     pub normalise_obs: bool,
+    /// Scale rewards by the running standard deviation of their discounted return.
     pub normalise_reward: bool,
     /// Scale the costs that the cost critic and the cost advantages see by the
     /// std of their discounted return (VecNormalize's `norm_cost`, as the
@@ -48,7 +59,9 @@ pub struct PpoConfig {
     pub normalise_cost: bool,
     /// Standardise the reward advantages per minibatch (SB3's default).
     pub normalise_advantage: bool,
+    /// Normalised observations are clipped to ±`clip_obs`.
     pub clip_obs: f64,
+    /// Scaled rewards are clipped to ±`clip_reward`.
     pub clip_reward: f64,
     /// Which implementation trains the three networks (same parameters and
     /// Adam layout, so checkpoints load into either).
@@ -104,6 +117,7 @@ impl Default for PpoConfig {
 }
 
 impl PpoConfig {
+    /// Checks every setting's range; the error names the first one out of range.
     pub fn validate(&self) -> Result<(), RlError> {
         let bad = |msg: String| Err(RlError::InvalidConfig(msg));
         let positive = [

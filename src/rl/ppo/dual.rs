@@ -7,8 +7,10 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DualRule {
+    /// Adam on θ with ν = softplus(θ) (see [`DualAdam`]).
     #[default]
     Adam,
+    /// Projected gradient ascent ν ← max(0, ν + lr·(cost − budget)).
     Sgd,
 }
 
@@ -17,13 +19,18 @@ pub enum DualRule {
 /// the cost: plain ascent barely moves on a rare, short violation.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct DualAdam {
+    /// The unconstrained parameter θ, ν = softplus(θ).
     pub theta: f64,
+    /// Adam's first-moment estimate.
     pub m: f64,
+    /// Adam's second-moment estimate.
     pub v: f64,
+    /// Adam steps taken.
     pub t: u64,
 }
 
 impl DualAdam {
+    /// The state at ν = `nu` (θ = softplus⁻¹(ν); about −20 for ν ≈ 0), with zero moments.
     pub fn new(nu: f64) -> DualAdam {
         // softplus⁻¹(ν) = ln(e^ν − 1); ν ≈ 0 maps to a very negative θ.
         let theta = if nu > 1e-9 { nu.exp_m1().ln() } else { -20.0 };
@@ -34,6 +41,7 @@ impl DualAdam {
             t: 0,
         }
     }
+    /// The current ν = softplus(θ).
     pub fn nu(&self) -> f64 {
         // Stable softplus.
         self.theta.max(0.0) + (-self.theta.abs()).exp().ln_1p()
@@ -53,8 +61,8 @@ impl DualAdam {
 }
 
 impl PpoLagrangian {
-    /// One projected dual-ascent step on the mean raw per-step cost of a rollout:
     /// Moves the dual's budget (a learned-cost method's per-iteration budget).
+    /// Fails unless `budget` is finite and ≥ 0.
     pub fn set_budget(&mut self, budget: f64) -> Result<(), RlError> {
         if !(budget.is_finite() && budget >= 0.0) {
             return Err(RlError::InvalidArgument(format!(
@@ -65,7 +73,10 @@ impl PpoLagrangian {
         Ok(())
     }
 
-    /// ν ← max(0, ν + ν_lr·(mean_cost − budget)). No floor at ν_init.
+    /// One dual step on the mean raw per-step cost of a rollout, by
+    /// [`PpoConfig::dual`]: with `sgd`, ν ← max(0, ν + ν_lr·(mean_cost − budget));
+    /// with `adam`, an Adam step of [`DualAdam`] (none when ν_lr is 0). No floor
+    /// at ν_init. Returns the new ν.
     pub fn dual_update(&mut self, mean_cost: f64) -> f64 {
         let excess = mean_cost - self.cfg.budget;
         self.nu = match self.cfg.dual {

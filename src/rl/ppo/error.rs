@@ -6,16 +6,32 @@ use crate::nn::NnError;
 /// diverged update, an unreadable state).
 #[derive(Debug, thiserror::Error)]
 pub enum RlError {
+    /// A hyperparameter is out of range; which one and why.
     #[error("invalid PPO config: {0}")]
     InvalidConfig(String),
+    /// A call's argument is out of range, e.g. a negative budget.
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
+    /// An environment's observation or action space does not fit the agent.
     #[error("environment `{env}` does not match the agent: {what}")]
-    EnvMismatch { env: String, what: String },
+    EnvMismatch {
+        /// The environment's name.
+        env: String,
+        /// What differs.
+        what: String,
+    },
+    /// An update produced a NaN or infinity.
     #[error("non-finite {what} (update {update})")]
-    NonFinite { what: String, update: u64 },
+    NonFinite {
+        /// Which quantity (a loss, a gradient, parameters).
+        what: String,
+        /// The agent's update counter when it happened.
+        update: u64,
+    },
+    /// A saved state does not fit its own configuration; what is wrong.
     #[error("invalid PPO state: {0}")]
     InvalidState(String),
+    /// A network operation failed.
     #[error(transparent)]
     Nn(#[from] NnError),
 }

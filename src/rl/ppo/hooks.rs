@@ -38,6 +38,7 @@ impl CostFn for ZeroCost {
 /// A bonus added to the environment reward before normalisation
 /// (MMICRL's contrastive term).
 pub trait RewardShaper {
+    /// The bonus of one (observation, action) row under code `code`.
     fn bonus(&self, obs: &[f64], action: &[f64], code: usize) -> f64;
     /// The bonuses of `n` rows at once (`obs` is n × obs_dim, `actions`
     /// n × act_dim): a rollout's worth in one call, for shapers whose model

@@ -76,6 +76,7 @@ pub fn clipped_surrogate(
 pub struct PolicyMinibatch<'a> {
     /// The unclipped sampled actions.
     pub actions: &'a [f64],
+    /// Log-probabilities of `actions` under the policy that collected them.
     pub logp_old: &'a [f64],
     /// Reward advantages (already normalised by the caller if wanted).
     pub adv: &'a [f64],
@@ -96,6 +97,7 @@ pub struct PolicyLoss {
     pub approx_kl: f64,
     /// Fraction of samples with |r − 1| > ε.
     pub clip_fraction: f64,
+    /// Entropy of the diagonal Gaussian (see [`gaussian_entropy`]).
     pub entropy: f64,
 }
 

@@ -165,18 +165,22 @@ impl PpoLagrangian {
         })
     }
 
+    /// The hyperparameters.
     pub fn config(&self) -> &PpoConfig {
         &self.cfg
     }
 
+    /// Length of an observation (without the code).
     pub fn obs_dim(&self) -> usize {
         self.obs_dim
     }
 
+    /// Length of an action.
     pub fn act_dim(&self) -> usize {
         self.act_dim
     }
 
+    /// Number of codes the agent is conditioned on.
     pub fn n_codes(&self) -> usize {
         self.n_codes
     }
@@ -196,6 +200,7 @@ impl PpoLagrangian {
         self.updates
     }
 
+    /// The state-independent log standard deviation of each action dimension.
     pub fn log_std(&self) -> &[f32] {
         &self.log_std
     }

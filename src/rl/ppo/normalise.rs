@@ -10,8 +10,11 @@
 /// exactly the statistics of the data seen.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunningMeanStd {
+    /// Running mean of each dimension.
     pub mean: Vec<f64>,
+    /// Running population variance of each dimension.
     pub var: Vec<f64>,
+    /// Rows merged so far, plus the initial pseudo-count.
     pub count: f64,
 }
 
@@ -21,6 +24,7 @@ pub const SB3_INITIAL_COUNT: f64 = 1e-4;
 pub const NORM_EPS: f64 = 1e-8;
 
 impl RunningMeanStd {
+    /// Statistics of `dim`-vectors at the prior: mean 0, variance 1, pseudo-count `initial_count`.
     pub fn new(dim: usize, initial_count: f64) -> RunningMeanStd {
         RunningMeanStd {
             mean: vec![0.0; dim],
@@ -29,6 +33,7 @@ impl RunningMeanStd {
         }
     }
 
+    /// Length of the vectors tracked.
     pub fn dim(&self) -> usize {
         self.mean.len()
     }

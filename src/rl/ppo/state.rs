@@ -9,13 +9,18 @@ use serde::{Deserialize, Serialize};
 /// A ChaCha8 generator's exact position.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RngState {
+    /// The 32-byte seed.
     pub seed: [u8; 32],
+    /// The stream number.
     pub stream: u64,
+    /// High 64 bits of the 128-bit word position.
     pub word_pos_hi: u64,
+    /// Low 64 bits of the 128-bit word position.
     pub word_pos_lo: u64,
 }
 
 impl RngState {
+    /// The exact position of `rng`.
     pub fn of(rng: &Rng) -> RngState {
         let pos = rng.get_word_pos();
         RngState {
@@ -26,6 +31,7 @@ impl RngState {
         }
     }
 
+    /// A generator at exactly the saved position.
     pub fn restore(&self) -> Rng {
         let mut rng = Rng::from_seed(self.seed);
         rng.set_stream(self.stream);
@@ -38,28 +44,50 @@ impl RngState {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PpoState {
+    /// The hyperparameters.
     pub config: PpoConfig,
+    /// Length of an observation (without the code).
     pub obs_dim: usize,
+    /// Length of an action.
     pub act_dim: usize,
+    /// Number of one-hot codes the networks are conditioned on.
     pub n_codes: usize,
+    /// Lower bound of each action dimension.
     pub action_low: Vec<f64>,
+    /// Upper bound of each action dimension.
     pub action_high: Vec<f64>,
+    /// Policy network parameters (action mean), in the backends' shared layout.
     pub pi: Vec<f32>,
+    /// Reward-value network parameters.
     pub vf: Vec<f32>,
+    /// Cost-value network parameters.
     pub cvf: Vec<f32>,
+    /// State-independent log standard deviation of each action dimension.
     pub log_std: Vec<f32>,
+    /// Adam state of the policy network.
     pub opt_pi: Adam,
+    /// Adam state of `log_std`.
     pub opt_log_std: Adam,
+    /// Adam state of the reward-value network.
     pub opt_vf: Adam,
+    /// Adam state of the cost-value network.
     pub opt_cvf: Adam,
+    /// Observation normaliser.
     pub obs_rms: RunningMeanStd,
+    /// Statistics of the discounted reward return, for reward scaling.
     pub ret_rms: RunningMeanStd,
+    /// Statistics of the discounted cost return, for cost scaling.
     pub cost_rms: RunningMeanStd,
+    /// The Lagrange multiplier ν, finite and ≥ 0.
     pub nu: f64,
+    /// The Adam dual's state; absent in states saved before it existed (then rebuilt from `nu`).
     #[serde(default)]
     pub dual_adam: Option<DualAdam>,
+    /// The agent's sampling generator.
     pub rng: RngState,
+    /// Environment steps learned from.
     pub env_steps: u64,
+    /// PPO updates done.
     pub updates: u64,
 }
 
