@@ -28,6 +28,7 @@ pub enum IdentifierEncoding {
 }
 
 impl IdentifierEncoding {
+    /// Whether this is [`IdentifierEncoding::Coordinates`], the default (for `skip_serializing_if`).
     pub fn is_coordinates(&self) -> bool {
         *self == IdentifierEncoding::Coordinates
     }

@@ -24,12 +24,17 @@ use serde::{Deserialize, Serialize};
 /// The stored map of what a run learned.
 #[derive(Debug, Serialize)]
 pub struct ConstraintMapArtifact<'a> {
+    /// Rows of the map.
     pub rows: usize,
+    /// Columns of the map.
     pub cols: usize,
     /// One grid per learned model: learned cost 1 − φ per cell (as next state).
     pub cost: Vec<Vec<f64>>,
+    /// The final Lagrange multiplier ν of each learned model's policy.
     pub nu: Vec<f64>,
+    /// Per true type, the learned model that acts for it (`None` where none does).
     pub agent_for_type: Vec<Option<usize>>,
+    /// The map the run learned on.
     pub map: &'a GridMap,
     /// Per true type, the oracle's set (`eval::oracle`; evaluation only):
     /// what that type's demonstrations determine.
@@ -37,6 +42,10 @@ pub struct ConstraintMapArtifact<'a> {
     pub oracle: Option<Vec<Vec<bool>>>,
 }
 
+/// Runs a single-constraint method (its loss `loss`) on `ctx`'s environment: the
+/// continuous loop for MuJoCo and driving, one φ per type with `per_type`, else one φ
+/// for the whole Gridworld mixture. Fails for an unsupported environment, a
+/// checkpoint that does not fit the run, a cancelled run, or a failed fit.
 pub fn run_single<L: ConstraintLoss>(
     method: &dyn Method,
     ctx: &RunContext,
@@ -115,12 +124,19 @@ pub fn run_single<L: ConstraintLoss>(
 /// (cell paths) and φ's weights.
 #[derive(Serialize, Deserialize)]
 pub struct Fitted {
+    /// Every metric of every iteration.
     pub metrics: Vec<Metric>,
+    /// The final iteration's evaluation episodes, with that iteration.
     pub evaluations: Vec<(u32, eval::Episode)>,
+    /// Learned cost 1 − φ of each cell (as the next state), row-major.
     pub cost: Vec<f64>,
+    /// The final Lagrange multiplier ν.
     pub nu: f64,
+    /// Cell paths of the final evaluation's trajectories, at most `eval_episodes`.
     pub trajectories: Vec<Vec<(usize, usize)>>,
+    /// φ's network shape.
     pub spec: MlpSpec,
+    /// φ's final weights.
     pub params: Vec<f32>,
     /// The oracle's set per true type, where the demonstrations are labelled.
     pub oracle: Option<Vec<Vec<bool>>>,
@@ -136,20 +152,30 @@ pub struct Fitted {
 pub struct FitState {
     /// Outer iterations completed.
     pub iteration: u32,
+    /// φ's weights.
     pub phi: Vec<f32>,
+    /// φ's optimiser state.
     pub opt: Adam,
+    /// The policy π(a|s), indexed `s * n_actions + a`.
     pub probs: Vec<f64>,
+    /// The Lagrange multiplier ν of the forward solution.
     pub nu: f64,
+    /// Generator of the nominal trajectories.
     pub sample_rng: RngState,
+    /// Generator of the evaluation episodes.
     pub eval_rng: RngState,
+    /// Every metric so far.
     pub metrics: Vec<Metric>,
 }
 
 /// Where a fit goes: its progress (iteration, iterations), the state to
 /// resume from, and the sink of its state after each iteration but its last.
 pub struct FitHooks<'a> {
+    /// Called with (iterations done, iterations) after each iteration.
     pub progress: &'a dyn Fn(u32, u32),
+    /// The state to resume from, if any.
     pub resume: Option<FitState>,
+    /// Takes the state after each iteration but the last; an error stops the fit.
     pub checkpoint: &'a dyn Fn(&FitState) -> Result<(), MethodError>,
 }
 

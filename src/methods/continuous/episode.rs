@@ -17,6 +17,7 @@ pub struct EpisodeRecord {
     /// T × (obs_dim + act_dim): the raw observation before each step and the
     /// clipped action taken.
     pub x: Vec<f32>,
+    /// The environment's reward of each step.
     pub rewards: Vec<f64>,
     /// T × n_types true costs (for evaluation only).
     pub costs: Vec<f64>,
@@ -25,9 +26,11 @@ pub struct EpisodeRecord {
 }
 
 impl EpisodeRecord {
+    /// Number of steps T.
     pub fn len(&self) -> usize {
         self.rewards.len()
     }
+    /// Whether the episode has no steps.
     pub fn is_empty(&self) -> bool {
         self.rewards.is_empty()
     }

@@ -58,7 +58,9 @@ use model::Model;
 /// single-constraint baseline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ContinuousDesign {
+    /// How expert steps are given codes; `None` for a single-constraint baseline.
     pub identifier: Option<Identifier>,
+    /// What is added to each code's reward; `None` for none.
     pub augment: Option<Augment>,
 }
 

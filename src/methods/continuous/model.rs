@@ -15,6 +15,7 @@ use rand::seq::SliceRandom as _;
 pub type Model = crate::methods::kit::model::Model<NativeMlp>;
 
 impl Model {
+    /// The identifier's weights and a copy of its optimiser, for a checkpoint.
     pub fn params(&self) -> (Vec<f32>, Adam) {
         match self {
             Model::Density(m, o, _) => (m.params(), o.clone()),
@@ -22,6 +23,7 @@ impl Model {
         }
     }
 
+    /// Puts back weights and optimiser saved by [`Model::params`]; fails if the weights do not fit the network.
     pub fn restore(&mut self, params: &[f32], opt: Adam) -> Result<(), MethodError> {
         let r = match self {
             Model::Density(m, o, _) => {

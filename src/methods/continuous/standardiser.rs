@@ -10,7 +10,9 @@ use serde::Serialize;
 /// always 0) keeps scale 1.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Standardiser {
+    /// Mean of each dimension.
     pub mean: Vec<f32>,
+    /// Population standard deviation of each dimension (1 where it is below 1e-6).
     pub std: Vec<f32>,
     /// Dims from this index on enter as 0 (`phi_inputs: state`: φ's view
     /// without the action). Absent when every dim is kept.
@@ -28,6 +30,7 @@ pub struct Standardiser {
 }
 
 impl Standardiser {
+    /// Fits the mean and standard deviation of `d`-wide rows (row-major), keeping every dimension.
     pub fn fit(rows: &[f32], d: usize) -> Standardiser {
         let n = (rows.len() / d.max(1)).max(1) as f64;
         let mut mean = vec![0.0f64; d];
@@ -116,6 +119,7 @@ impl Standardiser {
         }
     }
 
+    /// Width of the rows standardised.
     pub fn dim(&self) -> usize {
         self.mean.len()
     }

@@ -15,6 +15,7 @@ pub enum Augment {
     LogPosterior,
 }
 
+/// Cosine similarity of `a` and `b`, in [−1, 1]; 0 where either is the zero vector.
 pub fn cosine(a: &[f32], b: &[f32]) -> f64 {
     let dot: f64 = a
         .iter()
@@ -53,6 +54,7 @@ pub enum ContrastiveForm {
 }
 
 impl ContrastiveForm {
+    /// Whether this is [`ContrastiveForm::Sum`], the default (for `skip_serializing_if`).
     pub fn is_sum(&self) -> bool {
         *self == ContrastiveForm::Sum
     }
@@ -73,6 +75,7 @@ pub enum ContrastiveScale {
 }
 
 impl ContrastiveScale {
+    /// Whether this is [`ContrastiveScale::Unit`], the default (for `skip_serializing_if`).
     pub fn is_unit(&self) -> bool {
         *self == ContrastiveScale::Unit
     }

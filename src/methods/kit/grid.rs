@@ -9,6 +9,7 @@ use crate::experts::Trajectory;
 use crate::methods::params::SolverParams;
 use crate::nn::Mlp;
 
+/// The steps of `trajs` as φ sees them: each step's next cell, with its trajectory's index.
 pub fn step_batch(map: &GridMap, trajs: &[&Trajectory]) -> StepBatch {
     let mut b = StepBatch {
         cell: vec![],

@@ -36,6 +36,7 @@ pub enum IdentifierData {
 }
 
 impl IdentifierData {
+    /// Whether this is [`IdentifierData::Nominal`], the default (for `skip_serializing_if`).
     pub fn is_nominal(&self) -> bool {
         *self == IdentifierData::Nominal
     }
@@ -75,6 +76,7 @@ pub enum TrajectoryScore {
 }
 
 impl TrajectoryScore {
+    /// Whether this is [`TrajectoryScore::Sum`], the default (for `skip_serializing_if`).
     pub fn is_sum(&self) -> bool {
         *self == TrajectoryScore::Sum
     }
@@ -164,6 +166,8 @@ pub fn hungarian(n: usize, m: usize, cost: impl Fn(usize, usize) -> f64) -> Vec<
     col
 }
 
+/// ln Σ exp(v_i), computed stably about the maximum; the maximum itself where it is
+/// infinite (−∞ for an empty slice). NaN entries are skipped by the maximum.
 pub fn log_sum_exp(v: &[f64]) -> f64 {
     let m = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     if !m.is_finite() {
@@ -197,11 +201,17 @@ pub fn softmax_xent(logits: &[f32], codes: &[usize], weights: &[f64], k: usize) 
 /// trajectories repeat them, so identifier training runs on the distinct rows
 /// weighted by count / N (the same full-batch loss, far fewer rows).
 pub struct Distinct {
+    /// The distinct rows' features, row-major, `width` values each.
     pub x: Vec<f32>,
+    /// The code of each distinct row.
     pub codes: Vec<usize>,
+    /// Each distinct row's count divided by the batch size N.
     pub weights: Vec<f64>,
 }
 
+/// The distinct (key, code) rows of a batch: `keys[t]` is step t's (cell, action), its
+/// features `x[t * width..(t + 1) * width]`, its code `codes[t]`. Rows keep their first
+/// appearance's order.
 pub fn distinct_rows(
     keys: &[(usize, usize)],
     x: &[f32],
@@ -444,8 +454,11 @@ pub fn mislabelled(labels: &[usize], n_types: usize, fraction: f64, rng: &mut Rn
 /// step and, where the demonstrations carry them, the hidden labels (read only
 /// for evaluation, the robustness test's round 1 and `known_types`).
 pub struct ExpertSteps<'a> {
+    /// The trajectory of each expert step.
     pub traj_of_step: &'a [usize],
+    /// Number of expert trajectories.
     pub n_traj: usize,
+    /// The hidden true label of each trajectory.
     pub labels: Option<&'a [usize]>,
     /// The label of each step.
     pub step_labels: Option<&'a [usize]>,
@@ -455,7 +468,9 @@ pub struct ExpertSteps<'a> {
 /// trajectory and every round's codes.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Rounds {
+    /// The last round's code of each trajectory (empty before round 1).
     pub prev_codes: Vec<usize>,
+    /// Every round's codes per trajectory, in order.
     pub history: Vec<Vec<usize>>,
 }
 

@@ -12,9 +12,11 @@ use serde::Serialize;
 pub struct StepBatch {
     /// The next cell (row-major index) of each step: φ's input is its one-hot.
     pub cell: Vec<usize>,
+    /// Number of steps.
     pub n: usize,
     /// For each step, the index of its trajectory within the batch.
     pub traj: Vec<usize>,
+    /// Number of trajectories in the batch.
     pub n_traj: usize,
 }
 
@@ -25,7 +27,9 @@ pub type LossGrad = (f64, Vec<f32>, Vec<f32>, Vec<Metric>);
 /// A method's constraint loss: given φ on the expert and nominal steps, the loss
 /// value and dL/dφ for each step. Epoch-level state (importance weights) goes in `state`.
 pub trait ConstraintLoss {
+    /// What the loss keeps across the epochs of one constraint update.
     type State;
+    /// The state of one constraint update, from φ on the nominal steps before it.
     fn begin(&self, phi_nominal: &[f32], nominal: &StepBatch) -> Self::State;
     /// Returns (loss, dL/dφ on expert steps, dL/dφ on nominal steps), or None to stop early.
     fn grad(
@@ -173,6 +177,7 @@ pub fn negative_bce(phi: &[f32], w: f64) -> (f64, Vec<f32>) {
     (loss, g)
 }
 
+/// Mean of `v` in f64; NaN for an empty slice.
 pub fn mean(v: &[f32]) -> f64 {
     if v.is_empty() {
         return f64::NAN;

@@ -10,7 +10,9 @@ use crate::seed::SeedTree;
 
 /// A classifier network: its logits for n rows and its number of outputs.
 pub trait Logits {
+    /// The logits of `n` rows of `x` (row-major), `n × n_out()`.
     fn logits(&self, x: &[f32], n: usize) -> Vec<f32>;
+    /// Number of outputs (classes).
     fn n_out(&self) -> usize;
 }
 
@@ -38,6 +40,7 @@ impl Logits for NativeMlp {
 pub enum Model<Q> {
     /// The flow, its optimiser and its epochs per iteration.
     Density(Cfde, Adam, usize),
+    /// The classifier, its optimiser and its epochs per iteration.
     Classifier(Q, Adam, usize),
 }
 
@@ -113,6 +116,7 @@ impl<Q: Logits> Model<Q> {
         }
     }
 
+    /// Number of codes the identifier tells apart.
     pub fn n_codes(&self) -> usize {
         match self {
             Model::Density(m, _, _) => m.spec().n_codes,

@@ -17,18 +17,23 @@ pub fn json<T: Serialize>(name: &str, kind: &str, v: &T) -> Result<ArtifactOut, 
     })
 }
 
+/// The stored evaluation trajectories of a Gridworld run.
 #[derive(Debug, Serialize)]
 pub struct TrajectoriesArtifact {
     /// Per learned agent: its evaluation trajectories as cell paths.
     pub agents: Vec<Vec<Vec<(usize, usize)>>>,
 }
 
+/// A stored network: its shape and its weights.
 #[derive(Debug, Serialize)]
 pub struct ModelArtifact {
+    /// The network's shape.
     pub spec: MlpSpec,
+    /// Its weights, in the network's parameter order.
     pub params: Vec<f32>,
 }
 
+/// The stored identification of a multi-modal run, round by round.
 #[derive(Debug, Serialize)]
 pub struct IdentificationArtifact {
     /// Per iteration, per expert trajectory: the code it was given (per step

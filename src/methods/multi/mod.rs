@@ -38,9 +38,12 @@ pub use super::kit::augment::{ContrastiveForm, ContrastiveScale};
 pub use super::kit::identify::{Assignment, IdentifierData, TrajectoryScore};
 pub use super::kit::loss::ConstraintLossKind;
 
+/// Which identifier and augmentation a multi-modal method uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Design {
+    /// How expert steps are given codes.
     pub identifier: Identifier,
+    /// What is added to each code's reward.
     pub augment: Augment,
 }
 
@@ -48,17 +51,25 @@ pub struct Design {
 /// taken from the code matched to that type.
 #[derive(Debug, Serialize)]
 pub struct MultiMapArtifact<'a> {
+    /// Rows of the map.
     pub rows: usize,
+    /// Columns of the map.
     pub cols: usize,
+    /// Per true type, the learned cost 1 − φ of each cell (as the next state), row-major.
     pub cost: Vec<Vec<f64>>,
+    /// Per true type, the Lagrange multiplier ν of the code acting for it.
     pub nu: Vec<f64>,
     /// Code acting for each true type.
     pub agent_for_type: Vec<Option<usize>>,
+    /// The map the run learned on.
     pub map: &'a GridMap,
     /// Per true type, the oracle's set (evaluation only).
     pub oracle: &'a [Vec<bool>],
 }
 
+/// Runs a multi-modal method of design `design` on `ctx`'s environment (the continuous
+/// loop for MuJoCo and driving); fails for an unsupported environment, missing
+/// multi-modal parameters, a checkpoint that does not fit, or a cancelled run.
 pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodError> {
     if ctx.env.is_continuous() {
         return super::continuous::run_multi_modal(ctx, design);
