@@ -33,6 +33,7 @@ impl Store {
         Ok(hash)
     }
 
+    /// The bytes of run `run_id`'s artifact `name`, if it has one.
     pub fn run_artifact(&self, run_id: &str, name: &str) -> Result<Option<Vec<u8>>, StoreError> {
         self.rt
             .block_on(sqlx::query("SELECT a.data FROM run_artifacts r JOIN artifacts a USING (hash) WHERE r.run_id = ? AND r.name = ?").bind(run_id).bind(name).fetch_optional(&self.pool))

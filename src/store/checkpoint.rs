@@ -8,9 +8,11 @@ use std::collections::BTreeMap;
 /// A stored checkpoint.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Checkpoint {
+    /// Outer iterations done when it was written.
     pub iteration: i64,
     /// SHA-256 of the executable that wrote it.
     pub binary: String,
+    /// The method's serialised state, opaque to the store.
     pub state: Vec<u8>,
 }
 
@@ -95,6 +97,7 @@ impl Store {
             .map_err(|e| self.sql(e))
     }
 
+    /// The checkpoint kept for `run_id`, if any.
     pub fn checkpoint(&self, run_id: &str) -> Result<Option<Checkpoint>, StoreError> {
         self.rt
             .block_on(
@@ -112,6 +115,7 @@ impl Store {
             .map_err(|e| self.sql(e))
     }
 
+    /// Removes the checkpoint of `run_id`, if there is one.
     pub fn delete_checkpoint(&self, run_id: &str) -> Result<(), StoreError> {
         self.rt
             .block_on(

@@ -2,49 +2,96 @@
 
 use std::path::{Path, PathBuf};
 
+/// Why the store cannot be opened, read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
+    /// The file exists but is not an SQLite database.
     #[error("{path} is not an SQLite database (expected a store made by mmicrl-bench, or a path where a new one can be created)")]
-    NotSqlite { path: PathBuf },
+    NotSqlite {
+        /// The store's path.
+        path: PathBuf,
+    },
+    /// The store's parent folder could not be created.
     #[error("cannot create the store's folder {path}: {source}")]
     Folder {
+        /// The folder.
         path: PathBuf,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// An SQLite operation failed.
     #[error("store {path}: {source}")]
-    Sql { path: PathBuf, source: sqlx::Error },
+    Sql {
+        /// The store's path.
+        path: PathBuf,
+        /// The driver's error.
+        source: sqlx::Error,
+    },
+    /// The async runtime the store runs on could not start.
     #[error("cannot start the store's runtime: {0}")]
     Runtime(std::io::Error),
+    /// The store's content is inconsistent, e.g. a row that does not decode.
     #[error("store {path}: {message}")]
-    Corrupt { path: PathBuf, message: String },
+    Corrupt {
+        /// The store's path.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// Another process holds the store's write lock.
     #[error("store {path} is in use by another `mmicrl-bench run` or `merge` (it holds {lock}); one process writes a store's runs at a time: wait for it, or give this sweep its own --db")]
-    Busy { path: PathBuf, lock: PathBuf },
+    Busy {
+        /// The store's path.
+        path: PathBuf,
+        /// The lock file.
+        lock: PathBuf,
+    },
+    /// The store was written by a newer schema than this binary knows.
     #[error("store {path} has schema version {store}, written by a newer mmicrl-bench; this binary knows versions up to {binary} (use the newer build for this store)")]
     NewerSchema {
+        /// The store's path.
         path: PathBuf,
+        /// The store's schema version.
         store: i64,
+        /// The newest schema version this binary knows.
         binary: i64,
     },
+    /// The store has an older schema and this command does not migrate.
     #[error("store {path} has schema version {store}, older than this binary's version {binary}, and a reading command never migrates: a command that writes to it (`run`, `experts`, or `merge` into it) migrates it in place after a backup copy ({path}.bak-{store})")]
     OlderSchema {
+        /// The store's path.
         path: PathBuf,
+        /// The store's schema version.
         store: i64,
+        /// This binary's schema version.
         binary: i64,
     },
+    /// The backup copy made before a schema migration could not be written.
     #[error(
         "store {path}: cannot write the backup copy {backup} before migrating its schema: {source}"
     )]
     Backup {
+        /// The store's path.
         path: PathBuf,
+        /// The backup's path.
         backup: PathBuf,
+        /// The driver's error.
         source: sqlx::Error,
     },
+    /// A command that reads an existing store found no file.
     #[error("no store at {path} (expected the file of an existing store)")]
-    Missing { path: PathBuf },
+    Missing {
+        /// The path given.
+        path: PathBuf,
+    },
+    /// The store's lock file could not be created or locked.
     #[error("cannot lock the store {path} ({lock}): {source}")]
     Lock {
+        /// The store's path.
         path: PathBuf,
+        /// The lock file.
         lock: PathBuf,
+        /// The I/O error.
         source: std::io::Error,
     },
 }

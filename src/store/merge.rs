@@ -16,13 +16,19 @@ use sqlx::{Connection as _, Row as _};
 /// A run as the source store holds it, for the caller's selection.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SourceRun {
+    /// Content hash of the run's resolved config.
     pub run_id: String,
+    /// The environment's label.
     pub env: String,
+    /// The method's name.
     pub method: String,
+    /// The run's seed.
     pub seed: u64,
+    /// `queued`, `running`, `done`, `failed` or `interrupted`.
     pub status: String,
 }
 
+/// What a merge did, run by run.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct MergeSummary {
     /// Selected runs of the source.

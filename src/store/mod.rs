@@ -28,6 +28,7 @@ mod queries;
 #[cfg(test)]
 mod tests;
 
+/// An open store: an SQLite file, its connection pool and the runtime that drives it.
 pub struct Store {
     rt: tokio::runtime::Runtime,
     pool: SqlitePool,
@@ -49,6 +50,7 @@ enum ReadOnly {
 }
 
 impl Store {
+    /// The store's file.
     pub fn path(&self) -> &Path {
         &self.path
     }

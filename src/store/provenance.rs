@@ -5,9 +5,13 @@ use sha2::{Digest, Sha256};
 /// Provenance recorded when a run starts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Provenance {
+    /// The commit the binary was built from (`unknown` outside a git checkout).
     pub git_commit: String,
+    /// Whether tracked files had uncommitted changes at build time.
     pub git_dirty: bool,
+    /// The crate's version.
     pub crate_version: String,
+    /// The machine's host name (`unknown` where none is found).
     pub host: String,
 }
 
@@ -58,6 +62,7 @@ pub fn now_rfc3339() -> String {
     )
 }
 
+/// Lower-case hex SHA-256 of `b`.
 pub fn sha256_hex(b: &[u8]) -> String {
     hex::encode(Sha256::digest(b))
 }

@@ -4,6 +4,7 @@ use super::*;
 use sqlx::Row;
 
 impl Store {
+    /// The runs of `experiment`, in the experiment's order.
     pub fn experiment_runs(&self, experiment: &str) -> Result<Vec<StoredRun>, StoreError> {
         self.rt
             .block_on(

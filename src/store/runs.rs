@@ -53,6 +53,7 @@ impl Store {
         .map_err(|e| self.sql(e))
     }
 
+    /// The state of every stored run, by run id.
     pub fn run_states(&self) -> Result<BTreeMap<String, RunState>, StoreError> {
         self.rt
             .block_on(async {
@@ -123,6 +124,7 @@ impl Store {
             .map_err(|e| self.sql(e))
     }
 
+    /// Marks a run `running` with this binary's provenance and counts the attempt.
     pub fn mark_running(&self, run_id: &str, p: &Provenance) -> Result<(), StoreError> {
         self.rt
             .block_on(
