@@ -10,18 +10,33 @@ use crate::plan::RunConfig;
 use crate::store::{MetricRow, RunEvalRow, Store, StoreError, StoredRun};
 use std::collections::BTreeMap;
 
+/// Why a report's input cannot be collected from the store.
 #[derive(Debug, thiserror::Error)]
 pub enum CollectError {
+    /// The store could not be read.
     #[error(transparent)]
     Store(#[from] StoreError),
+    /// The experiment has no runs in the store; its name.
     #[error(
         "experiment `{0}` has no runs in the store (run `mmicrl-bench run` on its spec first)"
     )]
     NoRuns(String),
+    /// A run's stored metrics or artifacts do not decode.
     #[error("stored data for run {run} is unreadable: {why}")]
-    Bad { run: String, why: String },
+    Bad {
+        /// The run's id.
+        run: String,
+        /// What does not decode.
+        why: String,
+    },
+    /// A method named for the report is not in the experiment.
     #[error("`{method}` is not a method of this experiment (its methods: {known})")]
-    UnknownMethod { method: String, known: String },
+    UnknownMethod {
+        /// The name given.
+        method: String,
+        /// The experiment's methods, comma-separated.
+        known: String,
+    },
 }
 
 /// Trajectories per type drawn on the ground-truth panel.

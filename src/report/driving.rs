@@ -20,17 +20,23 @@ const GAP_BINS: usize = 60;
 /// One (environment, method, agent type) row of the driving table.
 #[derive(Debug, Clone, Serialize)]
 pub struct DrivingRow {
+    /// Environment label.
     pub env: String,
+    /// Method label.
     pub method: String,
+    /// True agent type (0-based).
     pub agent_type: usize,
     /// The type's true minimum gap d_z.
     pub min_gap: f64,
+    /// Feasible reward of the final evaluation.
     pub feasible_reward: Stat,
+    /// Violation rate of the final evaluation, in [0, 1].
     pub violation_rate: Stat,
     /// Where φ of the type's code crosses 0.5 along the gap, over the seeds where it does.
     pub boundary: Stat,
     /// Seeds whose final φ crosses 0.5, of `seeds`.
     pub boundary_found: usize,
+    /// Seeds with a final evaluation.
     pub seeds: usize,
     /// The identifier's accuracy (methods that identify), over seeds.
     pub identification: Option<Stat>,
@@ -39,6 +45,7 @@ pub struct DrivingRow {
 /// Everything `report` renders for the driving environments; empty otherwise.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct DrivingReport {
+    /// One row per (environment, method, agent type).
     pub rows: Vec<DrivingRow>,
     /// Figure 6: one per environment, a single `demonstrations` panel.
     pub demos: Vec<PositionsFigure>,
@@ -47,6 +54,7 @@ pub struct DrivingReport {
 }
 
 impl DrivingReport {
+    /// Whether the experiment has no driving rows or demonstrations.
     pub fn is_empty(&self) -> bool {
         self.rows.is_empty() && self.demos.is_empty()
     }

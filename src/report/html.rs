@@ -133,6 +133,7 @@ pub struct Page {
 }
 
 impl Page {
+    /// An empty page titled `title`.
     pub fn new(title: &str) -> Page {
         Page {
             title: title.to_string(),
@@ -195,6 +196,7 @@ impl Page {
         ));
     }
 
+    /// The whole HTML document, with the title as its heading.
     pub fn finish(self) -> String {
         let t = escape(&self.title);
         format!(

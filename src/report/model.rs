@@ -7,8 +7,11 @@ use serde::Serialize;
 /// Mean, sample standard deviation (n-1; 0 when n == 1) and count over seeds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Stat {
+    /// Mean over seeds (NaN when n = 0).
     pub mean: f64,
+    /// Sample standard deviation over seeds (0 when n = 1, NaN when n = 0).
     pub std: f64,
+    /// Number of seeds.
     pub n: usize,
 }
 
@@ -85,10 +88,15 @@ pub struct MapPanel {
 /// All panels of one environment (a row of paper Figure 2).
 #[derive(Debug, Clone, Serialize)]
 pub struct MapFigure {
+    /// Environment label.
     pub env: String,
+    /// Rows of the grid.
     pub rows: usize,
+    /// Columns of the grid.
     pub cols: usize,
+    /// The start cell, (row, col).
     pub start: (usize, usize),
+    /// The goal cell, (row, col).
     pub goal: (usize, usize),
     /// Ground truth first, then one panel per method.
     pub panels: Vec<MapPanel>,
@@ -100,6 +108,7 @@ pub trait CurveX: Copy + Serialize {
     const AXIS: &'static str;
     /// Whether only whole numbers are meaningful ticks.
     const WHOLE: bool;
+    /// The point's position on the x axis.
     fn value(self) -> f64;
 }
 
@@ -129,6 +138,7 @@ impl CurveX for EnvSteps {
 /// unless said otherwise), over seeds.
 #[derive(Debug, Clone, Serialize)]
 pub struct Curve<X = u32> {
+    /// Method label.
     pub method: String,
     /// The method's position in the experiment (spec order), so that a method keeps
     /// its colour in every plot, including those where other methods have no data.
@@ -140,9 +150,11 @@ pub struct Curve<X = u32> {
 /// One learning-curve plot: one environment × one metric, a line per method.
 #[derive(Debug, Clone, Serialize)]
 pub struct CurvePlot<X = u32> {
+    /// Environment label.
     pub env: String,
     /// Metric name as stored, e.g. "eval/feasible_reward/type0".
     pub metric: String,
+    /// One line per method with data.
     pub curves: Vec<Curve<X>>,
 }
 
@@ -150,6 +162,7 @@ pub struct CurvePlot<X = u32> {
 /// variants of MMICRL against the unperturbed `mmicrl` (when the experiment has it).
 #[derive(Debug, Clone, Serialize)]
 pub struct RobustnessFigure<X = u32> {
+    /// Environment label.
     pub env: String,
     /// `eval/violation_rate/type{k}` at index k, one per true type.
     pub violation_rate: Vec<CurvePlot<X>>,
@@ -162,11 +175,14 @@ pub struct RobustnessFigure<X = u32> {
 /// Everything `report` renders for one experiment.
 #[derive(Debug, Clone, Serialize)]
 pub struct ReportInput {
+    /// The experiment's name.
     pub experiment: String,
     /// Sorted by env, then method (in spec order), then agent type. MuJoCo
     /// environments are not here: they have paper Table 2 ([`ContinuousReport`]).
     pub table: Vec<TableRow>,
+    /// One Figure-2 row per Gridworld environment.
     pub maps: Vec<MapFigure>,
+    /// One learning-curve plot per (environment, metric).
     pub curves: Vec<CurvePlot>,
     /// One per Gridworld environment with a mislabel (robustness) variant; empty
     /// otherwise (the MuJoCo ones, against environment steps, are in [`ContinuousReport`]).
@@ -224,7 +240,9 @@ pub enum Stage {
 /// One row of the decomposition table: one Gridworld environment × true type.
 #[derive(Debug, Clone, Serialize)]
 pub struct DecompositionRow {
+    /// Environment label.
     pub env: String,
+    /// True agent type (0-based).
     pub agent_type: usize,
     /// MMICRL as configured by default.
     pub mmicrl: VariantOutcome,
@@ -234,6 +252,7 @@ pub struct DecompositionRow {
     pub single_type: Option<VariantOutcome>,
     /// `recovery/oracle_iou/type{k}`: the oracle's set against the true cells.
     pub oracle_iou: Stat,
+    /// The first stage at which MMICRL fails for this cell.
     pub stage: Stage,
 }
 
@@ -250,6 +269,7 @@ pub struct MujocoEnv {
     pub title: String,
     /// Type 0 may not go below −threshold, type 1 not above +threshold.
     pub threshold: f64,
+    /// Number of agent types.
     pub n_types: usize,
 }
 
@@ -268,9 +288,13 @@ impl MujocoEnv {
 /// final iteration, over seeds.
 #[derive(Debug, Clone, Serialize)]
 pub struct ContinuousRow {
+    /// Environment label.
     pub env: String,
+    /// Method label.
     pub method: String,
+    /// True agent type (0-based).
     pub agent_type: usize,
+    /// Feasible reward of the final evaluation.
     pub feasible_reward: Stat,
     /// In [0, 1].
     pub violation_rate: Stat,
@@ -279,14 +303,18 @@ pub struct ContinuousRow {
 /// An interquartile mean with its 95% stratified-bootstrap confidence interval.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Interval {
+    /// Interquartile mean of the scores.
     pub iqm: f64,
+    /// Lower end of the 95% confidence interval.
     pub low: f64,
+    /// Upper end of the 95% confidence interval.
     pub high: f64,
 }
 
 /// One row of the IQM table (rliable-style aggregates over seeds).
 #[derive(Debug, Clone, Serialize)]
 pub struct IqmRow {
+    /// Method label.
     pub method: String,
     /// None: every environment of the experiment (each env × type a stratum).
     pub env: Option<String>,
@@ -294,6 +322,7 @@ pub struct IqmRow {
     pub agent_type: Option<usize>,
     /// None where an aggregate would mix reward scales (the all-environment rows).
     pub feasible_reward: Option<Interval>,
+    /// Violation rate, in [0, 1].
     pub violation_rate: Option<Interval>,
     /// Scores aggregated (seeds, times strata for the aggregates).
     pub n: usize,
@@ -303,8 +332,11 @@ pub struct IqmRow {
 /// final iteration, over seeds.
 #[derive(Debug, Clone, Serialize)]
 pub struct BoundaryRow {
+    /// Environment label.
     pub env: String,
+    /// Method label.
     pub method: String,
+    /// True agent type (0-based).
     pub agent_type: usize,
     /// The true boundary (−threshold for type 0, +threshold for type 1).
     pub truth: f64,
@@ -314,6 +346,7 @@ pub struct BoundaryRow {
     pub error: Stat,
     /// Seeds whose φ crosses 0.5, of `seeds`.
     pub found: usize,
+    /// Seeds with a final evaluation.
     pub seeds: usize,
     /// Final `recovery/ident_accuracy` of this (env, method); n = 0 for the baselines.
     pub identification: Stat,
@@ -322,6 +355,7 @@ pub struct BoundaryRow {
 /// An expert's stored quality for one agent type (the mean over its gate episodes).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ExpertStats {
+    /// Mean return of the expert's gate episodes.
     pub mean_return: f64,
     /// In [0, 1].
     pub violation_rate: f64,
@@ -332,6 +366,7 @@ pub struct ExpertStats {
 /// One method against one type's expert, at the final iteration, over seeds.
 #[derive(Debug, Clone, Serialize)]
 pub struct ExpertRatio {
+    /// Method label.
     pub method: String,
     /// Feasible reward / the expert's mean return, per seed; n = 0 where the
     /// expert's quality is unknown or its return is not positive.
@@ -343,7 +378,9 @@ pub struct ExpertRatio {
 /// One row of the experts table: one environment × true agent type.
 #[derive(Debug, Clone, Serialize)]
 pub struct ExpertRow {
+    /// Environment label.
     pub env: String,
+    /// True agent type (0-based).
     pub agent_type: usize,
     /// The environment's threshold (sets the decimals of the final x).
     pub threshold: f64,
@@ -367,6 +404,7 @@ pub struct ExpertsTable {
 /// Paper Figure 3, one panel: where one method's agents went, per true type.
 #[derive(Debug, Clone, Serialize)]
 pub struct PositionsPanel {
+    /// Method label.
     pub method: String,
     /// Runs pooled.
     pub seeds: usize,
@@ -380,11 +418,13 @@ pub struct PositionsPanel {
 /// final evaluation episodes visited, a panel per method, on shared bins.
 #[derive(Debug, Clone, Serialize)]
 pub struct PositionsFigure {
+    /// Environment label.
     pub env: String,
     /// Bin edges, ascending (one more than each density's length).
     pub edges: Vec<f64>,
     /// The true boundary of each type, drawn as vertical lines.
     pub truth: Vec<f64>,
+    /// One panel per method, in spec order.
     pub panels: Vec<PositionsPanel>,
     /// What is binned, for the axis and title (None: the root x).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -395,6 +435,7 @@ pub struct PositionsFigure {
 /// against environment steps, a line per method.
 #[derive(Debug, Clone, Serialize)]
 pub struct LearningFigure {
+    /// Environment label.
     pub env: String,
     /// `eval/feasible_reward/type{k}` at index k.
     pub feasible_reward: Vec<CurvePlot<EnvSteps>>,
@@ -414,15 +455,20 @@ pub struct ContinuousReport {
     pub rows: Vec<ContinuousRow>,
     /// Per (env, method, type), then one all-environment row per method.
     pub iqm: Vec<IqmRow>,
+    /// Per (env, method, type), where the learned constraint crosses 0.5 against the truth.
     pub boundaries: Vec<BoundaryRow>,
+    /// Each type's expert and each method's fraction of its return.
     pub experts: ExpertsTable,
+    /// Paper Figure 3, one per environment.
     pub positions: Vec<PositionsFigure>,
+    /// Paper Figure 4, one per environment.
     pub learning: Vec<LearningFigure>,
     /// Paper Figure 5 against environment steps, one per env with a mislabel variant.
     pub robustness: Vec<RobustnessFigure<EnvSteps>>,
 }
 
 impl ContinuousReport {
+    /// Whether the experiment has no MuJoCo environment.
     pub fn is_empty(&self) -> bool {
         self.envs.is_empty()
     }
@@ -431,7 +477,10 @@ impl ContinuousReport {
 /// A whole report: the generic and Gridworld parts, and the MuJoCo parts.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
+    /// The generic and Gridworld parts.
     pub base: ReportInput,
+    /// The MuJoCo parts (empty for a Gridworld experiment).
     pub continuous: ContinuousReport,
+    /// The driving parts.
     pub driving: super::driving::DrivingReport,
 }

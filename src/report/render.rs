@@ -9,18 +9,30 @@ use super::{
     table_experts, table_iqm,
 };
 
+/// Why a report could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
+    /// A file or folder could not be written.
     #[error("I/O error at {}: {source}", path.display())]
     Io {
+        /// Its path.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// A figure could not be drawn.
     #[error("plotting {} failed: {message}", path.display())]
-    Plot { path: PathBuf, message: String },
+    Plot {
+        /// The figure's path.
+        path: PathBuf,
+        /// The plotting library's error.
+        message: String,
+    },
+    /// A CSV table could not be written.
     #[error("CSV error: {0}")]
     Csv(#[from] csv::Error),
+    /// The collected input is inconsistent; what is wrong.
     #[error("invalid report input: {0}")]
     Invalid(String),
 }

@@ -35,6 +35,7 @@ fn rate_cell(s: &Stat) -> String {
     format!("{}% ± {}%", fixed(s.mean * 100.0, 0), fixed(std * 100.0, 0))
 }
 
+/// The boundary table as Markdown.
 pub fn markdown(rows: &[BoundaryRow]) -> String {
     let mut cells = vec![[
         "Environment",
@@ -64,6 +65,7 @@ pub fn markdown(rows: &[BoundaryRow]) -> String {
     pipe_table(&cells, 3)
 }
 
+/// The boundary table as CSV; fails only if the CSV writer does.
 pub fn csv(rows: &[BoundaryRow]) -> Result<String, ReportError> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([

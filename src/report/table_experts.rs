@@ -40,6 +40,7 @@ fn method_cell(r: &ExpertRatio) -> String {
     )
 }
 
+/// The experts table as Markdown.
 pub fn markdown(t: &ExpertsTable) -> String {
     let mut header: Vec<String> = [
         "Environment",
