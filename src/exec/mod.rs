@@ -19,30 +19,46 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::Instant;
 
+/// Why a sweep could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum ExecError {
+    /// The store failed.
     #[error(transparent)]
     Store(#[from] StoreError),
+    /// The rayon pool could not be built; why.
     #[error("cannot build the thread pool: {0}")]
     Pool(String),
+    /// A stored expert dataset does not decode, or a new one does not encode.
     #[error("expert dataset {key} in the store is unreadable: {why}")]
-    BadArtifact { key: String, why: String },
+    BadArtifact {
+        /// The dataset's key.
+        key: String,
+        /// What failed.
+        why: String,
+    },
 }
 
 /// What the plan's status column says about a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
+    /// Not in the store yet.
     New,
+    /// In the store, not started.
     Queued,
+    /// Marked running (by this or another process).
     Running,
+    /// Done under this code version.
     Done,
     /// Done under another code version (git commit).
     Stale,
+    /// Ended with an error.
     Failed,
+    /// Stopped before it finished (a signal, or its process died).
     Interrupted,
 }
 
 impl Status {
+    /// The status as the plan's status column writes it.
     pub fn as_str(self) -> &'static str {
         match self {
             Status::New => "new",
@@ -56,6 +72,8 @@ impl Status {
     }
 }
 
+/// The status of a run whose stored state is `state` (`None`: not stored), for a binary
+/// built at commit `commit`: a done run of another commit is stale.
 pub fn status_of(state: Option<&RunState>, commit: &str) -> Status {
     match state {
         None => Status::New,
@@ -80,24 +98,36 @@ pub fn checkpoint_note(state: Option<&RunState>, binary: &str) -> Option<(i64, b
 
 #[derive(Debug, Clone)]
 pub struct ExecOptions {
+    /// Runs at once (threads of the pool; at least 1).
     pub jobs: usize,
+    /// Run again the runs done under another code version.
     pub rerun_stale: bool,
+    /// Only the runs these filters select.
     pub filters: Vec<filter::Filter>,
     /// Draw progress bars (off in tests and when stderr is not a terminal).
     pub progress: bool,
 }
 
+/// What a sweep did, in counts.
 #[derive(Debug, Default, Clone, PartialEq)]
 pub struct Summary {
+    /// Runs the filters selected.
     pub selected: usize,
+    /// Selected runs already done.
     pub already_done: usize,
+    /// Selected stale runs kept because `rerun_stale` was off.
     pub stale_kept: usize,
+    /// Runs finished in this sweep.
     pub done: usize,
+    /// Runs that failed in this sweep: (run id, error).
     pub failed: Vec<(String, String)>,
+    /// Runs interrupted or skipped after a stop.
     pub interrupted: usize,
+    /// Expert datasets generated in this sweep.
     pub experts_generated: usize,
     /// Runs that continued from a stored checkpoint instead of iteration 0.
     pub resumed: usize,
+    /// Wall time of the whole sweep, in seconds.
     pub wall_seconds: f64,
 }
 
@@ -181,9 +211,11 @@ pub fn copy_experts(
 
 /// The expert datasets a sweep needs, loaded or made.
 pub struct Experts {
+    /// The datasets by expert key.
     pub datasets: BTreeMap<String, Arc<ExpertData>>,
     /// Keys whose generation failed, with the error (their runs fail with it).
     pub errors: BTreeMap<String, String>,
+    /// Datasets generated (rather than loaded) in this call.
     pub generated: usize,
 }
 

@@ -10,12 +10,16 @@ use std::time::Instant;
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {
+    /// It finished and its results are stored.
     Done,
+    /// It was stopped before it finished.
     Interrupted,
+    /// It ended with an error.
     Failed,
 }
 
 impl Outcome {
+    /// The outcome as the store's status writes it.
     pub fn as_str(self) -> &'static str {
         match self {
             Outcome::Done => "done",
@@ -33,17 +37,34 @@ pub enum SweepEvent<'a> {
     /// A run's latest metrics, as stored with its checkpoint.
     Metrics(&'a PlannedRun, &'a [(String, f64)]),
     /// A run finished iteration `i` of `n`.
-    Progress { run: &'a PlannedRun, i: u32, n: u32 },
+    Progress {
+        /// The run.
+        run: &'a PlannedRun,
+        /// Iterations done.
+        i: u32,
+        /// Iterations in all.
+        n: u32,
+    },
     /// A run ended after `wall` seconds: the `ended`-th of the sweep's `total`.
     Ended {
+        /// The run.
         run: &'a PlannedRun,
+        /// How it ended.
         outcome: Outcome,
+        /// Runs of the sweep ended so far, this one included.
         ended: usize,
+        /// Runs the sweep will run.
         total: usize,
+        /// The run's wall time, in seconds.
         wall: f64,
     },
     /// A run failed with this error, now in the store.
-    Failed { run: &'a PlannedRun, error: &'a str },
+    Failed {
+        /// The run.
+        run: &'a PlannedRun,
+        /// The error message.
+        error: &'a str,
+    },
     /// One more run of the sweep is over (ended, or skipped after a stop).
     Advanced,
     /// The sweep is over.
@@ -52,6 +73,7 @@ pub enum SweepEvent<'a> {
 
 /// Shows a sweep's progress.
 pub trait Reporter {
+    /// Shows one event.
     fn report(&mut self, event: SweepEvent<'_>);
 }
 
@@ -73,6 +95,7 @@ pub struct Bars {
 }
 
 impl Bars {
+    /// Bars for a sweep of `runs` runs.
     pub fn new(runs: usize) -> Bars {
         let mp = MultiProgress::new();
         let sweep = mp.add(ProgressBar::new(runs as u64));
