@@ -23,19 +23,36 @@ pub mod submit;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// Why a submission folder could not be written, read or submitted.
 #[derive(Debug, thiserror::Error)]
 pub enum SlurmError {
+    /// A file of the folder could not be read or written.
     #[error("{path}: {source}")]
     Io {
+        /// The file's path.
         path: PathBuf,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// The folder has no readable manifest.
     #[error("{path} is not a submission folder of `mmicrl-bench slurm` ({why})")]
-    NotAFolder { path: PathBuf, why: String },
+    NotAFolder {
+        /// The folder.
+        path: PathBuf,
+        /// Why the manifest could not be read.
+        why: String,
+    },
+    /// A Slurm command (`sbatch`, `squeue`, …) failed or could not be started.
     #[error(
         "{command} failed: {why} (is Slurm installed and its controller up? `sinfo` should answer)"
     )]
-    Command { command: String, why: String },
+    Command {
+        /// The command.
+        command: String,
+        /// Its error or output.
+        why: String,
+    },
+    /// An option is out of range or the folder is already in use; what is wrong.
     #[error("invalid option: {0}")]
     Option(String),
 }
@@ -49,11 +66,17 @@ pub struct SlurmOptions {
     /// `hash` (a run's share depends on its id alone) or `cost` (shares
     /// balanced by the plan's cost estimate).
     pub balance: String,
+    /// `--cpus-per-task` of the experts and runs jobs (the merge job takes 1).
     pub cpus_per_task: usize,
+    /// `--partition`, where given.
     pub partition_name: Option<String>,
+    /// `--time`, where given.
     pub time: Option<String>,
+    /// `--mem`, where given.
     pub mem: Option<String>,
+    /// `--account`, where given.
     pub account: Option<String>,
+    /// `--qos`, where given.
     pub qos: Option<String>,
     /// At most this many array tasks at once (`--array=...%M`).
     pub array_limit: Option<usize>,
@@ -62,6 +85,8 @@ pub struct SlurmOptions {
 }
 
 impl SlurmOptions {
+    /// Checks the options: at least one task and one CPU, a known `balance`, a positive
+    /// array limit and well-formed `sbatch` arguments; the error says which fails.
     pub fn check(&self) -> Result<(), SlurmError> {
         let bad = |s: &str| Err(SlurmError::Option(s.to_string()));
         if self.tasks == 0 {
@@ -95,9 +120,11 @@ impl SlurmOptions {
 /// One `sbatch` round: the initial submission or a resubmission.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Submission {
+    /// The job id of the experts stage (none in a resubmission that does not need it).
     pub experts: Option<String>,
     /// The job array (none in a round that only merges).
     pub runs: Option<String>,
+    /// The job id of the merge-and-report job.
     pub merge: String,
     /// The array tasks it holds.
     pub tasks: Vec<usize>,
@@ -106,19 +133,25 @@ pub struct Submission {
 /// `DIR/slurm.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
+    /// The experiment's name.
     pub experiment: String,
+    /// Content hash of the spec.
     pub spec_hash: String,
+    /// The options the scripts were written with.
     pub options: SlurmOptions,
+    /// Every submission so far, in order.
     pub submissions: Vec<Submission>,
 }
 
 /// The folder's paths.
 #[derive(Debug, Clone)]
 pub struct Layout {
+    /// The folder, absolute.
     pub dir: PathBuf,
 }
 
 impl Layout {
+    /// The layout of folder `dir`, made absolute; fails only if the current directory cannot be read.
     pub fn new(dir: &Path) -> Result<Layout, SlurmError> {
         let dir = std::path::absolute(dir).map_err(|source| SlurmError::Io {
             path: dir.to_path_buf(),
@@ -126,28 +159,36 @@ impl Layout {
         })?;
         Ok(Layout { dir })
     }
+    /// The manifest, `DIR/slurm.json`.
     pub fn manifest(&self) -> PathBuf {
         self.dir.join("slurm.json")
     }
+    /// The copied spec, `DIR/spec.yaml`.
     pub fn spec(&self) -> PathBuf {
         self.dir.join("spec.yaml")
     }
+    /// The copied binary, `DIR/bin/mmicrl-bench`.
     pub fn binary(&self) -> PathBuf {
         self.dir.join("bin").join("mmicrl-bench")
     }
+    /// The experts stage's store, `DIR/experts.db`.
     pub fn experts(&self) -> PathBuf {
         self.dir.join("experts.db")
     }
+    /// Array task `k`'s store, `DIR/shards/K.db`.
     pub fn shard(&self, k: usize) -> PathBuf {
         self.dir.join("shards").join(format!("{k}.db"))
     }
+    /// The merged store, `DIR/merged.db`.
     pub fn merged(&self) -> PathBuf {
         self.dir.join("merged.db")
     }
+    /// The batch script of `stage` (`experts`, `runs` or `merge`).
     pub fn script(&self, stage: &str) -> PathBuf {
         self.dir.join(format!("{stage}.sbatch"))
     }
 
+    /// Reads the manifest; a missing or malformed one is [`SlurmError::NotAFolder`].
     pub fn read_manifest(&self) -> Result<Manifest, SlurmError> {
         let p = self.manifest();
         let text = std::fs::read_to_string(&p).map_err(|e| SlurmError::NotAFolder {

@@ -14,6 +14,7 @@
 
 use super::{Layout, SlurmOptions};
 
+/// The batch scripts' stages, in submission order.
 pub const STAGES: [&str; 3] = ["experts", "runs", "merge"];
 
 /// Seconds of warning before the time limit (`--signal=USR1@S`): enough to

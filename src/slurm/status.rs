@@ -13,11 +13,17 @@ use std::fmt::Write as _;
 /// One share's runs as its store has them.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ShardStatus {
+    /// The array task (1-based).
     pub task: usize,
+    /// Runs of the plan in this share.
     pub runs: usize,
+    /// Runs done.
     pub done: usize,
+    /// Runs marked running, with their last checkpoint's progress where one is kept.
     pub running: Vec<(PlannedRun, Option<Progress>)>,
+    /// Runs that failed, with their error.
     pub failed: Vec<(PlannedRun, String)>,
+    /// Runs interrupted.
     pub interrupted: usize,
     /// Queued, or not in the store yet.
     pub not_started: usize,
