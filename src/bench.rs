@@ -15,10 +15,15 @@ use std::time::Instant;
 /// One micro-benchmark: mean µs per forward pass and per training step.
 #[derive(Debug, Clone, Serialize)]
 pub struct MicroRow {
+    /// The benchmark's name, e.g. `cfde-2-block`.
     pub name: String,
+    /// The network's shape, in words.
     pub shape: String,
+    /// Rows per pass.
     pub batch: usize,
+    /// Mean wall time of one forward pass, in µs.
     pub forward_us: f64,
+    /// Mean wall time of one training step (backward pass and Adam update), in µs.
     pub train_step_us: f64,
     /// (name of the baseline row, train-step time ÷ the baseline's), if any.
     pub vs: Option<(String, f64)>,
@@ -27,17 +32,24 @@ pub struct MicroRow {
 /// One whole run: its wall time.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunRow {
+    /// The environment's label.
     pub env: String,
+    /// The method's name.
     pub method: String,
+    /// The run's seed.
     pub seed: u64,
+    /// Outer iterations run.
     pub iterations: u32,
+    /// Wall time of the run, in seconds.
     pub seconds: f64,
 }
 
 /// One MuJoCo task: raw physics against steps through our environment.
 #[derive(Debug, Clone, Serialize)]
 pub struct PhysicsRow {
+    /// The task's name.
     pub task: String,
+    /// MuJoCo timesteps per environment step.
     pub frame_skip: usize,
     /// Bare mj_step calls per second.
     pub mj_steps_per_s: f64,
@@ -47,6 +59,7 @@ pub struct PhysicsRow {
     pub env_steps_per_s: f64,
     /// The same, `batch` environments stepped in lockstep on one thread.
     pub batch: usize,
+    /// Steps per second over all `batch` environments.
     pub batch_env_steps_per_s: f64,
 }
 
@@ -56,41 +69,58 @@ pub struct PpoBench {
     /// Policy forward (µs) at batch 1 and at the acting batch (5 envs), on the
     /// default (native) network backend.
     pub forward_b1_us: f64,
+    /// Policy forward at batch 5, in µs.
     pub forward_b5_us: f64,
     /// One update on a 2048-step rollout, all 10 epochs of minibatch 64 (ms).
     pub update_ms: f64,
+    /// One minibatch step of the update, in µs.
     pub minibatch_us: f64,
     /// The same four on the dfdx backend, measured in the same run (the baseline).
     pub forward_b1_us_dfdx: f64,
+    /// Policy forward at batch 5 on dfdx, in µs.
     pub forward_b5_us_dfdx: f64,
+    /// One update on dfdx, in ms.
     pub update_ms_dfdx: f64,
+    /// One minibatch step on dfdx, in µs.
     pub minibatch_us_dfdx: f64,
+    /// End-to-end training rows, one per task and variant.
     pub train: Vec<TrainRow>,
 }
 
 /// End-to-end PPO-Lagrangian training on one task, one thread.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrainRow {
+    /// The task's name.
     pub task: String,
     /// `kl-stop` (the default config), `full-epochs` (KL early stop off) or
     /// `kl-stop-dfdx` (the default config on the dfdx network backend).
     pub variant: String,
+    /// Env steps learned from.
     pub env_steps: u64,
+    /// Env steps learned per second of wall time.
     pub steps_per_s: f64,
     /// Our environment's single-thread step rate measured in the same run.
     pub env_steps_per_s: f64,
+    /// Wall time collecting rollouts, in seconds.
     pub rollout_s: f64,
+    /// Wall time computing values and GAE, in seconds.
     pub advantage_s: f64,
+    /// Wall time in the PPO updates, in seconds.
     pub update_s: f64,
     /// Mean epochs per update (the KL stop cuts them).
     pub epochs_per_update: f64,
 }
 
+/// Everything `bench` measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
+    /// The network micro-benchmarks.
     pub micro: Vec<MicroRow>,
+    /// The MuJoCo physics rates, one per task.
     pub physics: Vec<PhysicsRow>,
+    /// The PPO-Lagrangian timings, where asked for.
     pub ppo: Option<PpoBench>,
+    /// The whole-run timings, one per method.
     pub runs: Vec<RunRow>,
 }
 

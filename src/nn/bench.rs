@@ -11,7 +11,9 @@ use super::{Adam, AdamConfig, Cfde, CfdeSpec, Mlp, MlpSpec};
 /// Mean wall-clock time per call, in microseconds.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BenchResult {
+    /// Mean time of one forward pass, in µs.
     pub forward_us: f64,
+    /// Mean time of one training step (backward pass and Adam update), in µs.
     pub train_step_us: f64,
 }
 
