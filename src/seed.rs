@@ -10,12 +10,14 @@ use sha2::{Digest, Sha256};
 /// The portable, seeded generator used everywhere (ChaCha8: same stream on every platform).
 pub type Rng = ChaCha8Rng;
 
+/// A root seed, from which every component's seed is derived by name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SeedTree {
     root: u64,
 }
 
 impl SeedTree {
+    /// The tree rooted at seed `root`.
     pub fn new(root: u64) -> Self {
         SeedTree { root }
     }
@@ -36,6 +38,7 @@ impl SeedTree {
         SeedTree::new(self.seed(path))
     }
 
+    /// A generator seeded with [`SeedTree::seed`] of `path`.
     pub fn rng(&self, path: &str) -> Rng {
         Rng::seed_from_u64(self.seed(path))
     }

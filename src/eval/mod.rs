@@ -17,10 +17,15 @@ pub struct Episode {
     pub agent_type: usize,
     /// The learned agent (code) that acted.
     pub agent: usize,
+    /// Sum of the environment's rewards.
     pub reward: f64,
+    /// Sum of the rewards strictly before the first violating step (see [`feasible_reward`]).
     pub feasible_reward: f64,
+    /// Whether some step broke `agent_type`'s true constraint.
     pub violated: bool,
+    /// Whether the episode reached the goal.
     pub reached: bool,
+    /// Steps taken.
     pub length: usize,
 }
 
@@ -135,10 +140,15 @@ pub fn evaluate(
 /// Per-type means of a set of episodes: (violation rate, feasible reward, reach rate).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Summary {
+    /// Fraction of episodes that violated, in [0, 1] (1 for a type no agent acts for).
     pub violation_rate: f64,
+    /// Mean feasible reward.
     pub feasible_reward: f64,
+    /// Mean reward.
     pub reward: f64,
+    /// Fraction of episodes that reached the goal, in [0, 1].
     pub reach_rate: f64,
+    /// Episodes summarised (0 for a type no agent acts for).
     pub episodes: usize,
 }
 
@@ -253,6 +263,7 @@ pub fn constraint_iou(phi: &[f64], truth: &[bool]) -> f64 {
     iou(&learned, truth)
 }
 
+/// Intersection over union of two masks of the same length; 1 when both are empty.
 pub fn iou(a: &[bool], b: &[bool]) -> f64 {
     let inter = a.iter().zip(b).filter(|(&x, &y)| x && y).count();
     let union = a.iter().zip(b).filter(|(&x, &y)| x || y).count();

@@ -20,7 +20,9 @@ use crate::rl::tabular::{self, SolverSettings, TabularMdp};
 /// The oracle's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OracleSettings {
+    /// Discount factor γ of the soft-optimal policy, in (0, 1).
     pub gamma: f64,
+    /// Entropy temperature β of the soft-optimal policy.
     pub temperature: f64,
     /// The stopping rule: a cell visited with a smaller probability than this
     /// would raise each demonstration's log-likelihood by less than

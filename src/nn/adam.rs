@@ -6,9 +6,13 @@
 /// Adam hyper-parameters. `Default` is the usual `lr=1e-3, β=(0.9, 0.999), ε=1e-8`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AdamConfig {
+    /// Learning rate (step size).
     pub lr: f64,
+    /// Decay rate β₁ of the first-moment estimate.
     pub beta1: f64,
+    /// Decay rate β₂ of the second-moment estimate.
     pub beta2: f64,
+    /// ε added to the root of the second moment, for stability.
     pub eps: f64,
 }
 
@@ -40,6 +44,7 @@ pub struct Adam {
 }
 
 impl Adam {
+    /// An optimiser at step 0, with no moments yet.
     pub fn new(cfg: AdamConfig) -> Adam {
         Adam {
             cfg,
@@ -55,10 +60,12 @@ impl Adam {
         self.cfg.lr = lr;
     }
 
+    /// The current learning rate.
     pub fn lr(&self) -> f64 {
         self.cfg.lr
     }
 
+    /// The hyperparameters, with the current learning rate.
     pub fn config(&self) -> AdamConfig {
         self.cfg
     }

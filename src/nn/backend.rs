@@ -109,10 +109,12 @@ impl Mlp {
         })
     }
 
+    /// The network's shape.
     pub fn spec(&self) -> &MlpSpec {
         &self.spec
     }
 
+    /// Number of scalar parameters.
     pub fn num_params(&self) -> usize {
         self.spec.num_params()
     }

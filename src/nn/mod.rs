@@ -41,9 +41,13 @@ pub use native::{tanh_approx, NativeMlp};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Activation {
+    /// f(x) = x.
     Identity,
+    /// f(x) = max(0, x).
     Relu,
+    /// f(x) = tanh(x).
     Tanh,
+    /// f(x) = 1 / (1 + e^(−x)).
     Sigmoid,
 }
 
@@ -51,10 +55,15 @@ pub enum Activation {
 /// Every hidden layer uses `hidden_activation`; the last layer `output_activation`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MlpSpec {
+    /// Width of the input.
     pub input: usize,
+    /// Width of each hidden layer, first to last.
     pub hidden: Vec<usize>,
+    /// Width of the output.
     pub output: usize,
+    /// Activation after every hidden layer.
     pub hidden_activation: Activation,
+    /// Activation after the last layer.
     pub output_activation: Activation,
 }
 
@@ -88,8 +97,15 @@ impl MlpSpec {
 /// Errors from this module (all caused by caller-supplied data).
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
 pub enum NnError {
+    /// A parameter vector's length does not match the network.
     #[error("parameter vector has length {got}, the network has {expected} parameters")]
-    ParamLength { expected: usize, got: usize },
+    ParamLength {
+        /// Parameters the network has.
+        expected: usize,
+        /// Parameters given.
+        got: usize,
+    },
+    /// A spec has a zero width; what it was.
     #[error("invalid network spec: {0}")]
     InvalidSpec(String),
 }

@@ -104,10 +104,12 @@ impl Cfde {
         })
     }
 
+    /// The flow's shape.
     pub fn spec(&self) -> &CfdeSpec {
         &self.spec
     }
 
+    /// Number of scalar parameters.
     pub fn num_params(&self) -> usize {
         self.spec.num_params()
     }

@@ -113,10 +113,12 @@ impl NativeMlp {
         m
     }
 
+    /// The network's shape.
     pub fn spec(&self) -> &MlpSpec {
         &self.spec
     }
 
+    /// Number of scalar parameters.
     pub fn num_params(&self) -> usize {
         self.spec.num_params()
     }
