@@ -1,5 +1,6 @@
-// Records the git commit and dirty flag of the build, for run provenance and
-// for telling which stored runs are stale.
+//! Records the git commit and dirty flag of the build, for run provenance and
+//! for telling which stored runs are stale.
+
 use std::process::Command;
 
 fn git(args: &[&str]) -> Option<String> {

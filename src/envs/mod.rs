@@ -113,7 +113,8 @@ impl EnvConfig {
         !matches!(self, EnvConfig::Gridworld(_))
     }
 
-    /// Builds a fresh environment. Fails when MuJoCo cannot load its model or the driving scenes are missing or invalid.
+    /// Builds a fresh environment. Fails for an unknown MuJoCo task or a model MuJoCo
+    /// cannot load, and for driving data that is missing, changed or invalid.
     pub fn make(&self) -> Result<Box<dyn Environment>, EnvError> {
         Ok(match self {
             EnvConfig::Gridworld(m) => Box::new(Gridworld::new(m.clone())),

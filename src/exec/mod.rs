@@ -96,6 +96,7 @@ pub fn checkpoint_note(state: Option<&RunState>, binary: &str) -> Option<(i64, b
     Some((*iteration, by == binary))
 }
 
+/// How a sweep runs: its parallelism, the runs it selects, and its display.
 #[derive(Debug, Clone)]
 pub struct ExecOptions {
     /// Runs at once (threads of the pool; at least 1).

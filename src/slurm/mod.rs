@@ -151,7 +151,8 @@ pub struct Layout {
 }
 
 impl Layout {
-    /// The layout of folder `dir`, made absolute; fails only if the current directory cannot be read.
+    /// The layout of folder `dir`, made absolute; fails if `dir` is empty or the current
+    /// directory cannot be read.
     pub fn new(dir: &Path) -> Result<Layout, SlurmError> {
         let dir = std::path::absolute(dir).map_err(|source| SlurmError::Io {
             path: dir.to_path_buf(),

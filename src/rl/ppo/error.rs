@@ -20,10 +20,10 @@ pub enum RlError {
         /// What differs.
         what: String,
     },
-    /// An update produced a NaN or infinity.
+    /// A loss, gradient, cost or reward bonus is NaN or infinite.
     #[error("non-finite {what} (update {update})")]
     NonFinite {
-        /// Which quantity (a loss, a gradient, parameters).
+        /// Which quantity, e.g. `policy loss` or `cost (NaN)`.
         what: String,
         /// The agent's update counter when it happened.
         update: u64,
