@@ -173,7 +173,7 @@ pub enum ExpertError {
         rate: f64,
         /// The expert's final Lagrange multiplier ν.
         nu: f64,
-        /// Dual-ascent rounds taken.
+        /// Dual-ascent rounds (exact experts) or training rounds (learned ones) taken.
         rounds: usize,
     },
     /// Exact experts were asked for an environment that is not a Gridworld; its label.

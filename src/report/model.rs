@@ -424,7 +424,8 @@ pub struct PositionsFigure {
     pub edges: Vec<f64>,
     /// The true boundary of each type, drawn as vertical lines.
     pub truth: Vec<f64>,
-    /// One panel per method, in spec order.
+    /// The panels: one per method, in spec order (the driving demonstrations
+    /// figure has a single one).
     pub panels: Vec<PositionsPanel>,
     /// What is binned, for the axis and title (None: the root x).
     #[serde(skip_serializing_if = "Option::is_none")]

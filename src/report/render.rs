@@ -12,7 +12,7 @@ use super::{
 /// Why a report could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
-    /// A file or folder could not be written.
+    /// A file or folder could not be created, read or written.
     #[error("I/O error at {}: {source}", path.display())]
     Io {
         /// Its path.

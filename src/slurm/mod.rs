@@ -42,14 +42,14 @@ pub enum SlurmError {
         /// Why the manifest could not be read.
         why: String,
     },
-    /// A Slurm command (`sbatch`, `squeue`, …) failed or could not be started.
+    /// A Slurm command (`sbatch`, `squeue`) failed or could not be started.
     #[error(
         "{command} failed: {why} (is Slurm installed and its controller up? `sinfo` should answer)"
     )]
     Command {
         /// The command.
         command: String,
-        /// Its error or output.
+        /// Why it could not start, or its standard error.
         why: String,
     },
     /// An option is out of range or the folder is already in use; what is wrong.

@@ -30,7 +30,8 @@ pub enum StoreError {
     /// The async runtime the store runs on could not start.
     #[error("cannot start the store's runtime: {0}")]
     Runtime(std::io::Error),
-    /// The store's content is inconsistent, e.g. a row that does not decode.
+    /// The store cannot be used: its schema records are missing, half-applied or
+    /// foreign, or a merge would read and write the same file.
     #[error("store {path}: {message}")]
     Corrupt {
         /// The store's path.
