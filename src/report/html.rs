@@ -148,7 +148,7 @@ impl Page {
             .push_str(&format!("<h{l}>{}</h{l}>\n", escape(text)));
     }
 
-    /// Plain text; `code` spans (paired backticks) become <code>.
+    /// Plain text; `code` spans (paired backticks) become `<code>`.
     pub fn paragraph(&mut self, text: &str) {
         let parts: Vec<String> = escape(text).split('`').map(String::from).collect();
         let body = if !parts.len().is_multiple_of(2) {

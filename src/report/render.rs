@@ -514,7 +514,7 @@ fn driving(w: &mut Writer, d: &super::driving::DrivingReport) -> Result<(), Repo
 }
 
 /// Writes table.{md,tex,csv}, maps/*.{png,svg}, curves/*.{png,svg},
-/// robustness_<env>.{png,svg} and README.md into `out_dir`; returns the written files, sorted.
+/// `robustness_<env>.{png,svg}` and README.md into `out_dir`; returns the written files, sorted.
 pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let mut w = Writer::new(out_dir, &input.experiment)?;
     base_table(&mut w, input)?;
@@ -527,7 +527,7 @@ pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, Repor
 
 /// The whole report: [`render`]'s files (the Gridworld table only when the experiment
 /// has Gridworld rows or nothing else), the MuJoCo tables (table2, iqm, boundary, experts) and
-/// figures (positions/, learning/, robustness_<env>), README.md and index.html.
+/// figures (positions/, learning/, `robustness_<env>`), README.md and index.html.
 pub fn render_report(report: &Report, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let (base, c) = (&report.base, &report.continuous);
     let mut w = Writer::new(out_dir, &base.experiment)?;

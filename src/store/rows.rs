@@ -1,6 +1,6 @@
 //! The rows the store hands out: run states, stored runs, final evaluations and metrics, and the run lock.
 
-/// Held while a process runs a store's runs (see [`Store::lock_for_runs`]);
+/// Held while a process runs a store's runs (see [`Store::lock_for_runs`](super::Store::lock_for_runs));
 /// dropping it releases the lock.
 #[derive(Debug)]
 pub struct RunLock {

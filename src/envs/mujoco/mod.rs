@@ -331,7 +331,7 @@ impl Blocked {
         self.task
     }
 
-    /// The root x coordinate, qpos[0] in every model here.
+    /// The root x coordinate, `qpos[0]` in every model here.
     pub fn x(&self) -> f64 {
         self.data.qpos()[0]
     }

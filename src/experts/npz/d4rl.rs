@@ -14,16 +14,16 @@ pub(super) const SOURCE: &str = "a string, as np.array(\"text\") gives";
 /// Imports expert demonstrations from an `.npz` file in the D4RL layout.
 ///
 /// Arrays (N steps, the observation before each action):
-/// - `observations` float [N, obs_dim], `actions` float [N, act_dim]: required;
+/// - `observations` float `[N, obs_dim]`, `actions` float `[N, act_dim]`: required;
 ///   any float or integer dtype, converted to f32, finite.
-/// - `terminals`, `timeouts` boolean [N] (or integers / floats that are 0 or 1):
+/// - `terminals`, `timeouts` boolean `[N]` (or integers / floats that are 0 or 1):
 ///   at least one is required. A trajectory ends after every step where either
 ///   is true; `terminated` is true when `terminals` is. Steps after the last flag
 ///   form a final trajectory with `terminated = false`.
-/// - `rewards` float [N]: optional; **absent rewards are read as zeros** (the
+/// - `rewards` float `[N]`: optional; **absent rewards are read as zeros** (the
 ///   learners do not use them; expert returns then read as 0), and the set's
 ///   `source` says so.
-/// - `agent_type` integer [N] ≥ 0: optional; the true type per step, which must
+/// - `agent_type` integer `[N]` ≥ 0: optional; the true type per step, which must
 ///   be constant within a trajectory. It becomes the set's `labels` (evaluation only).
 /// - `source`: optional 0-d string, the set's `source`; by default `npz:<file>`.
 /// - `next_observations`, `infos/*`, `metadata/*` are ignored. Any other

@@ -2,7 +2,7 @@
 
 use crate::nn::NnError;
 
-/// Shape of a [`Cfde`].
+/// Shape of a [`Cfde`](crate::nn::Cfde).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CfdeSpec {
     /// Dimension `D` of the modelled variable `x`.

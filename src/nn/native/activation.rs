@@ -7,7 +7,7 @@ use crate::nn::Activation;
 pub(super) const TANH_CLAMP: f32 = 7.905_311;
 
 /// tanh(x) as a [13/6] rational function of x (Eigen's `generic_fast_tanh_float`
-/// coefficients), on x clamped to ±[`TANH_CLAMP`]. Max abs error < 1e-6 on all
+/// coefficients), on x clamped to ±7.905311 (`TANH_CLAMP`). Max abs error < 1e-6 on all
 /// of f32 (tested); NaN stays NaN; no branches, so loops over it vectorise.
 #[inline(always)]
 pub fn tanh_approx(x: f32) -> f32 {

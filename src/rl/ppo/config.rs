@@ -72,12 +72,12 @@ pub struct PpoConfig {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NetBackend {
-    /// [`NativeMlp`]: plain-Rust kernels and a rational tanh. At PPO's sizes
+    /// [`NativeMlp`](crate::nn::NativeMlp): plain-Rust kernels and a rational tanh. At PPO's sizes
     /// its forward and backward passes are about 5× faster than dfdx's and a
     /// whole update about 3.5× (the shared f64 Adam step is then a third of it).
     #[default]
     Native,
-    /// The dfdx [`Mlp`] (the reference).
+    /// The dfdx [`Mlp`](crate::nn::Mlp) (the reference).
     Dfdx,
 }
 

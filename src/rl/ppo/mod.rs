@@ -7,8 +7,9 @@
 //! * separate policy, reward-value and cost-value MLPs (`hidden`, Tanh), SB3's
 //!   orthogonal init (gains √2 hidden, 0.01 action mean, 1 value heads, zero
 //!   biases), a diagonal Gaussian with a state-independent `log_std`;
-//! * the networks run on [`NativeMlp`] (default) or the dfdx [`Mlp`]
-//!   (`backend`); both have the same init and parameter layout;
+//! * the networks run on [`NativeMlp`](crate::nn::NativeMlp) (default) or the
+//!   dfdx [`Mlp`](crate::nn::Mlp) (`backend`); both have the same init and
+//!   parameter layout;
 //! * every network sees the normalised observation followed by a one-hot code;
 //! * reward GAE on normalised rewards, cost GAE on raw costs, each with its own
 //!   (γ, λ); a truncated episode bootstraps from V(final obs), a terminated one

@@ -50,7 +50,7 @@ pub struct RolloutStats {
     pub early_stop: bool,
 }
 
-/// What [`PpoLagrangian::learn`] did.
+/// What [`PpoLagrangian::learn`](super::PpoLagrangian::learn) did.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct LearnStats {
     /// Env steps of this call.
