@@ -133,6 +133,7 @@ pub struct Page {
 }
 
 impl Page {
+    /// An empty page titled `title`.
     pub fn new(title: &str) -> Page {
         Page {
             title: title.to_string(),
@@ -147,7 +148,7 @@ impl Page {
             .push_str(&format!("<h{l}>{}</h{l}>\n", escape(text)));
     }
 
-    /// Plain text; `code` spans (paired backticks) become <code>.
+    /// Plain text; `code` spans (paired backticks) become `<code>`.
     pub fn paragraph(&mut self, text: &str) {
         let parts: Vec<String> = escape(text).split('`').map(String::from).collect();
         let body = if !parts.len().is_multiple_of(2) {
@@ -195,6 +196,7 @@ impl Page {
         ));
     }
 
+    /// The whole HTML document, with the title as its heading.
     pub fn finish(self) -> String {
         let t = escape(&self.title);
         format!(

@@ -9,18 +9,30 @@ use super::{
     table_experts, table_iqm,
 };
 
+/// Why a report could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
+    /// A file or folder could not be created, read or written.
     #[error("I/O error at {}: {source}", path.display())]
     Io {
+        /// Its path.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// A figure could not be drawn.
     #[error("plotting {} failed: {message}", path.display())]
-    Plot { path: PathBuf, message: String },
+    Plot {
+        /// The figure's path.
+        path: PathBuf,
+        /// The plotting library's error.
+        message: String,
+    },
+    /// A CSV table could not be written.
     #[error("CSV error: {0}")]
     Csv(#[from] csv::Error),
+    /// The collected input is inconsistent; what is wrong.
     #[error("invalid report input: {0}")]
     Invalid(String),
 }
@@ -502,7 +514,7 @@ fn driving(w: &mut Writer, d: &super::driving::DrivingReport) -> Result<(), Repo
 }
 
 /// Writes table.{md,tex,csv}, maps/*.{png,svg}, curves/*.{png,svg},
-/// robustness_<env>.{png,svg} and README.md into `out_dir`; returns the written files, sorted.
+/// `robustness_<env>.{png,svg}` and README.md into `out_dir`; returns the written files, sorted.
 pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let mut w = Writer::new(out_dir, &input.experiment)?;
     base_table(&mut w, input)?;
@@ -515,7 +527,7 @@ pub fn render(input: &ReportInput, out_dir: &Path) -> Result<Vec<PathBuf>, Repor
 
 /// The whole report: [`render`]'s files (the Gridworld table only when the experiment
 /// has Gridworld rows or nothing else), the MuJoCo tables (table2, iqm, boundary, experts) and
-/// figures (positions/, learning/, robustness_<env>), README.md and index.html.
+/// figures (positions/, learning/, `robustness_<env>`), README.md and index.html.
 pub fn render_report(report: &Report, out_dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let (base, c) = (&report.base, &report.continuous);
     let mut w = Writer::new(out_dir, &base.experiment)?;

@@ -7,8 +7,9 @@
 //! * separate policy, reward-value and cost-value MLPs (`hidden`, Tanh), SB3's
 //!   orthogonal init (gains √2 hidden, 0.01 action mean, 1 value heads, zero
 //!   biases), a diagonal Gaussian with a state-independent `log_std`;
-//! * the networks run on [`NativeMlp`] (default) or the dfdx [`Mlp`]
-//!   (`backend`); both have the same init and parameter layout;
+//! * the networks run on [`NativeMlp`](crate::nn::NativeMlp) (default) or the
+//!   dfdx [`Mlp`](crate::nn::Mlp) (`backend`); both have the same init and
+//!   parameter layout;
 //! * every network sees the normalised observation followed by a one-hot code;
 //! * reward GAE on normalised rewards, cost GAE on raw costs, each with its own
 //!   (γ, λ); a truncated episode bootstraps from V(final obs), a terminated one
@@ -165,18 +166,22 @@ impl PpoLagrangian {
         })
     }
 
+    /// The hyperparameters.
     pub fn config(&self) -> &PpoConfig {
         &self.cfg
     }
 
+    /// Length of an observation (without the code).
     pub fn obs_dim(&self) -> usize {
         self.obs_dim
     }
 
+    /// Length of an action.
     pub fn act_dim(&self) -> usize {
         self.act_dim
     }
 
+    /// Number of codes the agent is conditioned on.
     pub fn n_codes(&self) -> usize {
         self.n_codes
     }
@@ -196,6 +201,7 @@ impl PpoLagrangian {
         self.updates
     }
 
+    /// The state-independent log standard deviation of each action dimension.
     pub fn log_std(&self) -> &[f32] {
         &self.log_std
     }
