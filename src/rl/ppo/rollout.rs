@@ -254,8 +254,8 @@ impl PpoLagrangian {
             *m64 = m as f64;
         }
         let a = &mut buf.actions[i * act_dim..(i + 1) * act_dim];
-        for j in 0..act_dim {
-            a[j] = s.mean64[j] + s.std[j] * standard_normal(&mut self.rng);
+        for ((x, &m), &sd) in a.iter_mut().zip(&s.mean64).zip(&s.std) {
+            *x = m + sd * standard_normal(&mut self.rng);
         }
         buf.logp[i] = gaussian_log_prob(a, &s.mean64, &s.log_std);
         if let Action::Continuous(v) = &mut live.actions[e] {
