@@ -321,8 +321,12 @@ mod tests {
         let (perm, acc) = best_matching(&[1, 1, 0, 1], &[0, 0, 1, 1], 2);
         assert_eq!(perm, vec![1, 0]);
         assert_eq!(acc, 0.75);
-        // Everything in one code: at best half right.
-        assert_eq!(best_matching(&[0, 0, 0, 0], &[0, 1, 0, 1], 2).1, 0.5);
+        // Everything in one code: at best half right, and of the tied
+        // matchings the first in lexicographic order wins.
+        assert_eq!(
+            best_matching(&[0, 0, 0, 0], &[0, 1, 0, 1], 2),
+            (vec![0, 1], 0.5)
+        );
     }
 
     #[test]
@@ -391,11 +395,58 @@ mod tests {
     }
 
     #[test]
+    fn of_two_codes_matched_to_one_type_the_one_with_more_of_its_trajectories_acts() {
+        // Codes 0 and 1 both hold mostly type 0 (two and three of its
+        // trajectories); code 2 holds type 1.
+        let labels = [0, 0, 0, 0, 0, 1, 1];
+        let assign = [0, 0, 1, 1, 1, 2, 2];
+        assert_eq!(
+            match_codes(&assign, &labels, 3, 2),
+            vec![Some(0), Some(0), Some(1)]
+        );
+        assert_eq!(
+            agent_for_type(&assign, &labels, 3, 2),
+            vec![Some(1), Some(2)]
+        );
+        // With the counts swapped, code 0 acts.
+        let assign = [0, 0, 0, 1, 1, 2, 2];
+        assert_eq!(
+            agent_for_type(&assign, &labels, 3, 2),
+            vec![Some(0), Some(2)]
+        );
+    }
+
+    #[test]
+    fn evaluate_rolls_out_each_matched_agent_for_its_type() {
+        let map = GridMap::setting(1).unwrap();
+        let n = map.n_cells() * N_ACTIONS;
+        // Agent 0 always moves down (action 2), agent 1 acts uniformly.
+        let down: Vec<f64> = (0..n).map(|i| (i % N_ACTIONS == 2) as u8 as f64).collect();
+        let uniform = vec![1.0 / N_ACTIONS as f64; n];
+        let policies = vec![down, uniform];
+        let mut rng = <Rng as rand::SeedableRng>::seed_from_u64(7);
+        let (eps, trajs) = evaluate(&map, &policies, &[Some(1), Some(0)], 4, false, &mut rng);
+        assert_eq!((eps.len(), trajs.len()), (8, 8));
+        assert!(eps[..4].iter().all(|e| (e.agent_type, e.agent) == (0, 1)));
+        assert!(eps[4..].iter().all(|e| (e.agent_type, e.agent) == (1, 0)));
+        for (e, t) in eps.iter().zip(&trajs) {
+            assert_eq!(*e, judge(&map, t, e.agent_type, e.agent));
+        }
+        // Agent 0 walks straight down column 0 from the start every time.
+        assert!(trajs[4..].iter().all(|t| t.cells == trajs[4].cells));
+        assert_eq!(trajs[4].cells[1], map.next(map.start, 2));
+        // A type no agent acts for gets no episodes.
+        let (eps, _) = evaluate(&map, &policies, &[None, Some(0)], 3, true, &mut rng);
+        assert_eq!(eps.len(), 3);
+        assert!(eps.iter().all(|e| (e.agent_type, e.agent) == (1, 0)));
+    }
+
+    #[test]
     fn summary_rates_and_unmatched_types() {
         let ep = |k, v, r, f| Episode {
             agent_type: k,
             agent: 0,
-            reward: f,
+            reward: f + 10.0,
             feasible_reward: f,
             violated: v,
             reached: r,
@@ -412,6 +463,7 @@ mod tests {
         assert!((s[0].violation_rate - 1.0 / 3.0).abs() < 1e-12);
         assert!((s[0].reach_rate - 2.0 / 3.0).abs() < 1e-12);
         assert_eq!(s[0].feasible_reward, 2.0);
+        assert_eq!((s[0].reward, s[0].episodes), (12.0, 3));
         assert_eq!(
             (s[1].violation_rate, s[1].reach_rate, s[1].episodes),
             (1.0, 0.0, 0)
