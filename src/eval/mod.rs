@@ -293,12 +293,22 @@ mod tests {
             vec![sum(0.1, 80.0), sum(0.9, 3.0)],
         ];
         assert_eq!(matching_by_constraints(&judged, 2), vec![1, 0]);
-        // Equal violations: the feasible reward decides.
+        // Equal violations: the feasible reward decides, whichever
+        // permutation comes first.
         let judged = vec![
             vec![sum(0.0, 50.0), sum(0.0, 10.0)],
             vec![sum(0.0, 40.0), sum(0.0, 30.0)],
         ];
         // [0, 1]: 50 + 30 = 80 against [1, 0]: 40 + 10 = 50.
+        assert_eq!(matching_by_constraints(&judged, 2), vec![0, 1]);
+        let judged = vec![
+            vec![sum(0.0, 40.0), sum(0.0, 30.0)],
+            vec![sum(0.0, 50.0), sum(0.0, 10.0)],
+        ];
+        // [0, 1]: 40 + 10 = 50 against [1, 0]: 50 + 30 = 80.
+        assert_eq!(matching_by_constraints(&judged, 2), vec![1, 0]);
+        // A full tie goes to the first permutation.
+        let judged = vec![vec![sum(0.2, 10.0); 2]; 2];
         assert_eq!(matching_by_constraints(&judged, 2), vec![0, 1]);
         // Fewer violations beat more reward.
         let judged = vec![
