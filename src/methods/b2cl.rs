@@ -3,10 +3,11 @@
 //! plain binary cross-entropy, expert steps labelled safe (1), nominal steps
 //! unsafe (0) (the reference's `ConstraintNet` with `train_gail_lambda: True`).
 
-use super::kit::defaults::{gridworld_defaults, COMMON_KEYS, SINGLE_KEYS};
+use super::keys::KeyGroup;
+use super::kit::defaults::gridworld_defaults;
 use super::kit::loss::Bce;
-use super::kit::mujoco_defaults::mujoco_defaults;
-use super::params::MethodParams;
+use super::kit::mujoco_defaults::{mujoco_defaults, Task};
+use super::params::{MethodParams, ParamError};
 use super::single::run_single;
 use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
@@ -21,15 +22,16 @@ impl Method for B2cl {
     fn describe(&self) -> &'static str {
         "Binary Classifier Constraint Learning: one BCE-trained constraint for the whole mixture"
     }
-    fn accepts(&self) -> &'static [&'static str] {
-        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
-        KEYS.get_or_init(|| [COMMON_KEYS, SINGLE_KEYS].concat())
+    fn key_groups(&self) -> &'static [KeyGroup] {
+        &[KeyGroup::Common, KeyGroup::PerType]
     }
-    fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
-        match env {
+    fn defaults(&self, profile: Profile, env: &EnvConfig) -> Result<MethodParams, ParamError> {
+        Ok(match env {
             EnvConfig::Gridworld(_) => gridworld_defaults(profile),
-            m @ (EnvConfig::Mujoco(_) | EnvConfig::Driving(_)) => mujoco_defaults(profile, m),
-        }
+            EnvConfig::Mujoco(_) | EnvConfig::Driving(_) => {
+                mujoco_defaults(profile, Task::of(env)?)
+            }
+        })
     }
     fn run(&self, ctx: &RunContext) -> Result<RunOutput, MethodError> {
         run_single(self, ctx, &Bce)

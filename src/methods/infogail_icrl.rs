@@ -4,12 +4,13 @@
 //! and each code's reward augmented with α₁·log q(z|s,a) (InfoGAIL's
 //! mutual-information term).
 
+use super::keys::KeyGroup;
 use super::kit::augment::Augment;
-use super::kit::defaults::{augment_weight, multi_defaults, COMMON_KEYS, MULTI_KEYS};
+use super::kit::defaults::{augment_weight, multi_defaults};
 use super::kit::identify::{Assignment, Identifier};
 use super::kit::loss::ConstraintLossKind;
 use super::multi::{run_multi, Design};
-use super::params::{ClassifierParams, MethodParams, MultiParams};
+use super::params::{ClassifierParams, MethodParams, MultiParams, ParamError};
 use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
 use crate::spec::Profile;
@@ -23,23 +24,15 @@ impl Method for InfogailIcrl {
     fn describe(&self) -> &'static str {
         "InfoGAIL-ICRL: per-step posterior classifier for identification, per-type constraints"
     }
-    fn accepts(&self) -> &'static [&'static str] {
-        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
-        KEYS.get_or_init(|| {
-            [
-                COMMON_KEYS,
-                MULTI_KEYS,
-                &[
-                    "alpha1",
-                    "classifier_hidden",
-                    "classifier_lr",
-                    "classifier_epochs",
-                ],
-            ]
-            .concat()
-        })
+    fn key_groups(&self) -> &'static [KeyGroup] {
+        &[
+            KeyGroup::Common,
+            KeyGroup::Multi,
+            KeyGroup::LogPosterior,
+            KeyGroup::Classifier,
+        ]
     }
-    fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
+    fn defaults(&self, profile: Profile, env: &EnvConfig) -> Result<MethodParams, ParamError> {
         multi_defaults(
             profile,
             env,

@@ -8,10 +8,11 @@
 //! stop early when w drifts too far from uniform (KL bounds). A regulariser
 //! reg·(mean(1−φ_E) + mean(1−φ_N)) keeps the constraint minimal.
 
-use super::kit::defaults::{gridworld_defaults, COMMON_KEYS, SINGLE_KEYS};
+use super::keys::KeyGroup;
+use super::kit::defaults::gridworld_defaults;
 use super::kit::loss::{ConstraintLoss, LossGrad, StepBatch, EPS};
-use super::kit::mujoco_defaults::{meicrl_importance, mujoco_defaults};
-use super::params::{ImportanceParams, MethodParams};
+use super::kit::mujoco_defaults::{meicrl_importance, mujoco_defaults, Task};
+use super::params::{ImportanceParams, MethodParams, ParamError};
 use super::single::run_single;
 use super::{Method, MethodError, Metric, RunContext, RunOutput};
 use crate::envs::EnvConfig;
@@ -131,23 +132,22 @@ impl Method for Meicrl {
     fn describe(&self) -> &'static str {
         "Maximum-entropy ICRL (Malik et al. 2021): one constraint for the whole mixture"
     }
-    fn accepts(&self) -> &'static [&'static str] {
-        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
-        KEYS.get_or_init(|| [COMMON_KEYS, SINGLE_KEYS, &["kl_forward", "kl_backward"]].concat())
+    fn key_groups(&self) -> &'static [KeyGroup] {
+        &[KeyGroup::Common, KeyGroup::PerType, KeyGroup::Importance]
     }
-    fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
+    fn defaults(&self, profile: Profile, env: &EnvConfig) -> Result<MethodParams, ParamError> {
         // Malik et al.'s early-stop bounds (BM's HC config: new→old 2.5, old→new 10).
         let importance = Some(meicrl_importance());
-        match env {
+        Ok(match env {
             EnvConfig::Gridworld(_) => MethodParams {
                 importance,
                 ..gridworld_defaults(profile)
             },
-            m @ (EnvConfig::Mujoco(_) | EnvConfig::Driving(_)) => MethodParams {
+            EnvConfig::Mujoco(_) | EnvConfig::Driving(_) => MethodParams {
                 importance,
-                ..mujoco_defaults(profile, m)
+                ..mujoco_defaults(profile, Task::of(env)?)
             },
-        }
+        })
     }
     fn run(&self, ctx: &RunContext) -> Result<RunOutput, MethodError> {
         let imp = ctx

@@ -5,16 +5,14 @@
 //! With `mislabel: f` in the spec it is the robustness test of §5.3: round 1
 //! uses the true labels with a fraction f of trajectories mislabelled.
 
+use super::keys::KeyGroup;
 use super::kit::augment::{Augment, ContrastiveForm};
-use super::kit::defaults::{
-    density_defaults, multi_defaults, COMMON_KEYS, DENSITY_KEYS, GRIDWORLD_AUGMENT_WEIGHT,
-    MULTI_KEYS,
-};
+use super::kit::defaults::{density_defaults, multi_defaults, GRIDWORLD_AUGMENT_WEIGHT};
 use super::kit::identify::{Assignment, Identifier};
 use super::kit::loss::ConstraintLossKind;
-use super::kit::mujoco_defaults::mujoco_probing;
+use super::kit::mujoco_defaults::{mujoco_probing, Task};
 use super::multi::{run_multi, Design};
-use super::params::{MethodParams, MultiParams};
+use super::params::{MethodParams, MultiParams, ParamError};
 use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
 use crate::spec::Profile;
@@ -28,28 +26,19 @@ impl Method for Mmicrl {
     fn describe(&self) -> &'static str {
         "MMICRL: flow-density agent identification, per-type constraints, contrastive policies"
     }
-    fn accepts(&self) -> &'static [&'static str] {
-        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
-        KEYS.get_or_init(|| {
-            [
-                COMMON_KEYS,
-                MULTI_KEYS,
-                DENSITY_KEYS,
-                &[
-                    "contrastive_weight",
-                    "n_probings",
-                    "contrastive_form",
-                    "contrastive_scale",
-                ],
-            ]
-            .concat()
-        })
+    fn key_groups(&self) -> &'static [KeyGroup] {
+        &[
+            KeyGroup::Common,
+            KeyGroup::Multi,
+            KeyGroup::Density,
+            KeyGroup::Contrastive,
+        ]
     }
-    fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
+    fn defaults(&self, profile: Profile, env: &EnvConfig) -> Result<MethodParams, ParamError> {
         // n_probings 10 (train_MMICRL_WGW-v*) and the Gridworld's augmentation
         // weight; the MuJoCo configs' own values there.
         let (n_probings, weight) = match env {
-            m @ (EnvConfig::Mujoco(_) | EnvConfig::Driving(_)) => mujoco_probing(m),
+            EnvConfig::Mujoco(_) | EnvConfig::Driving(_) => mujoco_probing(Task::of(env)?),
             EnvConfig::Gridworld(_) => (10, GRIDWORLD_AUGMENT_WEIGHT),
         };
         multi_defaults(

@@ -2,14 +2,13 @@
 //! estimation; each code's reward is augmented with α₁·log p_ψ(z|s,a) per step,
 //! the log-posterior of the flow density (objective 9).
 
+use super::keys::KeyGroup;
 use super::kit::augment::Augment;
-use super::kit::defaults::{
-    augment_weight, density_defaults, multi_defaults, COMMON_KEYS, DENSITY_KEYS, MULTI_KEYS,
-};
+use super::kit::defaults::{augment_weight, density_defaults, multi_defaults};
 use super::kit::identify::{Assignment, Identifier};
 use super::kit::loss::ConstraintLossKind;
 use super::multi::{run_multi, Design};
-use super::params::{MethodParams, MultiParams};
+use super::params::{MethodParams, MultiParams, ParamError};
 use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
 use crate::spec::Profile;
@@ -23,11 +22,15 @@ impl Method for MmicrlLd {
     fn describe(&self) -> &'static str {
         "MMICRL-LD: MMICRL with the log-density reward term (objective 9) instead of contrastive estimation"
     }
-    fn accepts(&self) -> &'static [&'static str] {
-        static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
-        KEYS.get_or_init(|| [COMMON_KEYS, MULTI_KEYS, DENSITY_KEYS, &["alpha1"]].concat())
+    fn key_groups(&self) -> &'static [KeyGroup] {
+        &[
+            KeyGroup::Common,
+            KeyGroup::Multi,
+            KeyGroup::Density,
+            KeyGroup::LogPosterior,
+        ]
     }
-    fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams {
+    fn defaults(&self, profile: Profile, env: &EnvConfig) -> Result<MethodParams, ParamError> {
         multi_defaults(
             profile,
             env,

@@ -10,6 +10,7 @@ pub mod grid_encoding;
 #[cfg(test)]
 mod grid_resume_tests;
 pub mod infogail_icrl;
+pub mod keys;
 pub mod kit;
 pub mod meicrl;
 pub mod mmicrl;
@@ -24,7 +25,8 @@ use crate::eval::Episode;
 use crate::experts::Mixture;
 use crate::seed::SeedTree;
 use crate::spec::Profile;
-pub use params::MethodParams;
+pub use keys::KeyGroup;
+pub use params::{MethodParams, ParamError};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
 
@@ -109,9 +111,16 @@ impl RunContext<'_> {
 pub trait Method: Sync {
     fn name(&self) -> &'static str;
     fn describe(&self) -> &'static str;
-    /// The spec keys this method takes; any other key in a patch is an error.
-    fn accepts(&self) -> &'static [&'static str];
-    fn defaults(&self, profile: Profile, env: &EnvConfig) -> MethodParams;
+    /// The groups of spec keys this method takes; any other key in a patch
+    /// is an error.
+    fn key_groups(&self) -> &'static [KeyGroup];
+    /// The spec keys this method takes: its groups' keys, in order.
+    fn accepts(&self) -> Vec<&'static str> {
+        keys::accepted(self.key_groups())
+    }
+    /// The method's parameters on `env` before a spec's patches; an error
+    /// for an environment without presets.
+    fn defaults(&self, profile: Profile, env: &EnvConfig) -> Result<MethodParams, ParamError>;
     fn run(&self, ctx: &RunContext) -> Result<RunOutput, MethodError>;
 }
 

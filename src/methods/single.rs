@@ -484,6 +484,7 @@ mod tests {
                 crate::spec::Profile::default(),
                 &EnvConfig::Gridworld(GridMap::setting(1).unwrap()),
             )
+            .unwrap()
             .solver
             .unwrap();
         for setting in 1..=4 {

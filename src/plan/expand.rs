@@ -3,15 +3,17 @@
 use super::*;
 use crate::envs::EnvConfig;
 use crate::experts::ExpertConfig;
-use crate::methods::MethodParams;
+use crate::methods::kit::mujoco_defaults::Task;
 use crate::methods::{self, MethodConfig};
+use crate::methods::{MethodParams, ParamError};
 use crate::spec::{EnvEntry, Spec, SpecError};
 use crate::spec::{MethodEntry, SpecFile};
 use serde_saphyr::Spanned;
 
-/// One resolved environment: its config, its experts, and the demonstrations
-/// file when they carry no agent types.
-type ResolvedEnv = (EnvConfig, ExpertConfig, Option<String>);
+/// One resolved environment: its config, its experts, the demonstrations
+/// file when they carry no agent types, and the expert trajectories the
+/// learners get.
+type ResolvedEnv = (EnvConfig, ExpertConfig, Option<String>, usize);
 
 /// One method variant of the spec: its entry, its method and its label.
 type Variant<'s> = (
@@ -28,7 +30,7 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
     check_overrides(spec)?;
     let variants = variants(spec)?;
     let mut runs = Vec::new();
-    for (env, experts, unlabelled) in &envs {
+    for (env, experts, unlabelled, expert_rollouts) in &envs {
         for (me, m, label) in &variants {
             let params = variant_params(spec, env, experts, unlabelled, me, *m, label)?;
             for &seed in &f.seeds.value {
@@ -41,7 +43,7 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
                     },
                     seed,
                     experts: experts.clone(),
-                    expert_rollouts: expert_rollouts_for(f, env),
+                    expert_rollouts: *expert_rollouts,
                     eval: EvalConfig {
                         episodes_per_type: eval_episodes,
                         deterministic: true,
@@ -67,17 +69,14 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
 /// The spec's count of expert trajectories for every environment, else each
 /// environment's own default: the reference config's on MuJoCo (HC 10, the
 /// others 50).
-fn expert_rollouts_for(f: &SpecFile, env: &EnvConfig) -> usize {
-    match (&f.expert_rollouts, env) {
+fn expert_rollouts_for(f: &SpecFile, env: &EnvConfig) -> Result<usize, ParamError> {
+    Ok(match (&f.expert_rollouts, env) {
         (Some(s), _) => s.value,
         (None, EnvConfig::Gridworld(_)) => DEFAULT_EXPERT_ROLLOUTS,
-        (None, EnvConfig::Mujoco(m)) => {
-            crate::methods::continuous::reference_expert_rollouts(&m.task)
+        (None, EnvConfig::Mujoco(_) | EnvConfig::Driving(_)) => {
+            crate::methods::continuous::reference_expert_rollouts(Task::of(env)?)
         }
-        (None, EnvConfig::Driving(_)) => crate::methods::continuous::reference_expert_rollouts(
-            crate::methods::continuous::DRIVING,
-        ),
-    }
+    })
 }
 
 /// The evaluation episodes per agent type, checked against the limits.
@@ -167,7 +166,14 @@ fn environments(spec: &Spec) -> Result<Vec<ResolvedEnv>, SpecError> {
                 ));
             }
         }
-        envs.push((env, experts, unlabelled));
+        let rollouts = expert_rollouts_for(f, &env).map_err(|err| {
+            spec.error_at(
+                &e.referenced,
+                format!("environment `{}`: {err}", env.label()),
+                "a task with presets",
+            )
+        })?;
+        envs.push((env, experts, unlabelled, rollouts));
     }
     Ok(envs)
 }
@@ -235,14 +241,16 @@ fn variant_params(
     label: &str,
 ) -> Result<MethodParams, SpecError> {
     let f = &spec.file;
-    let mut params = m.defaults(f.profile, env);
-    let located = |loc: &serde_saphyr::Location, e: methods::params::ParamError| {
+    let located = |loc: &serde_saphyr::Location, e: ParamError| {
         spec.error_at(
             loc,
             format!("method `{label}` on `{}`: {e}", env.label()),
             "see docs/spec.md, method parameters",
         )
     };
+    let mut params = m
+        .defaults(f.profile, env)
+        .map_err(|e| located(&me.referenced, e))?;
     if let Some(o) = f.overrides.get(m.name()) {
         params
             .apply(&o.value)
@@ -333,7 +341,7 @@ pub(super) fn check_keys(
             }
             continue;
         }
-        if !m.accepts().contains(&k.as_str()) {
+        if !m.accepts().contains(&k) {
             return Err(spec.error_at(
                 loc,
                 format!("method `{}` does not take `{k}`", m.name()),

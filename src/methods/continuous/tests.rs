@@ -66,7 +66,9 @@ fn method(name: &str, iterations: u32) -> MethodConfig {
         contact_forces: true,
     };
     let m = crate::methods::lookup(name).unwrap();
-    let mut params = m.defaults(crate::spec::Profile::Quick, &EnvConfig::Mujoco(env));
+    let mut params = m
+        .defaults(crate::spec::Profile::Quick, &EnvConfig::Mujoco(env))
+        .unwrap();
     params.iterations = iterations;
     params.sample_rollouts = 4;
     params.constraint.epochs = 3;

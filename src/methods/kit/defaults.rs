@@ -1,12 +1,12 @@
-//! The defaults and spec keys the methods share: the single-constraint
-//! baselines' Gridworld settings, the multi-modal methods' base parameters
-//! on every environment, and the keys each family of methods takes.
+//! The defaults the methods share: the single-constraint baselines'
+//! Gridworld settings and the multi-modal methods' base parameters on every
+//! environment.
 
 use super::loss::ConstraintLossKind;
-use super::mujoco_defaults as mujoco;
+use super::mujoco_defaults::{self as mujoco, Task};
 use crate::envs::EnvConfig;
 use crate::methods::params::{
-    ConstraintParams, CostForm, DensityParams, MethodParams, MultiParams, SolverParams,
+    ConstraintParams, CostForm, DensityParams, MethodParams, MultiParams, ParamError, SolverParams,
 };
 use crate::rl::forward::SolverKind;
 use crate::spec::Profile;
@@ -58,49 +58,6 @@ pub fn gridworld_defaults(profile: Profile) -> MethodParams {
     }
 }
 
-pub const COMMON_KEYS: &[&str] = &[
-    "forward_steps",
-    "forward_lr",
-    "forward_rollout",
-    "forward_envs",
-    "forward_cost_scaling",
-    "dual",
-    "phi_inputs",
-    "identifier_batch",
-    "iterations",
-    "sample_rollouts",
-    "gamma",
-    "temperature",
-    "nu_init",
-    "nu_lr",
-    "budget",
-    "cost",
-    "lagrange_steps",
-    "solver",
-    "expert_budget",
-    "hidden",
-    "lr",
-    "lr_decay",
-    "epochs",
-    "reg",
-];
-
-/// Keys the single-constraint methods take on top of [`COMMON_KEYS`].
-pub const SINGLE_KEYS: &[&str] = &["per_type"];
-
-/// Keys every multi-modal method takes on top of [`COMMON_KEYS`].
-pub const MULTI_KEYS: &[&str] = &[
-    "constraint_loss",
-    "nominal_replay",
-    "identifier_data",
-    "identifier_encoding",
-    "expert_negatives",
-    "known_types",
-    "align_codes",
-    "align_alpha",
-    "identifier_inputs",
-];
-
 /// The CFDE of the reference code: 3 MADE blocks of [64, 64]; density lr 3e-3
 /// (1e-3 for the three-type map, WGW-v3); 5 × backward_iters = 100 epochs.
 pub fn density_defaults(env: &EnvConfig) -> DensityParams {
@@ -136,13 +93,18 @@ pub fn augment_weight(env: &EnvConfig) -> f64 {
     }
 }
 
-pub fn multi_defaults(profile: Profile, env: &EnvConfig, mut multi: MultiParams) -> MethodParams {
-    match env {
+pub fn multi_defaults(
+    profile: Profile,
+    env: &EnvConfig,
+    mut multi: MultiParams,
+) -> Result<MethodParams, ParamError> {
+    Ok(match env {
         EnvConfig::Gridworld(_) => MethodParams {
             multi: Some(multi),
             ..gridworld_defaults(profile)
         },
-        m @ (EnvConfig::Mujoco(_) | EnvConfig::Driving(_)) => {
+        EnvConfig::Mujoco(_) | EnvConfig::Driving(_) => {
+            let m = Task::of(env)?;
             // The MuJoCo CFDE, and a classifier sized and trained like it.
             let density = mujoco::mujoco_density(m, profile);
             if multi.density.is_some() {
@@ -171,17 +133,5 @@ pub fn multi_defaults(profile: Profile, env: &EnvConfig, mut multi: MultiParams)
                 ..params
             }
         }
-    }
+    })
 }
-
-pub const DENSITY_KEYS: &[&str] = &[
-    "density_hidden",
-    "density_blocks",
-    "density_lr",
-    "density_epochs",
-    "density_reinit",
-    "density_lr_decay",
-    "mislabel",
-    "assignment",
-    "trajectory_score",
-];

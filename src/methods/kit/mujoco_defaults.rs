@@ -5,7 +5,7 @@
 use crate::envs::EnvConfig;
 use crate::methods::params::{
     ConstraintParams, ContinuousParams, CostForm, DensityParams, IdentifierInputs,
-    ImportanceParams, MethodParams, PhiInputs,
+    ImportanceParams, MethodParams, ParamError, PhiInputs,
 };
 use crate::rl::ppo::PpoConfig;
 use crate::spec::Profile;
@@ -49,137 +49,207 @@ struct EnvDefaults {
     align_codes: bool,
 }
 
-/// The `env_defaults` key of the driving environment.
+/// The driving environment's name, as the plan and the estimates key it.
 pub const DRIVING: &str = "driving";
 
-/// The `env_defaults` key of a continuous environment.
-fn task_key(env: &EnvConfig) -> &str {
-    match env {
-        EnvConfig::Mujoco(m) => &m.task,
-        EnvConfig::Driving(_) => DRIVING,
-        EnvConfig::Gridworld(_) => "",
+/// A continuous environment's task: the key of its presets. Every task has
+/// its own row in [`Task::presets`]; a task without one has no variant, so
+/// no task falls through to another's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Task {
+    /// Blocked Point (`blocked-point`).
+    Point,
+    /// Blocked Half-Cheetah (`blocked-half-cheetah`).
+    HalfCheetah,
+    /// Blocked Ant (`blocked-ant`).
+    Ant,
+    /// Blocked Swimmer (`blocked-swimmer`).
+    Swimmer,
+    /// Blocked Walker (`blocked-walker`).
+    Walker,
+    /// Car following on highD-format data (`driving`).
+    Driving,
+}
+
+impl Task {
+    /// Every task.
+    pub const ALL: [Task; 6] = [
+        Task::Point,
+        Task::HalfCheetah,
+        Task::Ant,
+        Task::Swimmer,
+        Task::Walker,
+        Task::Driving,
+    ];
+
+    /// The task's name in a spec and a run config.
+    pub fn name(self) -> &'static str {
+        match self {
+            Task::Point => "blocked-point",
+            Task::HalfCheetah => "blocked-half-cheetah",
+            Task::Ant => "blocked-ant",
+            Task::Swimmer => "blocked-swimmer",
+            Task::Walker => "blocked-walker",
+            Task::Driving => DRIVING,
+        }
+    }
+
+    /// The task of that name, if there is one.
+    pub fn from_name(name: &str) -> Option<Task> {
+        Task::ALL.into_iter().find(|t| t.name() == name)
+    }
+
+    /// The task of a continuous environment; an error for the Gridworld or a
+    /// MuJoCo task without presets.
+    pub fn of(env: &EnvConfig) -> Result<Task, ParamError> {
+        match env {
+            EnvConfig::Mujoco(m) => Task::from_name(&m.task).ok_or_else(|| {
+                ParamError(format!(
+                    "task `{}` has no method presets (tasks with presets: {})",
+                    m.task,
+                    Task::ALL.map(Task::name).join(", ")
+                ))
+            }),
+            EnvConfig::Driving(_) => Ok(Task::Driving),
+            EnvConfig::Gridworld(_) => Err(ParamError(
+                "the Gridworld has no continuous task presets".into(),
+            )),
+        }
+    }
+
+    /// The task's row of presets.
+    fn presets(self) -> &'static EnvDefaults {
+        match self {
+            Task::Point => &POINT,
+            Task::HalfCheetah => &HALF_CHEETAH,
+            Task::Ant => &ANT,
+            Task::Swimmer => &SWIMMER,
+            Task::Walker => &WALKER,
+            Task::Driving => &DRIVING_PRESETS,
+        }
     }
 }
 
-fn env_defaults(task: &str) -> EnvDefaults {
-    match task {
-        // Not in the paper's settings (its driving experiment gives none):
-        // Blocked Point's, a task of the same size (100-step episodes, one
-        // action dim), with the experts' trajectory count of Half-Cheetah.
-        DRIVING => EnvDefaults {
-            rollouts: 20,
-            ..env_defaults("blocked-point")
-        },
-        // Not in the paper: Half-Cheetah's settings (the environment where
-        // MMICRL meets the bar), with budgets, lr and rollout for a 100-step
-        // one-dimensional task.
-        "blocked-point" => EnvDefaults {
-            paper: (10, 20_000),
-            quick: (10, 20_000),
-            ppo_lr: 3e-4,
-            rollout: 256,
-            ..env_defaults("blocked-half-cheetah")
-        },
-        "blocked-half-cheetah" => EnvDefaults {
-            paper: (20, 200_000),
-            quick: (20, 200_000),
-            rollouts: 10,
-            ppo_lr: 5e-5,
-            epochs: 10,
-            clip: 0.2,
-            lambda: (0.95, 0.95),
-            nu: (10.0, 0.01),
-            cn_lr: 5e-4,
-            density_lr: 5e-4,
-            reg: 0.1,
-            backward_iters: 100,
-            n_probings: 10,
-            contrastive_weight: 0.5,
-            expert_negatives: 0.5,
-            rollout: 2048,
-            phi_lr_decay: 0.6,
-            identifier_inputs: IdentifierInputs::All,
-            align_codes: false,
-        },
-        "blocked-ant" => EnvDefaults {
-            paper: (50, 200_000),
-            quick: (10, 75_000),
-            rollouts: 50,
-            ppo_lr: 1e-4,
-            epochs: 10,
-            clip: 0.2,
-            lambda: (0.9, 0.9),
-            nu: (1.0, 0.1),
-            cn_lr: 5e-4,
-            density_lr: 5e-4,
-            reg: 0.5,
-            backward_iters: 100,
-            n_probings: 50,
-            contrastive_weight: 1.0,
-            expert_negatives: 0.0,
-            rollout: 2048,
-            // Measured on six seeds (items 54-55, 57): with every dim and
-            // φ's lr decaying, MMICRL's codes trade the types' experts.
-            phi_lr_decay: 1.0,
-            identifier_inputs: IdentifierInputs::BetweenTrajectories,
-            align_codes: true,
-        },
-        "blocked-swimmer" => EnvDefaults {
-            paper: (100, 50_000),
-            quick: (20, 50_000),
-            rollouts: 50,
-            ppo_lr: 5e-5,
-            epochs: 20,
-            clip: 0.4,
-            lambda: (0.9, 0.95),
-            nu: (10.0, 0.01),
-            cn_lr: 5e-4,
-            density_lr: 5e-4,
-            reg: 0.5,
-            backward_iters: 50,
-            n_probings: 10,
-            contrastive_weight: 0.5,
-            expert_negatives: 0.5,
-            rollout: 2048,
-            phi_lr_decay: 0.6,
-            identifier_inputs: IdentifierInputs::All,
-            align_codes: false,
-        },
-        _ => EnvDefaults {
-            paper: (100, 200_000),
-            quick: (20, 75_000),
-            rollouts: 50,
-            ppo_lr: 5e-5,
-            epochs: 20,
-            clip: 0.4,
-            lambda: (0.9, 0.9),
-            nu: (1.0, 0.05),
-            cn_lr: 1e-3,
-            density_lr: 5e-4,
-            reg: 0.5,
-            backward_iters: 100,
-            n_probings: 30,
-            contrastive_weight: 1.0,
-            expert_negatives: 0.0,
-            rollout: 2048,
-            phi_lr_decay: 0.6,
-            identifier_inputs: IdentifierInputs::All,
-            align_codes: false,
-        },
-    }
-}
+const HALF_CHEETAH: EnvDefaults = EnvDefaults {
+    paper: (20, 200_000),
+    quick: (20, 200_000),
+    rollouts: 10,
+    ppo_lr: 5e-5,
+    epochs: 10,
+    clip: 0.2,
+    lambda: (0.95, 0.95),
+    nu: (10.0, 0.01),
+    cn_lr: 5e-4,
+    density_lr: 5e-4,
+    reg: 0.1,
+    backward_iters: 100,
+    n_probings: 10,
+    contrastive_weight: 0.5,
+    expert_negatives: 0.5,
+    rollout: 2048,
+    phi_lr_decay: 0.6,
+    identifier_inputs: IdentifierInputs::All,
+    align_codes: false,
+};
+
+/// Not in the paper: Half-Cheetah's settings (the environment where MMICRL
+/// meets the bar), with budgets, lr and rollout for a 100-step
+/// one-dimensional task.
+const POINT: EnvDefaults = EnvDefaults {
+    paper: (10, 20_000),
+    quick: (10, 20_000),
+    ppo_lr: 3e-4,
+    rollout: 256,
+    ..HALF_CHEETAH
+};
+
+/// Not in the paper's settings (its driving experiment gives none): Blocked
+/// Point's, a task of the same size (100-step episodes, one action dim), with
+/// the experts' trajectory count of Half-Cheetah.
+const DRIVING_PRESETS: EnvDefaults = EnvDefaults {
+    rollouts: 20,
+    ..POINT
+};
+
+const ANT: EnvDefaults = EnvDefaults {
+    paper: (50, 200_000),
+    quick: (10, 75_000),
+    rollouts: 50,
+    ppo_lr: 1e-4,
+    epochs: 10,
+    clip: 0.2,
+    lambda: (0.9, 0.9),
+    nu: (1.0, 0.1),
+    cn_lr: 5e-4,
+    density_lr: 5e-4,
+    reg: 0.5,
+    backward_iters: 100,
+    n_probings: 50,
+    contrastive_weight: 1.0,
+    expert_negatives: 0.0,
+    rollout: 2048,
+    // Measured on six seeds (items 54-55, 57): with every dim and
+    // φ's lr decaying, MMICRL's codes trade the types' experts.
+    phi_lr_decay: 1.0,
+    identifier_inputs: IdentifierInputs::BetweenTrajectories,
+    align_codes: true,
+};
+
+const SWIMMER: EnvDefaults = EnvDefaults {
+    paper: (100, 50_000),
+    quick: (20, 50_000),
+    rollouts: 50,
+    ppo_lr: 5e-5,
+    epochs: 20,
+    clip: 0.4,
+    lambda: (0.9, 0.95),
+    nu: (10.0, 0.01),
+    cn_lr: 5e-4,
+    density_lr: 5e-4,
+    reg: 0.5,
+    backward_iters: 50,
+    n_probings: 10,
+    contrastive_weight: 0.5,
+    expert_negatives: 0.5,
+    rollout: 2048,
+    phi_lr_decay: 0.6,
+    identifier_inputs: IdentifierInputs::All,
+    align_codes: false,
+};
+
+const WALKER: EnvDefaults = EnvDefaults {
+    paper: (100, 200_000),
+    quick: (20, 75_000),
+    rollouts: 50,
+    ppo_lr: 5e-5,
+    epochs: 20,
+    clip: 0.4,
+    lambda: (0.9, 0.9),
+    nu: (1.0, 0.05),
+    cn_lr: 1e-3,
+    density_lr: 5e-4,
+    reg: 0.5,
+    backward_iters: 100,
+    n_probings: 30,
+    contrastive_weight: 1.0,
+    expert_negatives: 0.0,
+    rollout: 2048,
+    phi_lr_decay: 0.6,
+    identifier_inputs: IdentifierInputs::All,
+    align_codes: false,
+};
 
 /// How many expert trajectories the learners get on `task` unless the spec
 /// says otherwise: the reference config's `expert_rollouts` (HC 10, Ant,
 /// Swimmer and Walker 50), the same count as its `sample_rollouts`.
-pub fn reference_expert_rollouts(task: &str) -> usize {
-    env_defaults(task).rollouts
+pub fn reference_expert_rollouts(task: Task) -> usize {
+    task.presets().rollouts
 }
 
 /// The parameters every method starts from on a MuJoCo environment; each
 /// method then adds its own part (`multi`, `importance`).
-pub fn mujoco_defaults(profile: Profile, env: &EnvConfig) -> MethodParams {
-    let e = env_defaults(task_key(env));
+pub fn mujoco_defaults(profile: Profile, task: Task) -> MethodParams {
+    let e = task.presets();
     let (iterations, forward_steps) = match profile {
         Profile::Paper => e.paper,
         Profile::Quick => e.quick,
@@ -236,17 +306,17 @@ pub fn mujoco_defaults(profile: Profile, env: &EnvConfig) -> MethodParams {
 
 /// The identifying methods' part of a MuJoCo environment's defaults: what
 /// their identifier sees and whether rounds keep the codes' names.
-pub fn identification_defaults(env: &EnvConfig) -> (IdentifierInputs, bool) {
-    let e = env_defaults(task_key(env));
+pub fn identification_defaults(task: Task) -> (IdentifierInputs, bool) {
+    let e = task.presets();
     (e.identifier_inputs, e.align_codes)
 }
 
 /// The density settings on MuJoCo (3 MADE blocks of [64, 64], as the reference).
-pub fn mujoco_density(env: &EnvConfig, profile: Profile) -> DensityParams {
+pub fn mujoco_density(task: Task, profile: Profile) -> DensityParams {
     DensityParams {
         hidden: vec![64, 64],
         blocks: 3,
-        lr: env_defaults(task_key(env)).density_lr,
+        lr: task.presets().density_lr,
         epochs: match profile {
             Profile::Paper => 20,
             Profile::Quick => 5,
@@ -259,13 +329,13 @@ pub fn mujoco_density(env: &EnvConfig, profile: Profile) -> DensityParams {
 }
 
 /// The reference's `use_expert_negative` weight for `env` (HC and Swimmer 0.5).
-pub fn mujoco_expert_negatives(env: &EnvConfig) -> f64 {
-    env_defaults(task_key(env)).expert_negatives
+pub fn mujoco_expert_negatives(task: Task) -> f64 {
+    task.presets().expert_negatives
 }
 
 /// The reference's probing-set size and contrastive weight for `env`.
-pub fn mujoco_probing(env: &EnvConfig) -> (usize, f64) {
-    let e = env_defaults(task_key(env));
+pub fn mujoco_probing(task: Task) -> (usize, f64) {
+    let e = task.presets();
     (e.n_probings, e.contrastive_weight)
 }
 
@@ -274,5 +344,24 @@ pub fn meicrl_importance() -> ImportanceParams {
     ImportanceParams {
         kl_forward: 2.5,
         kl_backward: 10.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Task;
+
+    #[test]
+    fn every_mujoco_task_has_presets_and_every_preset_a_task() {
+        let mut names = crate::envs::mujoco::names();
+        names.push(super::DRIVING);
+        names.sort();
+        let mut presets: Vec<&str> = Task::ALL.iter().map(|t| t.name()).collect();
+        presets.sort();
+        assert_eq!(names, presets);
+        for t in Task::ALL {
+            assert_eq!(Task::from_name(t.name()), Some(t));
+        }
+        assert_eq!(Task::from_name("blocked-hopper"), None);
     }
 }
