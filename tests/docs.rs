@@ -1,64 +1,56 @@
-//! The docs a user reads against the code they describe: the spec format's
-//! parameter table (docs/spec.md) against the keys the methods take.
+//! The docs a user reads against the code they describe: docs/spec.md's
+//! parameter reference is the table the key declarations render.
 
 mod common;
 
 use common::repo_file;
+use mmicrl_bench::methods::keys::{markdown, KEYS};
 use mmicrl_bench::methods::registry;
-use std::collections::BTreeSet;
 
-/// The text of docs/spec.md from heading `from` up to the next `## `.
-fn section(doc: &str, from: &str) -> String {
-    let start = doc
-        .find(from)
-        .unwrap_or_else(|| panic!("docs/spec.md has no `{from}` section"));
-    let rest = &doc[start + from.len()..];
-    let end = rest.find("\n## ").unwrap_or(rest.len());
-    rest[..end].to_string()
-}
+/// The marker lines around the generated table in docs/spec.md.
+const BEGIN: &str = "<!-- method parameters: begin";
+const END: &str = "<!-- method parameters: end -->";
 
-/// The `backticked` words of `text` that look like keys (of `key: value`,
-/// the key).
-fn keys_in(text: &str) -> BTreeSet<String> {
-    text.split('`')
-        .skip(1)
-        .step_by(2)
-        .map(|w| w.split(':').next().unwrap_or("").trim())
-        .filter(|w| {
-            !w.is_empty()
-                && w.chars()
-                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
-        })
-        .map(str::to_string)
-        .collect()
+/// The byte range of the generated table: from the line after `BEGIN` to `END`.
+fn table_range(doc: &str) -> std::ops::Range<usize> {
+    let begin = doc
+        .find(BEGIN)
+        .expect("docs/spec.md has the method parameters' begin marker");
+    let start = begin + doc[begin..].find('\n').expect("a line after the marker") + 1;
+    let end = start
+        + doc[start..]
+            .find(END)
+            .expect("docs/spec.md has the method parameters' end marker");
+    start..end
 }
 
 #[test]
-fn every_method_key_is_documented_and_the_parameter_table_names_only_keys_a_method_takes() {
-    let doc = std::fs::read_to_string(repo_file("docs/spec.md")).unwrap();
-    let table = section(&doc, "## Method parameters");
-    let mujoco = section(&doc, "## Method keys on MuJoCo");
-    let taken: BTreeSet<String> = registry()
-        .iter()
-        .flat_map(|m| m.accepts().iter().map(|k| k.to_string()))
-        .collect();
-    assert!(taken.len() > 30, "{taken:?}");
-    let documented: BTreeSet<String> = keys_in(&table).union(&keys_in(&mujoco)).cloned().collect();
-    let undocumented: Vec<&String> = taken.difference(&documented).collect();
+fn the_parameter_reference_is_the_one_the_key_declarations_render() {
+    let path = repo_file("docs/spec.md");
+    let doc = std::fs::read_to_string(&path).unwrap();
+    let range = table_range(&doc);
+    let rendered = markdown();
+    if std::env::var_os("MMICRL_BENCH_WRITE_DOCS").is_some() {
+        let new = format!("{}{rendered}{}", &doc[..range.start], &doc[range.end..]);
+        std::fs::write(&path, new).unwrap();
+        return;
+    }
     assert!(
-        undocumented.is_empty(),
-        "keys a method takes that docs/spec.md's parameter sections never name: {undocumented:?}"
+        doc[range.clone()] == rendered,
+        "docs/spec.md's method parameter table differs from the key declarations \
+         (src/methods/keys.rs); regenerate it with \
+         `MMICRL_BENCH_WRITE_DOCS=1 cargo test --test docs`.\n--- docs/spec.md\n{}\n--- rendered\n{rendered}",
+        &doc[range]
     );
-    // The table's first column names keys; each must be one a method takes.
-    let first_column: BTreeSet<String> = table
-        .lines()
-        .filter(|l| l.starts_with("| `"))
-        .flat_map(|l| keys_in(l.split(" | ").next().unwrap_or("")))
-        .collect();
-    assert!(first_column.len() > 30, "{first_column:?}");
-    let stale: Vec<&String> = first_column.difference(&taken).collect();
-    assert!(
-        stale.is_empty(),
-        "docs/spec.md's parameter table names keys no method takes: {stale:?}"
-    );
+}
+
+#[test]
+fn the_table_has_a_row_for_every_key_a_method_takes() {
+    let table = markdown();
+    for m in registry() {
+        for k in m.accepts() {
+            assert!(table.contains(&format!("| `{k}` |")), "{k}");
+        }
+    }
+    assert_eq!(table.lines().count(), KEYS.len() + 2);
 }

@@ -217,39 +217,39 @@ macro_rules! declare_keys {
 }
 
 declare_keys! {
-    /// MuJoCo: PPO-Lagrangian environment steps per agent type per outer iteration.
+    /// PPO-Lagrangian environment steps per agent type per outer iteration.
     forward_steps: u64, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.forward_steps = v; }
     }
-    /// MuJoCo: the forward PPO-Lagrangian's learning rate.
+    /// The forward PPO-Lagrangian's learning rate.
     forward_lr: f64, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.ppo.lr = v; }
     }
-    /// MuJoCo: steps per environment per PPO rollout of the forward agents.
+    /// Steps per environment per PPO rollout of the forward agents.
     forward_rollout: usize, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.ppo.n_steps = v; }
     }
-    /// MuJoCo: environments each forward agent steps in lockstep.
+    /// Environments each forward agent steps in lockstep.
     forward_envs: usize, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.n_envs = v; }
     }
-    /// MuJoCo: scale the learned costs the forward agents' cost critic sees
+    /// Scale the learned costs the forward agents' cost critic sees
     /// by the std of their discounted return, as the reference's VecNormalize
     /// does (default true; docs/deviations.md 44).
     forward_cost_scaling: bool, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.ppo.normalise_cost = v; }
     }
-    /// MuJoCo: how the forward agents' ν follows the cost, `adam` (the
+    /// How the forward agents' ν follows the cost, `adam` (the
     /// reference's) or `sgd` (projected ascent ν ← max(0, ν + ν_lr·(cost − budget))).
     dual: DualRule, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.ppo.dual = v; }
     }
-    /// MuJoCo: what φ sees, `state_action` (the reference's, all dims) or
+    /// What φ sees, `state_action` (the reference's, all dims) or
     /// `state` (the action dims enter as 0; docs/deviations.md 47).
     phi_inputs: PhiInputs, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.phi_inputs = v; }
     }
-    /// MuJoCo: minibatch size of the identifier's training (CFDE or classifier).
+    /// Minibatch size of the identifier's training (CFDE or classifier).
     identifier_batch: usize, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.identifier_batch = v; }
     }
