@@ -13,6 +13,7 @@ use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
 use crate::spec::Profile;
 
+/// B2CL, the method.
 pub struct B2cl;
 
 impl Method for B2cl {

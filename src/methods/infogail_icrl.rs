@@ -15,6 +15,7 @@ use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
 use crate::spec::Profile;
 
+/// InfoGAIL-ICRL, the method.
 pub struct InfogailIcrl;
 
 impl Method for InfogailIcrl {

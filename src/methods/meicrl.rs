@@ -18,10 +18,14 @@ use super::{Method, MethodError, Metric, RunContext, RunOutput};
 use crate::envs::EnvConfig;
 use crate::spec::Profile;
 
+/// MEICRL, the method.
 pub struct Meicrl;
 
+/// The maximum-entropy loss with its importance-sampling early stop.
 pub struct MeLoss {
+    /// Stop the epochs once KL(w ‖ uniform) exceeds this.
     pub kl_forward: f64,
+    /// Stop the epochs once KL(uniform ‖ w) exceeds this.
     pub kl_backward: f64,
 }
 

@@ -17,6 +17,7 @@ use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
 use crate::spec::Profile;
 
+/// MMICRL, the method.
 pub struct Mmicrl;
 
 impl Method for Mmicrl {

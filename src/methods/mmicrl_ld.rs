@@ -13,6 +13,7 @@ use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
 use crate::spec::Profile;
 
+/// MMICRL-LD, the method.
 pub struct MmicrlLd;
 
 impl Method for MmicrlLd {

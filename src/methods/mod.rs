@@ -34,44 +34,65 @@ use std::sync::atomic::AtomicBool;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MethodConfig {
+    /// The method's name in the registry, e.g. `mmicrl`.
     pub name: String,
+    /// The variant's label (the method's name unless the spec gives one).
     pub label: String,
+    /// Every parameter, resolved.
     pub params: MethodParams,
 }
 
 /// One scalar per iteration, e.g. `eval/violation_rate/type0`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Metric {
+    /// The outer iteration it was taken at.
     pub iteration: u32,
+    /// The metric's name, e.g. `eval/violation_rate/type0`.
     pub name: String,
+    /// Its value.
     pub value: f64,
 }
 
 /// A named output blob (JSON), stored content-addressed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArtifactOut {
+    /// The artifact's name.
     pub name: String,
+    /// What it holds, e.g. `constraint`.
     pub kind: String,
+    /// Its JSON bytes.
     pub bytes: Vec<u8>,
 }
 
 /// Everything a finished run hands to the store, written in one transaction.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunOutput {
+    /// Every metric of every iteration.
     pub metrics: Vec<Metric>,
     /// Final evaluation episodes, tagged with the iteration they were taken at.
     pub evaluations: Vec<(u32, Episode)>,
+    /// The output blobs.
     pub artifacts: Vec<ArtifactOut>,
 }
 
+/// Why a run failed.
 #[derive(Debug, thiserror::Error)]
 pub enum MethodError {
+    /// The cancel flag was raised.
     #[error("interrupted")]
     Interrupted,
+    /// The method has no loop for the run's environment.
     #[error("method {method} does not support environment {env}")]
-    UnsupportedEnv { method: String, env: String },
+    UnsupportedEnv {
+        /// The method.
+        method: String,
+        /// The environment's label.
+        env: String,
+    },
+    /// A computation gave a non-finite or impossible value.
     #[error("numerical failure: {0}")]
     Numerical(String),
+    /// Anything else, described.
     #[error("{0}")]
     Other(String),
 }
@@ -83,13 +104,21 @@ pub type CheckpointSink<'a> = dyn Fn(u32, Vec<u8>, Vec<(String, f64)>) + Sync + 
 /// callback and a cancel flag, the state to resume from and a sink for new
 /// checkpoints. Nothing else (no store, no spec, no globals).
 pub struct RunContext<'a> {
+    /// The run's environment.
     pub env: &'a EnvConfig,
+    /// The run's method and its parameters.
     pub method: &'a MethodConfig,
+    /// The run's seeds.
     pub seeds: SeedTree,
+    /// The expert demonstrations, unlabelled for the learner.
     pub experts: &'a Mixture,
+    /// Evaluation episodes per agent type.
     pub eval_episodes: usize,
+    /// Whether evaluation takes each policy's most likely action.
     pub eval_deterministic: bool,
+    /// Called with (iteration, iterations) as the run proceeds.
     pub progress: &'a (dyn Fn(u32, u32) + Sync),
+    /// Raised to stop the run at the next iteration.
     pub cancel: &'a AtomicBool,
     /// A checkpoint this run wrote earlier (same run id, same binary).
     pub resume: Option<&'a [u8]>,
@@ -99,6 +128,7 @@ pub struct RunContext<'a> {
 }
 
 impl RunContext<'_> {
+    /// `Interrupted` once the cancel flag is raised.
     pub fn check_cancel(&self) -> Result<(), MethodError> {
         if self.cancel.load(std::sync::atomic::Ordering::Relaxed) {
             Err(MethodError::Interrupted)
@@ -108,8 +138,11 @@ impl RunContext<'_> {
     }
 }
 
+/// A constraint-inference method: one file and one line in [`registry`].
 pub trait Method: Sync {
+    /// Its name in specs and the registry.
     fn name(&self) -> &'static str;
+    /// One line on what it does.
     fn describe(&self) -> &'static str;
     /// The groups of spec keys this method takes; any other key in a patch
     /// is an error.
@@ -121,6 +154,7 @@ pub trait Method: Sync {
     /// The method's parameters on `env` before a spec's patches; an error
     /// for an environment without presets.
     fn defaults(&self, profile: Profile, env: &EnvConfig) -> Result<MethodParams, ParamError>;
+    /// Runs it: the outer loop from `ctx`, to its metrics, evaluations and artifacts.
     fn run(&self, ctx: &RunContext) -> Result<RunOutput, MethodError>;
 }
 
@@ -135,10 +169,12 @@ pub fn registry() -> &'static [&'static dyn Method] {
     ]
 }
 
+/// The method of that name.
 pub fn lookup(name: &str) -> Option<&'static dyn Method> {
     registry().iter().copied().find(|m| m.name() == name)
 }
 
+/// Every method's name, in registry order.
 pub fn names() -> Vec<&'static str> {
     registry().iter().map(|m| m.name()).collect()
 }

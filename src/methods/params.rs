@@ -20,6 +20,7 @@ pub enum CostForm {
 }
 
 impl CostForm {
+    /// The per-step cost of a state-action pair with permissibility `phi`.
     pub fn cost(self, phi: f64) -> f64 {
         match self {
             CostForm::Soft => 1.0 - phi,
@@ -33,17 +34,24 @@ impl CostForm {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SolverParams {
+    /// Discount γ.
     pub gamma: f64,
+    /// Entropy weight β of the soft solver.
     pub temperature: f64,
+    /// Initial Lagrange multiplier ν₀.
     pub nu_init: f64,
+    /// Dual-ascent step of ν.
     pub nu_lr: f64,
+    /// Budget ε on the discounted learned cost.
     pub budget: f64,
     /// Budget = the identified experts' discounted learned cost (experts are
     /// feasible by assumption), recomputed each iteration; `budget` otherwise.
     #[serde(default)]
     pub expert_budget: bool,
+    /// The per-step cost from φ.
     #[serde(default)]
     pub cost: CostForm,
+    /// Dual-ascent rounds per outer iteration.
     pub lagrange_steps: usize,
     /// The forward solver: `exact` (the CMDP optimum, with a certificate) or
     /// `dual_ascent` (`lagrange_steps` rounds of ν ascent). A stored config
@@ -79,10 +87,15 @@ impl SolverParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ConstraintParams {
+    /// Hidden layer sizes of φ (`[]`: one weight per Gridworld cell).
     pub hidden: Vec<usize>,
+    /// φ's Adam learning rate.
     pub lr: f64,
+    /// The learning rate's factor per outer iteration.
     pub lr_decay: f64,
+    /// Full-batch updates of φ per outer iteration.
     pub epochs: usize,
+    /// Weight of the regulariser reg·E[1 − φ].
     pub reg: f64,
 }
 
@@ -90,7 +103,9 @@ pub struct ConstraintParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImportanceParams {
+    /// Stop the backward epochs once KL(w ‖ uniform) exceeds this.
     pub kl_forward: f64,
+    /// Stop the backward epochs once KL(uniform ‖ w) exceeds this.
     pub kl_backward: f64,
 }
 
@@ -98,9 +113,13 @@ pub struct ImportanceParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DensityParams {
+    /// Hidden layer sizes of each MADE block.
     pub hidden: Vec<usize>,
+    /// Number of MADE blocks.
     pub blocks: usize,
+    /// The density's Adam learning rate.
     pub lr: f64,
+    /// Maximum-likelihood epochs per outer iteration.
     pub epochs: usize,
     /// MuJoCo: a fresh CFDE (and Adam) every outer iteration, fitted to that
     /// iteration's nominal data alone (the reference's `init_density`, set in
@@ -125,8 +144,11 @@ fn is_one(v: &f64) -> bool {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ClassifierParams {
+    /// Hidden layer sizes of q.
     pub hidden: Vec<usize>,
+    /// q's Adam learning rate.
     pub lr: f64,
+    /// q's epochs per outer iteration.
     pub epochs: usize,
 }
 
@@ -206,8 +228,10 @@ pub struct MultiParams {
     /// 0 = off, and then absent from the config so older run ids stand).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub expert_negatives: f64,
+    /// The flow density (MMICRL, MMICRL-LD).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub density: Option<DensityParams>,
+    /// The posterior classifier (InfoGAIL-ICRL).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub classifier: Option<ClassifierParams>,
 }
@@ -235,6 +259,7 @@ pub enum PhiInputs {
 }
 
 impl PhiInputs {
+    /// Whether this is the default, `state_action`.
     pub fn is_state_action(&self) -> bool {
         *self == PhiInputs::StateAction
     }
@@ -271,6 +296,7 @@ pub enum IdentifierInputs {
 }
 
 impl IdentifierInputs {
+    /// Whether this is the default, `all`.
     pub fn is_all(&self) -> bool {
         *self == IdentifierInputs::All
     }
@@ -323,18 +349,25 @@ pub struct ContinuousParams {
     pub identifier_inputs: IdentifierInputs,
 }
 
+/// Every parameter of a run's method, resolved: what a run config stores
+/// and its run id hashes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MethodParams {
+    /// Outer iterations.
     pub iterations: u32,
+    /// Nominal trajectories sampled per outer iteration.
     pub sample_rollouts: usize,
     /// The Gridworld's exact solver (`None` on continuous environments).
     /// `Some(x)` serialises as `x`, so Gridworld run ids are unchanged.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solver: Option<SolverParams>,
+    /// The constraint network φ.
     pub constraint: ConstraintParams,
+    /// MEICRL's importance-sampling early stop.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub importance: Option<ImportanceParams>,
+    /// The multi-modal methods' part.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub multi: Option<MultiParams>,
     /// The continuous loop's settings (`None` on the Gridworld).

@@ -35,15 +35,23 @@ pub struct TaskRate {
 pub struct Rates {
     /// Where the numbers come from (command, machine, date).
     pub source: String,
+    /// Per continuous task (and `driving`), its measured step rates.
     pub mujoco: BTreeMap<String, TaskRate>,
     /// A Gridworld outer iteration, seconds on one core (mean over methods).
     pub gridworld_seconds_per_iteration: f64,
 }
 
+/// A rates file that cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum RatesError {
+    /// The file at `path` is not rates, for reason `why`.
     #[error("{path}: {why} (expected the JSON that `mmicrl-bench bench --save-rates FILE` writes: {{\"source\", \"mujoco\": {{TASK: {{\"train_steps_per_s\", \"rollout_steps_per_s\"}}}}, \"gridworld_seconds_per_iteration\"}})")]
-    Bad { path: String, why: String },
+    Bad {
+        /// The file.
+        path: String,
+        /// What is wrong with it.
+        why: String,
+    },
 }
 
 impl Rates {
@@ -53,6 +61,7 @@ impl Rates {
             .expect("the committed rates parse")
     }
 
+    /// Parses rates JSON read from `path` (the path is only used in messages).
     pub fn parse(path: &str, text: &str) -> Result<Rates, RatesError> {
         let bad = |why: String| RatesError::Bad {
             path: path.to_string(),

@@ -4,6 +4,7 @@
 
 use super::PlannedRun;
 
+/// An `--only` filter: terms that must all match a run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Filter {
     terms: Vec<(Key, String)>,
@@ -17,14 +18,18 @@ enum Key {
     Id,
 }
 
+/// A filter that does not parse.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("invalid filter `{filter}`: {why} (expected comma-separated key=pattern terms, keys env, method, seed, id; e.g. `env=gridworld-setting1,method=b2cl`)")]
 pub struct FilterError {
+    /// The filter as given.
     pub filter: String,
+    /// What is wrong with it.
     pub why: String,
 }
 
 impl Filter {
+    /// Parses one `--only` value.
     pub fn parse(s: &str) -> Result<Filter, FilterError> {
         let err = |why: String| FilterError {
             filter: s.to_string(),
@@ -60,6 +65,7 @@ impl Filter {
         Ok(Filter { terms })
     }
 
+    /// Whether every term matches the run.
     pub fn matches(&self, r: &PlannedRun) -> bool {
         self.matches_fields(&r.id, &r.env, &r.method, r.seed)
     }
@@ -105,14 +111,18 @@ enum PartitionKind {
     Cost,
 }
 
+/// A partition that does not parse.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("invalid partition `{partition}`: {why} (expected count:M/N, hash:M/N or cost:M/N with 1 <= M <= N, e.g. `hash:2/3`)")]
 pub struct PartitionError {
+    /// The partition as given.
     pub partition: String,
+    /// What is wrong with it.
     pub why: String,
 }
 
 impl Partition {
+    /// Parses a `--partition` value, e.g. `hash:2/3`.
     pub fn parse(s: &str) -> Result<Partition, PartitionError> {
         let err = |why: &str| PartitionError {
             partition: s.to_string(),

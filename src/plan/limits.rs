@@ -29,9 +29,13 @@ pub const MAX_DENSITY_BLOCKS: usize = 64;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{what} is {value}, above the limit of {limit} ({why}; see docs/failure-modes.md, resource limits)")]
 pub struct LimitError {
+    /// What is too large.
     pub what: String,
+    /// Its value.
     pub value: u128,
+    /// The limit.
     pub limit: usize,
+    /// Why the limit is there.
     pub why: &'static str,
 }
 
@@ -57,6 +61,7 @@ pub fn map_size(rows: usize, cols: usize) -> Result<(), LimitError> {
     )
 }
 
+/// An episode length.
 pub fn horizon(h: usize) -> Result<(), LimitError> {
     at_most("`horizon`", h as u128, MAX_HORIZON, "steps of one episode")
 }

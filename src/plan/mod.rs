@@ -24,6 +24,7 @@ mod tests;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EvalConfig {
+    /// Evaluation episodes per agent type.
     pub episodes_per_type: usize,
     /// Greedy actions (ties broken at random) as the reference's evaluation.
     pub deterministic: bool,
@@ -33,20 +34,27 @@ pub struct EvalConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunConfig {
+    /// The environment.
     pub env: EnvConfig,
+    /// The method and its resolved parameters.
     pub method: MethodConfig,
+    /// The run's seed.
     pub seed: u64,
+    /// How the expert demonstrations are made or read.
     pub experts: ExpertConfig,
     /// How many expert trajectories the learner gets (split evenly over types).
     pub expert_rollouts: usize,
+    /// How the run is evaluated.
     pub eval: EvalConfig,
 }
 
 impl RunConfig {
+    /// The canonical JSON that the run id hashes.
     pub fn canonical_json(&self) -> String {
         // Struct fields serialise in declaration order and maps are BTreeMaps, so this is canonical.
         serde_json::to_string(self).expect("a RunConfig always serialises")
     }
+    /// The run id: 16 hex digits of SHA-256 over the canonical JSON.
     pub fn id(&self) -> String {
         hash_json(self)
     }
@@ -59,23 +67,34 @@ pub fn hash_json<T: Serialize>(v: &T) -> String {
     hex::encode(&d[..8])
 }
 
+/// 16 hex digits of SHA-256 over `s`.
 pub fn hash_text(s: &str) -> String {
     hex::encode(&Sha256::digest(s.as_bytes())[..8])
 }
 
+/// One run of a plan, with the names a listing shows.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlannedRun {
+    /// The run id.
     pub id: String,
+    /// The environment's label.
     pub env: String,
+    /// The method variant's label.
     pub method: String,
+    /// The seed.
     pub seed: u64,
+    /// The resolved config.
     pub config: RunConfig,
 }
 
+/// A spec expanded: every run it asks for.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Plan {
+    /// The experiment's name.
     pub experiment: String,
+    /// 16 hex digits of SHA-256 over the spec text.
     pub spec_hash: String,
+    /// The runs, environments × variants × seeds.
     pub runs: Vec<PlannedRun>,
 }
 

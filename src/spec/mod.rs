@@ -14,8 +14,10 @@ pub use crate::methods::keys::ParamsPatch;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Profile {
+    /// Budgets sized for a laptop (the default).
     #[default]
     Quick,
+    /// The paper's budgets.
     Paper,
 }
 
@@ -25,10 +27,14 @@ pub enum Profile {
 pub struct SpecFile {
     /// The experiment's name; the report goes to `results/<name>/`.
     pub name: Spanned<String>,
+    /// The seeds; every environment × method variant runs once per seed.
     pub seeds: Spanned<Vec<u64>>,
+    /// The budget preset (default `quick`).
     #[serde(default)]
     pub profile: Profile,
+    /// The environments, each run with every method variant.
     pub environments: Spanned<Vec<Spanned<EnvEntry>>>,
+    /// The methods and their variants.
     pub methods: Spanned<Vec<Spanned<MethodEntry>>>,
     /// Per-method parameter overrides, applied to every variant of that method.
     #[serde(default)]
@@ -47,8 +53,11 @@ pub struct SpecFile {
 // A spec holds a handful of these, parsed once: their size does not matter.
 #[allow(clippy::large_enum_variant)]
 pub enum EnvEntry {
+    /// A Gridworld: a paper setting or a custom map.
     Gridworld(GridworldEntry),
+    /// A MuJoCo Blocked task.
     Mujoco(MujocoEntry),
+    /// Car following on highD-format data.
     Driving(DrivingEntry),
 }
 
@@ -58,6 +67,7 @@ pub enum EnvEntry {
 #[serde(deny_unknown_fields)]
 pub struct DrivingEntry {
     /// The environment's label (default `driving`).
+    /// The map's label (default: the setting's name).
     pub name: Option<String>,
     /// The folder of the highD files, relative to the spec file.
     pub data: Spanned<String>,
@@ -115,14 +125,18 @@ pub struct MujocoEntry {
 pub struct GridworldEntry {
     /// The paper's settings 1-4.
     pub setting: Option<Spanned<u8>>,
+    /// The map's label (default: the setting's name).
     pub name: Option<String>,
     /// [rows, cols].
     pub size: Option<Spanned<[usize; 2]>>,
+    /// The start cell, [row, col].
     pub start: Option<Spanned<[usize; 2]>>,
+    /// The goal cell, [row, col].
     pub goal: Option<Spanned<[usize; 2]>>,
     /// One list of [row, col] cells per agent type.
     #[serde(rename = "unsafe")]
     pub unsafe_cells: Option<Spanned<CellLists>>,
+    /// Steps per episode (default: the setting's).
     pub horizon: Option<Spanned<usize>>,
     /// Discount of the exact experts' solve (default 0.7, the reference's):
     /// a goal many steps away needs one closer to 1.
@@ -136,8 +150,11 @@ pub type CellLists = Vec<Vec<Spanned<[usize; 2]>>>;
 /// which makes a variant (`{method: meicrl, label: meicrl-lr, lr: 0.01}`).
 #[derive(Debug)]
 pub struct MethodEntry {
+    /// The method, by name.
     pub method: String,
+    /// The variant's label (default: the method's name).
     pub label: Option<String>,
+    /// The variant's parameters.
     pub params: ParamsPatch,
 }
 
@@ -185,22 +202,32 @@ impl<'de> Deserialize<'de> for MethodEntry {
 /// A spec error, located in its file.
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
+    /// The spec file could not be read.
     #[error("cannot read spec file {path}: {source}")]
     Io {
+        /// The spec file.
         path: PathBuf,
+        /// The reader's error.
         source: std::io::Error,
     },
+    /// An error at a place in the spec file.
     #[error("{path}:{line}:{column}: {message}\n{snippet}")]
     Located {
+        /// The spec file.
         path: PathBuf,
+        /// The line, from 1.
         line: u64,
+        /// The column, from 1.
         column: u64,
+        /// What is wrong.
         message: String,
+        /// The offending line with a caret, and the expected form.
         snippet: String,
     },
 }
 
 impl SpecError {
+    /// The line of a located error.
     pub fn line(&self) -> Option<u64> {
         match self {
             SpecError::Located { line, .. } => Some(*line),
@@ -212,12 +239,16 @@ impl SpecError {
 /// A parsed spec with its source text (kept for the store and for locating errors).
 #[derive(Debug)]
 pub struct Spec {
+    /// The file it was read from.
     pub path: PathBuf,
+    /// Its source text.
     pub text: String,
+    /// Its parsed contents.
     pub file: SpecFile,
 }
 
 impl Spec {
+    /// Reads and parses the spec file at `path`.
     pub fn load(path: &Path) -> Result<Spec, SpecError> {
         let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io {
             path: path.to_path_buf(),

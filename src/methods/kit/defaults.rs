@@ -71,8 +71,6 @@ pub fn density_defaults(env: &EnvConfig) -> DensityParams {
     }
 }
 
-/// Base parameters of the multi-modal methods: the baselines' shared settings
-/// (uniform settings for all methods, paper §5) plus the multi-modal parts.
 /// α₁ of every multi-modal method on the Gridworld. The augmentation is in
 /// nats per step (eq. 11's contrastive score reaches ±2·|V_z| = ±20 with ten
 /// probing points; the log-posterior is unbounded below), while the task's
@@ -93,6 +91,9 @@ pub fn augment_weight(env: &EnvConfig) -> f64 {
     }
 }
 
+/// Base parameters of the multi-modal methods: the baselines' shared settings
+/// (uniform settings for all methods, paper §5) plus the multi-modal parts.
+/// An error for a continuous environment without presets.
 pub fn multi_defaults(
     profile: Profile,
     env: &EnvConfig,
