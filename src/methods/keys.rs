@@ -524,3 +524,77 @@ pub fn markdown() -> String {
 fn cell(text: &str) -> String {
     text.replace('|', "\\|")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::envs::gridworld::GridMap;
+    use crate::envs::mujoco::MujocoConfig;
+    use crate::envs::EnvConfig;
+    use crate::spec::Profile;
+
+    /// Two distinct values of a key's form, as JSON.
+    fn two_values(form: &str) -> [serde_json::Value; 2] {
+        use serde_json::json;
+        match form {
+            "number" => [json!(0.375), json!(0.625)],
+            "integer" => [json!(3), json!(7)],
+            "`true` or `false`" => [json!(true), json!(false)],
+            "list of integers" => [json!([3]), json!([5, 5])],
+            variants => {
+                let v: Vec<&str> = variants.split('`').skip(1).step_by(2).collect();
+                assert!(v.len() >= 2, "{form}");
+                [json!(v[0]), json!(v[1])]
+            }
+        }
+    }
+
+    #[test]
+    fn every_key_is_taken_by_some_method() {
+        for k in KEYS {
+            assert!(
+                super::super::registry()
+                    .iter()
+                    .any(|m| m.accepts().contains(&k.name)),
+                "no method takes `{}`",
+                k.name
+            );
+        }
+    }
+
+    #[test]
+    fn every_key_a_method_takes_lands_in_its_parameters_where_it_applies() {
+        let envs = [
+            EnvConfig::Gridworld(GridMap::setting(1).unwrap()),
+            EnvConfig::Mujoco(MujocoConfig::new("blocked-half-cheetah").unwrap()),
+        ];
+        for env in &envs {
+            let continuous = !matches!(env, EnvConfig::Gridworld(_));
+            for m in super::super::registry() {
+                let base = m.defaults(Profile::Quick, env).unwrap();
+                for k in KEYS.iter().filter(|k| m.accepts().contains(&k.name)) {
+                    let applied = two_values(&(k.form)()).map(|v| {
+                        let patch: ParamsPatch =
+                            serde_json::from_value(serde_json::json!({ k.name: v })).unwrap();
+                        let mut p = base.clone();
+                        p.apply(&patch).map(|()| serde_json::to_string(&p).unwrap())
+                    });
+                    let applies = match k.applies {
+                        Applies::All => true,
+                        Applies::Gridworld => !continuous,
+                        Applies::Continuous => continuous,
+                    };
+                    match applied {
+                        [Ok(a), Ok(b)] => {
+                            assert!(applies, "{} took `{}` on {}", m.name(), k.name, env.label());
+                            assert_ne!(a, b, "`{}` of {} goes nowhere", k.name, m.name());
+                        }
+                        [Err(e), _] | [_, Err(e)] => {
+                            assert!(e.0.contains("does not apply"), "{}: {e}", k.name)
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
