@@ -123,11 +123,8 @@ pub fn core_seconds(c: &RunConfig, rates: &Rates) -> Option<f64> {
             Some(c.method.params.iterations as f64 * rates.gridworld_seconds_per_iteration)
         }
         EnvConfig::Mujoco(_) | EnvConfig::Driving(_) => {
-            let task = match &c.env {
-                EnvConfig::Mujoco(m) => m.task.as_str(),
-                _ => crate::methods::continuous::DRIVING,
-            };
-            let r = rates.mujoco.get(task)?;
+            let task = crate::methods::kit::mujoco_defaults::Task::of(&c.env).ok()?;
+            let r = rates.mujoco.get(task.name())?;
             let s = steps(c);
             Some(s.train as f64 / r.train_steps_per_s + s.rollout as f64 / r.rollout_steps_per_s)
         }
