@@ -20,6 +20,7 @@ pub enum CostForm {
 }
 
 impl CostForm {
+    /// The per-step cost of a state-action pair with permissibility `phi`.
     pub fn cost(self, phi: f64) -> f64 {
         match self {
             CostForm::Soft => 1.0 - phi,
@@ -33,17 +34,24 @@ impl CostForm {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SolverParams {
+    /// Discount γ.
     pub gamma: f64,
+    /// Entropy weight β of the soft solver.
     pub temperature: f64,
+    /// Initial Lagrange multiplier ν₀.
     pub nu_init: f64,
+    /// Dual-ascent step of ν.
     pub nu_lr: f64,
+    /// Budget ε on the discounted learned cost.
     pub budget: f64,
     /// Budget = the identified experts' discounted learned cost (experts are
     /// feasible by assumption), recomputed each iteration; `budget` otherwise.
     #[serde(default)]
     pub expert_budget: bool,
+    /// The per-step cost from φ.
     #[serde(default)]
     pub cost: CostForm,
+    /// Dual-ascent rounds per outer iteration.
     pub lagrange_steps: usize,
     /// The forward solver: `exact` (the CMDP optimum, with a certificate) or
     /// `dual_ascent` (`lagrange_steps` rounds of ν ascent). A stored config
@@ -79,10 +87,15 @@ impl SolverParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ConstraintParams {
+    /// Hidden layer sizes of φ (`[]`: one weight per Gridworld cell).
     pub hidden: Vec<usize>,
+    /// φ's Adam learning rate.
     pub lr: f64,
+    /// The learning rate's factor per outer iteration.
     pub lr_decay: f64,
+    /// Full-batch updates of φ per outer iteration.
     pub epochs: usize,
+    /// Weight of the regulariser reg·E[1 − φ].
     pub reg: f64,
 }
 
@@ -90,7 +103,9 @@ pub struct ConstraintParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImportanceParams {
+    /// Stop the backward epochs once KL(w ‖ uniform) exceeds this.
     pub kl_forward: f64,
+    /// Stop the backward epochs once KL(uniform ‖ w) exceeds this.
     pub kl_backward: f64,
 }
 
@@ -98,9 +113,13 @@ pub struct ImportanceParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DensityParams {
+    /// Hidden layer sizes of each MADE block.
     pub hidden: Vec<usize>,
+    /// Number of MADE blocks.
     pub blocks: usize,
+    /// The density's Adam learning rate.
     pub lr: f64,
+    /// Maximum-likelihood epochs per outer iteration.
     pub epochs: usize,
     /// MuJoCo: a fresh CFDE (and Adam) every outer iteration, fitted to that
     /// iteration's nominal data alone (the reference's `init_density`, set in
@@ -125,8 +144,11 @@ fn is_one(v: &f64) -> bool {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ClassifierParams {
+    /// Hidden layer sizes of q.
     pub hidden: Vec<usize>,
+    /// q's Adam learning rate.
     pub lr: f64,
+    /// q's epochs per outer iteration.
     pub epochs: usize,
 }
 
@@ -206,8 +228,10 @@ pub struct MultiParams {
     /// 0 = off, and then absent from the config so older run ids stand).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub expert_negatives: f64,
+    /// The flow density (MMICRL, MMICRL-LD).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub density: Option<DensityParams>,
+    /// The posterior classifier (InfoGAIL-ICRL).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub classifier: Option<ClassifierParams>,
 }
@@ -235,6 +259,7 @@ pub enum PhiInputs {
 }
 
 impl PhiInputs {
+    /// Whether this is the default, `state_action`.
     pub fn is_state_action(&self) -> bool {
         *self == PhiInputs::StateAction
     }
@@ -271,6 +296,7 @@ pub enum IdentifierInputs {
 }
 
 impl IdentifierInputs {
+    /// Whether this is the default, `all`.
     pub fn is_all(&self) -> bool {
         *self == IdentifierInputs::All
     }
@@ -323,18 +349,25 @@ pub struct ContinuousParams {
     pub identifier_inputs: IdentifierInputs,
 }
 
+/// Every parameter of a run's method, resolved: what a run config stores
+/// and its run id hashes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MethodParams {
+    /// Outer iterations.
     pub iterations: u32,
+    /// Nominal trajectories sampled per outer iteration.
     pub sample_rollouts: usize,
     /// The Gridworld's exact solver (`None` on continuous environments).
     /// `Some(x)` serialises as `x`, so Gridworld run ids are unchanged.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solver: Option<SolverParams>,
+    /// The constraint network φ.
     pub constraint: ConstraintParams,
+    /// MEICRL's importance-sampling early stop.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub importance: Option<ImportanceParams>,
+    /// The multi-modal methods' part.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub multi: Option<MultiParams>,
     /// The continuous loop's settings (`None` on the Gridworld).
@@ -365,140 +398,7 @@ impl MethodParams {
     /// the caller; keys that do not apply to this environment's kind
     /// (e.g. `temperature` on MuJoCo, `forward_steps` on the Gridworld) here.
     pub fn apply(&mut self, p: &ParamsPatch) -> Result<(), ParamError> {
-        macro_rules! set {
-            ($dst:expr, $src:expr) => {
-                if let Some(v) = $src.clone() {
-                    $dst = v;
-                }
-            };
-        }
-        let not_here = |key: &str, kind: &str| {
-            Err(ParamError(format!(
-                "`{key}` does not apply to {kind} environments"
-            )))
-        };
-        set!(self.iterations, p.iterations);
-        set!(self.sample_rollouts, p.sample_rollouts);
-        set!(self.per_type, p.per_type);
-        if let Some(s) = self.solver.as_mut() {
-            set!(s.gamma, p.gamma);
-            set!(s.temperature, p.temperature);
-            set!(s.nu_init, p.nu_init);
-            set!(s.nu_lr, p.nu_lr);
-            set!(s.budget, p.budget);
-            set!(s.expert_budget, p.expert_budget);
-            set!(s.cost, p.cost);
-            set!(s.lagrange_steps, p.lagrange_steps);
-            set!(s.solver, p.solver);
-        }
-        if let Some(c) = self.continuous.as_mut() {
-            if let Some(g) = p.gamma {
-                c.ppo.gamma = g;
-                c.ppo.cost_gamma = g;
-            }
-            set!(c.ppo.nu_init, p.nu_init);
-            set!(c.ppo.nu_lr, p.nu_lr);
-            set!(c.ppo.budget, p.budget);
-            set!(c.cost, p.cost);
-            set!(c.ppo.lr, p.forward_lr);
-            set!(c.forward_steps, p.forward_steps);
-            set!(c.identifier_batch, p.identifier_batch);
-            set!(c.ppo.n_steps, p.forward_rollout);
-            set!(c.n_envs, p.forward_envs);
-            set!(c.ppo.normalise_cost, p.forward_cost_scaling);
-            set!(c.expert_budget, p.expert_budget);
-            set!(c.ppo.dual, p.dual);
-            set!(c.phi_inputs, p.phi_inputs);
-            set!(c.identifier_inputs, p.identifier_inputs);
-            if p.contrastive_form == Some(super::kit::augment::ContrastiveForm::Information) {
-                return not_here("contrastive_form: information", "continuous (MuJoCo)");
-            }
-            if p.contrastive_scale.is_some() {
-                return not_here("contrastive_scale", "continuous (MuJoCo)");
-            }
-            if p.expert_budget.is_some() && self.multi.is_none() {
-                return not_here(
-                    "expert_budget",
-                    "single-constraint methods on continuous (MuJoCo)",
-                );
-            }
-            for (key, set) in [
-                ("per_type", p.per_type.is_some()),
-                ("identifier_encoding", p.identifier_encoding.is_some()),
-                ("temperature", p.temperature.is_some()),
-                ("lagrange_steps", p.lagrange_steps.is_some()),
-                ("solver", p.solver.is_some()),
-            ] {
-                if set {
-                    return not_here(key, "continuous (MuJoCo)");
-                }
-            }
-        } else {
-            for (key, set) in [
-                ("forward_steps", p.forward_steps.is_some()),
-                ("forward_lr", p.forward_lr.is_some()),
-                ("identifier_batch", p.identifier_batch.is_some()),
-                ("forward_rollout", p.forward_rollout.is_some()),
-                ("forward_envs", p.forward_envs.is_some()),
-                ("forward_cost_scaling", p.forward_cost_scaling.is_some()),
-                ("expert_negatives", p.expert_negatives.is_some()),
-                ("dual", p.dual.is_some()),
-                ("phi_inputs", p.phi_inputs.is_some()),
-                ("identifier_inputs", p.identifier_inputs.is_some()),
-                ("density_reinit", p.density_reinit.is_some()),
-                ("density_lr_decay", p.density_lr_decay.is_some()),
-            ] {
-                if set {
-                    return not_here(key, "Gridworld");
-                }
-            }
-        }
-        set!(self.constraint.hidden, p.hidden);
-        set!(self.constraint.lr, p.lr);
-        set!(self.constraint.lr_decay, p.lr_decay);
-        set!(self.constraint.epochs, p.epochs);
-        set!(self.constraint.reg, p.reg);
-        if let Some(imp) = self.importance.as_mut() {
-            set!(imp.kl_forward, p.kl_forward);
-            set!(imp.kl_backward, p.kl_backward);
-        }
-        if let Some(m) = self.multi.as_mut() {
-            // Each method accepts only its own weight key, so at most one is set.
-            set!(m.weight, p.contrastive_weight);
-            set!(m.weight, p.alpha1);
-            if let Some(v) = p.n_probings {
-                m.n_probings = Some(v);
-            }
-            set!(m.contrastive_form, p.contrastive_form);
-            set!(m.contrastive_scale, p.contrastive_scale);
-            set!(m.identifier_data, p.identifier_data);
-            set!(m.identifier_encoding, p.identifier_encoding);
-            set!(m.mislabel, p.mislabel);
-            set!(m.known_types, p.known_types);
-            set!(m.align_codes, p.align_codes);
-            if let Some(a) = p.align_alpha {
-                m.align_alpha = Some(a);
-            }
-            set!(m.assignment, p.assignment);
-            set!(m.trajectory_score, p.trajectory_score);
-            set!(m.constraint_loss, p.constraint_loss);
-            set!(m.nominal_replay, p.nominal_replay);
-            set!(m.expert_negatives, p.expert_negatives);
-            if let Some(d) = m.density.as_mut() {
-                set!(d.hidden, p.density_hidden);
-                set!(d.blocks, p.density_blocks);
-                set!(d.lr, p.density_lr);
-                set!(d.epochs, p.density_epochs);
-                set!(d.reinit, p.density_reinit);
-                set!(d.lr_decay, p.density_lr_decay);
-            }
-            if let Some(c) = m.classifier.as_mut() {
-                set!(c.hidden, p.classifier_hidden);
-                set!(c.lr, p.classifier_lr);
-                set!(c.epochs, p.classifier_epochs);
-            }
-        }
-        Ok(())
+        p.apply_to(self)
     }
 
     /// Range checks, with the expected form in the message.

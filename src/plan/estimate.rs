@@ -35,15 +35,23 @@ pub struct TaskRate {
 pub struct Rates {
     /// Where the numbers come from (command, machine, date).
     pub source: String,
+    /// Per continuous task (and `driving`), its measured step rates.
     pub mujoco: BTreeMap<String, TaskRate>,
     /// A Gridworld outer iteration, seconds on one core (mean over methods).
     pub gridworld_seconds_per_iteration: f64,
 }
 
+/// A rates file that cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum RatesError {
+    /// The file at `path` is not rates, for reason `why`.
     #[error("{path}: {why} (expected the JSON that `mmicrl-bench bench --save-rates FILE` writes: {{\"source\", \"mujoco\": {{TASK: {{\"train_steps_per_s\", \"rollout_steps_per_s\"}}}}, \"gridworld_seconds_per_iteration\"}})")]
-    Bad { path: String, why: String },
+    Bad {
+        /// The file.
+        path: String,
+        /// What is wrong with it.
+        why: String,
+    },
 }
 
 impl Rates {
@@ -53,6 +61,7 @@ impl Rates {
             .expect("the committed rates parse")
     }
 
+    /// Parses rates JSON read from `path` (the path is only used in messages).
     pub fn parse(path: &str, text: &str) -> Result<Rates, RatesError> {
         let bad = |why: String| RatesError::Bad {
             path: path.to_string(),
@@ -114,11 +123,8 @@ pub fn core_seconds(c: &RunConfig, rates: &Rates) -> Option<f64> {
             Some(c.method.params.iterations as f64 * rates.gridworld_seconds_per_iteration)
         }
         EnvConfig::Mujoco(_) | EnvConfig::Driving(_) => {
-            let task = match &c.env {
-                EnvConfig::Mujoco(m) => m.task.as_str(),
-                _ => crate::methods::continuous::DRIVING,
-            };
-            let r = rates.mujoco.get(task)?;
+            let task = crate::methods::kit::mujoco_defaults::Task::of(&c.env).ok()?;
+            let r = rates.mujoco.get(task.name())?;
             let s = steps(c);
             Some(s.train as f64 / r.train_steps_per_s + s.rollout as f64 / r.rollout_steps_per_s)
         }

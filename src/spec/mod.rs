@@ -8,12 +8,16 @@ use serde_saphyr::Spanned;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+pub use crate::methods::keys::ParamsPatch;
+
 /// A budget preset: `quick` for a laptop, `paper` for the paper's budgets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Profile {
+    /// Budgets sized for a laptop (the default).
     #[default]
     Quick,
+    /// The paper's budgets.
     Paper,
 }
 
@@ -23,10 +27,14 @@ pub enum Profile {
 pub struct SpecFile {
     /// The experiment's name; the report goes to `results/<name>/`.
     pub name: Spanned<String>,
+    /// The seeds; every environment × method variant runs once per seed.
     pub seeds: Spanned<Vec<u64>>,
+    /// The budget preset (default `quick`).
     #[serde(default)]
     pub profile: Profile,
+    /// The environments, each run with every method variant.
     pub environments: Spanned<Vec<Spanned<EnvEntry>>>,
+    /// The methods and their variants.
     pub methods: Spanned<Vec<Spanned<MethodEntry>>>,
     /// Per-method parameter overrides, applied to every variant of that method.
     #[serde(default)]
@@ -45,8 +53,11 @@ pub struct SpecFile {
 // A spec holds a handful of these, parsed once: their size does not matter.
 #[allow(clippy::large_enum_variant)]
 pub enum EnvEntry {
+    /// A Gridworld: a paper setting or a custom map.
     Gridworld(GridworldEntry),
+    /// A MuJoCo Blocked task.
     Mujoco(MujocoEntry),
+    /// Car following on highD-format data.
     Driving(DrivingEntry),
 }
 
@@ -56,6 +67,7 @@ pub enum EnvEntry {
 #[serde(deny_unknown_fields)]
 pub struct DrivingEntry {
     /// The environment's label (default `driving`).
+    /// The map's label (default: the setting's name).
     pub name: Option<String>,
     /// The folder of the highD files, relative to the spec file.
     pub data: Spanned<String>,
@@ -113,14 +125,18 @@ pub struct MujocoEntry {
 pub struct GridworldEntry {
     /// The paper's settings 1-4.
     pub setting: Option<Spanned<u8>>,
+    /// The map's label (default: the setting's name).
     pub name: Option<String>,
     /// [rows, cols].
     pub size: Option<Spanned<[usize; 2]>>,
+    /// The start cell, [row, col].
     pub start: Option<Spanned<[usize; 2]>>,
+    /// The goal cell, [row, col].
     pub goal: Option<Spanned<[usize; 2]>>,
     /// One list of [row, col] cells per agent type.
     #[serde(rename = "unsafe")]
     pub unsafe_cells: Option<Spanned<CellLists>>,
+    /// Steps per episode (default: the setting's).
     pub horizon: Option<Spanned<usize>>,
     /// Discount of the exact experts' solve (default 0.7, the reference's):
     /// a goal many steps away needs one closer to 1.
@@ -134,8 +150,11 @@ pub type CellLists = Vec<Vec<Spanned<[usize; 2]>>>;
 /// which makes a variant (`{method: meicrl, label: meicrl-lr, lr: 0.01}`).
 #[derive(Debug)]
 pub struct MethodEntry {
+    /// The method, by name.
     pub method: String,
+    /// The variant's label (default: the method's name).
     pub label: Option<String>,
+    /// The variant's parameters.
     pub params: ParamsPatch,
 }
 
@@ -180,268 +199,35 @@ impl<'de> Deserialize<'de> for MethodEntry {
     }
 }
 
-/// Method parameters a spec may set; every field optional, unknown keys rejected.
-/// Which keys a method accepts is the method's own business (see `methods`).
-#[derive(Debug, Default, Clone, Deserialize, serde::Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct ParamsPatch {
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub method: Option<String>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub label: Option<String>,
-    /// Outer iterations (Algorithm 2's N).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub iterations: Option<u32>,
-    /// Nominal trajectories sampled per iteration (per agent type).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub sample_rollouts: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub gamma: Option<f64>,
-    /// Entropy weight β of the soft forward solver.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub temperature: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub nu_init: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub nu_lr: Option<f64>,
-    /// Budget on the discounted learned cost.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub budget: Option<f64>,
-    /// Budget from the experts' own discounted learned cost (instead of `budget`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub expert_budget: Option<bool>,
-    /// The solver's cost from φ: `soft` (1 − φ), `log` (−log φ) or `hard` (φ < 0.5).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub cost: Option<crate::methods::params::CostForm>,
-    /// Dual-ascent rounds of the forward solver per outer iteration.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub lagrange_steps: Option<usize>,
-    /// The Gridworld's forward solver: `exact` or `dual_ascent`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub solver: Option<crate::rl::forward::SolverKind>,
-    /// Hidden layer sizes of the constraint network φ.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub hidden: Option<Vec<usize>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub lr: Option<f64>,
-    /// Learning-rate factor per outer iteration (lr_i = lr·decay^i).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub lr_decay: Option<f64>,
-    /// Constraint-network epochs per outer iteration ("backward iterations").
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub epochs: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub reg: Option<f64>,
-    /// MEICRL: importance-sampling early stop, KL(new‖old) bound.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub kl_forward: Option<f64>,
-    /// MEICRL: importance-sampling early stop, KL(old‖new) bound.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub kl_backward: Option<f64>,
-    /// MMICRL: weight α₁ of the contrastive term L_ce (objective 10).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub contrastive_weight: Option<f64>,
-    /// MMICRL-LD / InfoGAIL-ICRL: weight α₁ of the per-step log-posterior reward (objective 9).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub alpha1: Option<f64>,
-    /// MMICRL: at most this many probing points per agent type (Algorithm 1).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub n_probings: Option<usize>,
-    /// MMICRL: eq. (11)'s inner sums over the probing sets (`sum`) or their means (`mean`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub contrastive_form: Option<crate::methods::multi::ContrastiveForm>,
-    /// MMICRL, Gridworld: the contrastive term's unit, `unit` or `return_std`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub contrastive_scale: Option<crate::methods::multi::ContrastiveScale>,
-    /// Multi-modal methods: the identifier's training data, `nominal` or `with_experts`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub identifier_data: Option<crate::methods::multi::IdentifierData>,
-    /// Multi-modal methods, Gridworld: the identifier's input encoding,
-    /// `coordinates` or `one_hot`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub identifier_encoding: Option<crate::methods::grid_encoding::IdentifierEncoding>,
-    /// Robustness test: fraction of expert trajectories mislabelled in the first round.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub mislabel: Option<f64>,
-    /// Multi-modal methods, diagnostic: the true types as every round's codes.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub known_types: Option<bool>,
-    /// Single-constraint methods, Gridworld, diagnostic: one constraint per
-    /// true type, each from that type's demonstrations alone.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub per_type: Option<bool>,
-    /// Multi-modal methods: from round 2 on, rename each round's codes to
-    /// agree most with the previous round's split.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub align_codes: Option<bool>,
-    /// With `align_codes: true`: rename only where the agreement with the
-    /// previous split is significant at this level (one-sided binomial).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub align_alpha: Option<f64>,
-    /// MMICRL / MMICRL-LD: `balanced` (uniform prior as capacities) or `argmax`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub assignment: Option<crate::methods::multi::Assignment>,
-    /// MMICRL / MMICRL-LD: a trajectory's score per code, `sum` of its steps'
-    /// log-densities or their `votes`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub trajectory_score: Option<crate::methods::multi::TrajectoryScore>,
-    /// Multi-modal methods: per-type constraint loss, `me` (objective 7) or `bce`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub constraint_loss: Option<crate::methods::multi::ConstraintLossKind>,
-    /// Multi-modal methods: past iterations of nominal data kept in φ's loss.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub nominal_replay: Option<usize>,
-    /// Multi-modal methods on MuJoCo: weight of the other codes' identified
-    /// experts as negatives of each φ_z (0 = off).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub expert_negatives: Option<f64>,
-    /// CFDE: hidden layer sizes of each MADE block.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub density_hidden: Option<Vec<usize>>,
-    /// CFDE: number of MADE blocks.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub density_blocks: Option<usize>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub density_lr: Option<f64>,
-    /// CFDE: maximum-likelihood epochs per outer iteration.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub density_epochs: Option<usize>,
-    /// CFDE on MuJoCo: a fresh model every outer iteration.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub density_reinit: Option<bool>,
-    /// CFDE on MuJoCo: per-iteration factor of its learning rate.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub density_lr_decay: Option<f64>,
-    /// InfoGAIL-ICRL: hidden layer sizes of the posterior classifier q(z|s,a).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub classifier_hidden: Option<Vec<usize>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub classifier_lr: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub classifier_epochs: Option<usize>,
-    /// MuJoCo: PPO-Lagrangian environment steps per agent type per outer iteration.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub forward_steps: Option<u64>,
-    /// MuJoCo: the forward PPO-Lagrangian's learning rate.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub forward_lr: Option<f64>,
-    /// MuJoCo: minibatch size of the identifier's training.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub identifier_batch: Option<usize>,
-    /// MuJoCo: steps per environment per PPO rollout of the forward agents.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub forward_rollout: Option<usize>,
-    /// MuJoCo: environments each forward agent steps in lockstep.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub forward_envs: Option<usize>,
-    /// MuJoCo: scale the learned costs the forward agents' cost critic sees
-    /// by the std of their discounted return (the reference's `norm_cost`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub forward_cost_scaling: Option<bool>,
-    /// MuJoCo: how the forward agents' ν follows the cost, `adam` (the
-    /// reference's) or `sgd` (projected ascent ν ← max(0, ν + ν_lr·excess)).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub dual: Option<crate::rl::ppo::DualRule>,
-    /// MuJoCo: what φ sees, `state_action` (the reference's) or `state`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub phi_inputs: Option<crate::methods::params::PhiInputs>,
-    /// MuJoCo, multi-modal methods: what the identifier sees, `all` or
-    /// `without_contact_forces` (Ant: the contact dims at 0, as the reference's).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub identifier_inputs: Option<crate::methods::params::IdentifierInputs>,
-}
-
-impl ParamsPatch {
-    /// The names of the keys this patch sets (for "method X does not take Y").
-    pub fn keys(&self) -> Vec<String> {
-        match serde_json::to_value(self) {
-            Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect(),
-            _ => Vec::new(),
-        }
-    }
-
-    /// `other` wins where both set a key.
-    pub fn merged(&self, other: &ParamsPatch) -> ParamsPatch {
-        macro_rules! pick { ($($f:ident),*) => { ParamsPatch { $($f: other.$f.clone().or_else(|| self.$f.clone()),)* } } }
-        pick!(
-            method,
-            label,
-            iterations,
-            sample_rollouts,
-            gamma,
-            temperature,
-            nu_init,
-            nu_lr,
-            budget,
-            expert_budget,
-            cost,
-            lagrange_steps,
-            solver,
-            hidden,
-            lr,
-            lr_decay,
-            epochs,
-            reg,
-            kl_forward,
-            kl_backward,
-            contrastive_weight,
-            alpha1,
-            n_probings,
-            contrastive_form,
-            contrastive_scale,
-            identifier_data,
-            identifier_encoding,
-            mislabel,
-            known_types,
-            per_type,
-            align_codes,
-            align_alpha,
-            assignment,
-            trajectory_score,
-            constraint_loss,
-            nominal_replay,
-            expert_negatives,
-            density_hidden,
-            density_blocks,
-            density_lr,
-            density_epochs,
-            density_reinit,
-            density_lr_decay,
-            classifier_hidden,
-            classifier_lr,
-            classifier_epochs,
-            forward_steps,
-            forward_lr,
-            identifier_batch,
-            forward_rollout,
-            forward_envs,
-            forward_cost_scaling,
-            dual,
-            phi_inputs,
-            identifier_inputs
-        )
-    }
-}
-
 /// A spec error, located in its file.
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
+    /// The spec file could not be read.
     #[error("cannot read spec file {path}: {source}")]
     Io {
+        /// The spec file.
         path: PathBuf,
+        /// The reader's error.
         source: std::io::Error,
     },
+    /// An error at a place in the spec file.
     #[error("{path}:{line}:{column}: {message}\n{snippet}")]
     Located {
+        /// The spec file.
         path: PathBuf,
+        /// The line, from 1.
         line: u64,
+        /// The column, from 1.
         column: u64,
+        /// What is wrong.
         message: String,
+        /// The offending line with a caret, and the expected form.
         snippet: String,
     },
 }
 
 impl SpecError {
+    /// The line of a located error.
     pub fn line(&self) -> Option<u64> {
         match self {
             SpecError::Located { line, .. } => Some(*line),
@@ -453,12 +239,16 @@ impl SpecError {
 /// A parsed spec with its source text (kept for the store and for locating errors).
 #[derive(Debug)]
 pub struct Spec {
+    /// The file it was read from.
     pub path: PathBuf,
+    /// Its source text.
     pub text: String,
+    /// Its parsed contents.
     pub file: SpecFile,
 }
 
 impl Spec {
+    /// Reads and parses the spec file at `path`.
     pub fn load(path: &Path) -> Result<Spec, SpecError> {
         let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io {
             path: path.to_path_buf(),
@@ -694,6 +484,6 @@ mod tests {
         };
         let m = a.merged(&b);
         assert_eq!((m.lr, m.epochs), (Some(0.2), Some(3)));
-        assert_eq!(b.keys(), vec!["lr".to_string()]);
+        assert_eq!(b.keys(), vec!["lr"]);
     }
 }
