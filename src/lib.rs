@@ -61,6 +61,7 @@ pub mod envs;
 pub mod eval;
 pub mod exec;
 pub mod experts;
+pub mod ids;
 pub mod methods;
 pub mod nn;
 pub mod plan;

@@ -42,7 +42,7 @@ impl ExpertConfig {
 
     /// Content hash of the config: the artifact key of its dataset.
     pub fn key(&self) -> String {
-        format!("experts/{}", crate::plan::hash_json(self))
+        format!("experts/{}", crate::ids::hash_json(self))
     }
 
     /// The key of the quality rows stored next to a demonstration set.

@@ -6,7 +6,6 @@ use crate::envs::EnvConfig;
 use crate::experts::ExpertConfig;
 use crate::methods::MethodConfig;
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 mod demos;
 pub mod driving;
@@ -60,17 +59,7 @@ impl RunConfig {
     }
 }
 
-/// 16 hex digits of SHA-256 over the canonical JSON of `v`.
-pub fn hash_json<T: Serialize>(v: &T) -> String {
-    let s = serde_json::to_string(v).expect("plan types always serialise");
-    let d = Sha256::digest(s.as_bytes());
-    hex::encode(&d[..8])
-}
-
-/// 16 hex digits of SHA-256 over `s`.
-pub fn hash_text(s: &str) -> String {
-    hex::encode(&Sha256::digest(s.as_bytes())[..8])
-}
+pub use crate::ids::{hash_json, hash_text};
 
 /// One run of a plan, with the names a listing shows.
 #[derive(Debug, Clone, PartialEq, Serialize)]
