@@ -317,6 +317,42 @@ mod tests {
         }
     }
 
+    /// One non-terminal state whose two actions both stay put.
+    fn self_loop() -> TabularMdp {
+        TabularMdp {
+            n_states: 1,
+            n_actions: 2,
+            next: vec![0, 0],
+            terminal: vec![false],
+            start: 0,
+        }
+    }
+
+    #[test]
+    fn evaluation_adds_the_entropy_bonus_of_the_policy_and_none_for_zero_probabilities() {
+        let m = self_loop();
+        let s = SolverSettings::default();
+        // V = (r + β·H(π)) / (1 − γ): with π uniform H = ln 2.
+        let v = m.evaluate(&[0.5, 0.5], &[1.0, 1.0], 0.5, 1.0, &s);
+        assert!((v[0] - 2.0 * (1.0 + 2f64.ln())).abs() < 1e-8, "{v:?}");
+        // A deterministic policy has no entropy, and its zero probability adds nothing.
+        let v = m.evaluate(&[1.0, 0.0], &[1.0, 7.0], 0.5, 1.0, &s);
+        assert!((v[0] - 2.0).abs() < 1e-8, "{v:?}");
+    }
+
+    #[test]
+    fn evaluation_stops_at_the_first_sweep_that_changes_no_value_by_tol() {
+        // Reward 1 per step, γ = ½: the sweeps give V = 1, 1.5, 1.75, 1.875, …
+        // and change it by 1, ½, ¼, ⅛, … (exact in binary). The first change
+        // below tol = ¼ is the fourth sweep's.
+        let s = SolverSettings {
+            tol: 0.25,
+            ..Default::default()
+        };
+        let v = self_loop().evaluate(&[1.0, 0.0], &[1.0, 1.0], 0.5, 0.0, &s);
+        assert_eq!(v, vec![1.875]);
+    }
+
     #[test]
     fn hard_policy_iteration_on_a_chain() {
         let m = chain();
