@@ -567,6 +567,16 @@ fn preempted_and_killed_array_tasks_resume_to_an_uninterrupted_runs_numbers() {
         "{t}"
     );
     assert!(t.contains("resubmitted tasks 2:"), "{t}");
+    // A job that Slurm preempts and requeues never ends, so the merge's
+    // `afterany` waits for its next attempt. The stand-in here (TERM, then a
+    // requeue by hand) ends it first, which can satisfy the dependency early:
+    // the merge is released only once the requeued attempt has ended.
+    assert_eq!(
+        wait_ended(&format!("{runs}_1"), 300),
+        "COMPLETED",
+        "{}",
+        logs(&sub)
+    );
     sh("scontrol", &["release", &merge]);
     let m = manifest(&sub);
     let merge2 = m["submissions"][1]["merge"].as_str().unwrap().to_string();

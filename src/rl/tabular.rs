@@ -367,6 +367,38 @@ mod tests {
         assert!((sol.v[1] - 1.0).abs() < 1e-9);
         assert!((sol.v[0] - 0.5).abs() < 1e-9);
         assert_eq!(&sol.probs[0..4], &[1.0, 0.0, 1.0, 0.0]);
+        // The terminal state acts uniformly (nothing is taken there).
+        assert_eq!(&sol.probs[4..6], &[0.5, 0.5]);
+    }
+
+    #[test]
+    fn soft_improvement_is_the_softmax_of_q_over_beta_even_for_large_values() {
+        // Both actions stay put, so Q(a0) − Q(a1) = r(a0) − r(a1) = 1 and
+        // π(a0)/π(a1) = exp(1/β). Q is about 1000 here: exp(Q/β) unshifted
+        // overflows.
+        let s = SolverSettings {
+            gamma: 0.5,
+            temperature: 1.0,
+            ..Default::default()
+        };
+        let sol = soft_policy_iteration(&self_loop(), &[500.0, 499.0], &s);
+        assert!(sol.probs.iter().all(|p| p.is_finite()), "{:?}", sol.probs);
+        assert!((sol.probs[0] + sol.probs[1] - 1.0).abs() < 1e-12);
+        assert!(
+            (sol.probs[0] / sol.probs[1] - 1f64.exp()).abs() < 1e-9,
+            "{:?}",
+            sol.probs
+        );
+        let s = SolverSettings {
+            temperature: 0.5,
+            ..s
+        };
+        let sol = soft_policy_iteration(&self_loop(), &[500.0, 499.0], &s);
+        assert!(
+            (sol.probs[0] / sol.probs[1] - 2f64.exp()).abs() < 1e-9,
+            "{:?}",
+            sol.probs
+        );
     }
 
     #[test]

@@ -327,26 +327,12 @@ impl PpoLagrangian {
             .chunks_exact(obs_dim)
             .zip(live.inputs.chunks_exact_mut(in_dim))
         {
-            encode_into(
-                &self.obs_rms,
-                self.cfg.normalise_obs,
-                self.cfg.clip_obs,
-                raw,
-                code,
-                inputs,
-            );
+            self.encode(raw, code, inputs);
         }
         for (i, final_obs) in pending.drain(..) {
             let start = buf.terminal_inputs.len();
             buf.terminal_inputs.resize(start + in_dim, 0.0);
-            encode_into(
-                &self.obs_rms,
-                self.cfg.normalise_obs,
-                self.cfg.clip_obs,
-                &final_obs,
-                code,
-                &mut buf.terminal_inputs[start..],
-            );
+            self.encode(&final_obs, code, &mut buf.terminal_inputs[start..]);
             buf.terminal_rows.push(i);
         }
     }
