@@ -369,6 +369,53 @@ mod tests {
         assert_eq!(&sol.probs[0..4], &[1.0, 0.0, 1.0, 0.0]);
         // The terminal state acts uniformly (nothing is taken there).
         assert_eq!(&sol.probs[4..6], &[0.5, 0.5]);
+        // From uniform: one improvement to the greedy policy, and a second
+        // that changes nothing and stops.
+        assert_eq!(sol.improvements, 2);
+    }
+
+    #[test]
+    fn a_policy_whose_cost_is_exactly_the_budget_is_feasible_and_stops_the_dual() {
+        // One step from 0 into the terminal state 1, at cost 1: J_c = 1 exactly.
+        let m = TabularMdp {
+            n_states: 2,
+            n_actions: 1,
+            next: vec![1, 1],
+            terminal: vec![false, true],
+            start: 0,
+        };
+        let d = DualSettings {
+            nu_init: 0.1,
+            nu_lr: 0.1,
+            budget: 1.0,
+            steps: 20,
+            stop_when_feasible: true,
+        };
+        let sol = lagrangian(
+            &m,
+            &[0.0, 0.0],
+            &[1.0, 0.0],
+            &SolverSettings::default(),
+            &d,
+            None,
+        );
+        assert_eq!((sol.cost, sol.rounds, sol.nu), (1.0, 0, 0.1));
+        // Above the budget, ν rises by lr·(J_c − ε) each round until the steps run out.
+        let d = DualSettings { budget: 0.5, ..d };
+        let sol = lagrangian(
+            &m,
+            &[0.0, 0.0],
+            &[1.0, 0.0],
+            &SolverSettings::default(),
+            &d,
+            None,
+        );
+        assert_eq!(sol.rounds, 20);
+        assert!(
+            (sol.nu - (0.1 + 20.0 * 0.1 * 0.5)).abs() < 1e-12,
+            "{}",
+            sol.nu
+        );
     }
 
     #[test]
