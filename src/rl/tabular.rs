@@ -581,4 +581,23 @@ mod tests {
         assert_eq!(counts[1], 0);
         assert!((counts[0] as f64 / 10_000.0 - 0.2).abs() < 0.02);
     }
+
+    #[test]
+    fn sampling_reads_the_states_own_row_and_a_short_row_falls_to_its_last_action_with_mass() {
+        let mut rng = crate::seed::SeedTree::new(2).rng("t");
+        // State 1's row, not state 0's.
+        let probs = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+        assert!((0..100).all(|_| sample_action(&probs, 3, 1, &mut rng) == 2));
+        // A row that sums to 0.5 (as rounding can leave one a little under 1):
+        // a draw above its total takes action 1, the last with mass, never 2.
+        let mut counts = [0usize; 3];
+        for _ in 0..10_000 {
+            counts[sample_action(&[0.3, 0.2, 0.0], 3, 0, &mut rng)] += 1;
+        }
+        assert_eq!(counts[2], 0);
+        assert!(
+            (counts[1] as f64 / 10_000.0 - 0.7).abs() < 0.02,
+            "{counts:?}"
+        );
+    }
 }
