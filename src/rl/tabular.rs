@@ -338,6 +338,12 @@ mod tests {
         // A deterministic policy has no entropy, and its zero probability adds nothing.
         let v = m.evaluate(&[1.0, 0.0], &[1.0, 7.0], 0.5, 1.0, &s);
         assert!((v[0] - 2.0).abs() < 1e-8, "{v:?}");
+        // Each state's bonus is its own row's entropy: on the chain, state 0
+        // acts uniformly and state 1 deterministically, so V(1) = 0 and
+        // V(0) = ln 2 + ¼·V(1) + ¼·V(0) = ln 2 / 0.75.
+        let v = chain().evaluate(&[0.5, 0.5, 1.0, 0.0, 0.5, 0.5], &[0.0; 6], 0.5, 1.0, &s);
+        assert!(v[1].abs() < 1e-8, "{v:?}");
+        assert!((v[0] - 2f64.ln() / 0.75).abs() < 1e-8, "{v:?}");
     }
 
     #[test]
