@@ -397,25 +397,21 @@ mod tests {
             steps: 20,
             stop_when_feasible: true,
         };
-        let sol = lagrangian(
-            &m,
-            &[0.0, 0.0],
-            &[1.0, 0.0],
-            &SolverSettings::default(),
-            &d,
-            None,
-        );
+        let solve = |d: &DualSettings| {
+            lagrangian(
+                &m,
+                &[0.0, 0.0],
+                &[1.0, 0.0],
+                &SolverSettings::default(),
+                d,
+                None,
+            )
+        };
+        let sol = solve(&d);
         assert_eq!((sol.cost, sol.rounds, sol.nu), (1.0, 0, 0.1));
         // Above the budget, ν rises by lr·(J_c − ε) each round until the steps run out.
         let d = DualSettings { budget: 0.5, ..d };
-        let sol = lagrangian(
-            &m,
-            &[0.0, 0.0],
-            &[1.0, 0.0],
-            &SolverSettings::default(),
-            &d,
-            None,
-        );
+        let sol = solve(&d);
         assert_eq!(sol.rounds, 20);
         assert!(
             (sol.nu - (0.1 + 20.0 * 0.1 * 0.5)).abs() < 1e-12,
