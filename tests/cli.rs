@@ -1313,29 +1313,7 @@ fn a_killed_mujoco_run_continues_from_its_checkpoint_with_identical_results() {
         ),
     );
     let (db, fresh) = (d.path().join("k.db"), d.path().join("fresh.db"));
-    let mut child = bin()
-        .args(["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()])
-        .spawn()
-        .unwrap();
-    let t0 = std::time::Instant::now();
-    loop {
-        std::thread::sleep(std::time::Duration::from_millis(20));
-        let written = Store::open(&db)
-            .ok()
-            .and_then(|s| {
-                let runs = s.experiment_runs("ck").ok()?;
-                s.checkpoint(&runs.first()?.run_id).ok()?
-            })
-            .is_some();
-        if written {
-            break;
-        }
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the run ended before its first checkpoint was seen"
-        );
-        assert!(t0.elapsed().as_secs() < 120);
-    }
+    let mut child = run_until_first_checkpoint(&db, &spec, "ck");
     child.kill().unwrap();
     child.wait().unwrap();
     // `plan` says what the next `run` will do with the kept checkpoint.
@@ -1354,6 +1332,43 @@ fn a_killed_mujoco_run_continues_from_its_checkpoint_with_identical_results() {
     let ck = &j["runs"][0]["checkpoint"];
     assert_eq!(ck["resumes"], serde_json::json!(true), "{j}");
     assert!(ck["iteration"].as_i64().unwrap() >= 1, "{j}");
+    resume_and_run_fresh(&db, &fresh, &spec);
+    let (a, b) = (finished_metrics(&db, "ck"), finished_metrics(&fresh, "ck"));
+    assert!(a.iter().any(|(it, _, _)| *it == 4));
+    assert_eq!(a, b);
+}
+
+/// Starts `run` on the spec and returns the process once its first run's
+/// first checkpoint is in the store (within 120 s).
+fn run_until_first_checkpoint(db: &Path, spec: &Path, experiment: &str) -> std::process::Child {
+    let mut child = bin()
+        .args(["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()])
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    loop {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        let written = Store::open(db)
+            .ok()
+            .and_then(|s| {
+                let runs = s.experiment_runs(experiment).ok()?;
+                s.checkpoint(&runs.first()?.run_id).ok()?
+            })
+            .is_some();
+        if written {
+            return child;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before its first checkpoint was seen"
+        );
+        assert!(t0.elapsed().as_secs() < 120);
+    }
+}
+
+/// Runs the spec again into `db`, which must continue one run from its
+/// checkpoint, and once into the fresh store `fresh`.
+fn resume_and_run_fresh(db: &Path, fresh: &Path, spec: &Path) {
     let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
@@ -1368,17 +1383,20 @@ fn a_killed_mujoco_run_continues_from_its_checkpoint_with_identical_results() {
         spec.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
-    let metrics = |p: &Path| {
-        let s = Store::open(p).unwrap();
-        let r = s.experiment_runs("ck").unwrap();
-        assert_eq!(r[0].status, "done");
-        // A finished run keeps no checkpoint.
-        assert!(s.checkpoint(&r[0].run_id).unwrap().is_none());
-        s.run_metrics(&r[0].run_id).unwrap()
-    };
-    let (a, b) = (metrics(&db), metrics(&fresh));
-    assert!(a.iter().any(|(it, _, _)| *it == 4));
-    assert_eq!(a, b);
+}
+
+/// The metrics of the experiment's first run, which must be done and keep
+/// no checkpoint, with each value as its bits.
+fn finished_metrics(db: &Path, experiment: &str) -> Vec<(i64, String, u64)> {
+    let s = Store::open(db).unwrap();
+    let r = s.experiment_runs(experiment).unwrap();
+    assert_eq!(r[0].status, "done");
+    assert!(s.checkpoint(&r[0].run_id).unwrap().is_none());
+    s.run_metrics(&r[0].run_id)
+        .unwrap()
+        .into_iter()
+        .map(|(it, n, v)| (it, n, v.to_bits()))
+        .collect()
 }
 
 /// Every spec shipped in experiments/ expands into a plan (a key renamed in
@@ -1706,29 +1724,7 @@ fn a_gridworld_run_stopped_by_sigint_after_a_checkpoint_resumes_to_identical_num
         "name: gck\nseeds: [3]\nexpert_rollouts: 20\neval_episodes: 2\nenvironments:\n  - gridworld: {setting: 1}\nmethods:\n  - {method: mmicrl, iterations: 60, sample_rollouts: 10, epochs: 20, density_epochs: 5}\n",
     );
     let (db, fresh) = (d.path().join("g.db"), d.path().join("fresh.db"));
-    let mut child = bin()
-        .args(["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()])
-        .spawn()
-        .unwrap();
-    let t0 = std::time::Instant::now();
-    loop {
-        std::thread::sleep(std::time::Duration::from_millis(10));
-        let written = Store::open(&db)
-            .ok()
-            .and_then(|s| {
-                let runs = s.experiment_runs("gck").ok()?;
-                s.checkpoint(&runs.first()?.run_id).ok()?
-            })
-            .is_some();
-        if written {
-            break;
-        }
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the run ended before its first checkpoint was seen"
-        );
-        assert!(t0.elapsed().as_secs() < 120);
-    }
+    let mut child = run_until_first_checkpoint(&db, &spec, "gck");
     let st = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
@@ -1747,34 +1743,11 @@ fn a_gridworld_run_stopped_by_sigint_after_a_checkpoint_resumes_to_identical_num
     let o = run(&["--db", db.to_str().unwrap(), "plan", spec.to_str().unwrap()]);
     let t = text(&o);
     assert!(t.contains(": resumes)"), "{t}");
-    let o = run(&["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()]);
-    let t = text(&o);
-    assert!(o.status.success(), "{t}");
-    assert!(
-        t.contains("1 run(s) continued from their checkpoint"),
-        "{t}"
+    resume_and_run_fresh(&db, &fresh, &spec);
+    let (a, b) = (
+        finished_metrics(&db, "gck"),
+        finished_metrics(&fresh, "gck"),
     );
-    let o = run(&[
-        "--db",
-        fresh.to_str().unwrap(),
-        "run",
-        spec.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    let metrics = |p: &Path| {
-        let s = Store::open(p).unwrap();
-        let r = s.experiment_runs("gck").unwrap();
-        assert_eq!(r[0].status, "done");
-        assert!(s.checkpoint(&r[0].run_id).unwrap().is_none());
-        let m: Vec<_> = s
-            .run_metrics(&r[0].run_id)
-            .unwrap()
-            .into_iter()
-            .map(|(it, n, v)| (it, n, v.to_bits()))
-            .collect();
-        m
-    };
-    let (a, b) = (metrics(&db), metrics(&fresh));
     assert!(a.iter().any(|(it, _, _)| *it == 60));
     assert_eq!(a, b);
 }
