@@ -127,13 +127,7 @@ impl<L: ConstraintLoss> Run<'_, L> {
     pub fn checkpoint(&mut self, iter: u32) -> Result<(), MethodError> {
         self.st.iteration = iter;
         let bytes = self.st.to_bytes()?;
-        let latest = self
-            .st
-            .metrics
-            .iter()
-            .filter(|m| m.iteration == iter)
-            .map(|m| (m.name.clone(), m.value))
-            .collect();
+        let latest = crate::methods::single::latest(&self.st.metrics, iter);
         (self.s.ctx.checkpoint)(iter, bytes, latest);
         Ok(())
     }

@@ -595,13 +595,7 @@ impl Run<'_> {
             return Ok(());
         }
         let bytes = self.state(iter).to_bytes()?;
-        let latest = self
-            .out
-            .metrics
-            .iter()
-            .filter(|m| m.iteration == iter)
-            .map(|m| (m.name.clone(), m.value))
-            .collect();
+        let latest = crate::methods::single::latest(&self.out.metrics, iter);
         (self.s.ctx.checkpoint)(iter, bytes, latest);
         Ok(())
     }
