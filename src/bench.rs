@@ -427,23 +427,38 @@ pub fn micro(iters: usize) -> Vec<MicroRow> {
             vs: None,
         })
         .collect();
-    for (blocks, batch) in [(1, 256), (3, 256), (3, 1024)] {
+    // Each CFDE shape on its dfdx reference (the previous code), then natively
+    // with the ratio against that reference.
+    // 64 rows is the size of the Gridworld's deduplicated batches.
+    for (blocks, batch) in [(1, 256), (3, 64), (3, 256), (3, 1024)] {
         let spec = CfdeSpec {
             dim: 4,
             n_codes: 2,
             hidden: vec![64, 64],
             blocks,
         };
-        let r = bench_cfde(&spec, batch, iters);
+        let shape = format!("D4, 2 codes, {blocks}×MADE[64, 64]");
+        let reference = bench_cfde(&spec, batch, iters, true);
         let b = &out[base];
-        let vs = (batch == b.batch).then(|| (b.name.clone(), r.train_step_us / b.train_step_us));
+        let vs =
+            (batch == b.batch).then(|| (b.name.clone(), reference.train_step_us / b.train_step_us));
+        let name = format!("cfde-{blocks}-block-dfdx");
+        out.push(MicroRow {
+            name: name.clone(),
+            shape: shape.clone(),
+            batch,
+            forward_us: reference.forward_us,
+            train_step_us: reference.train_step_us,
+            vs,
+        });
+        let r = bench_cfde(&spec, batch, iters, false);
         out.push(MicroRow {
             name: format!("cfde-{blocks}-block"),
-            shape: format!("D4, 2 codes, {blocks}×MADE[64, 64]"),
+            shape,
             batch,
             forward_us: r.forward_us,
             train_step_us: r.train_step_us,
-            vs,
+            vs: Some((name, r.train_step_us / reference.train_step_us)),
         });
     }
     out

@@ -740,6 +740,7 @@ fn bench_prints_network_timings() {
         assert!(out.contains(name), "{out}");
     }
     assert!(out.contains("× mlp-made-sized"), "{out}");
+    assert!(out.contains("× cfde-3-block-dfdx"), "{out}");
 }
 
 #[test]

@@ -137,15 +137,58 @@ impl Adam {
         let bc1 = 1.0 - self.beta1_pow;
         let bc2 = 1.0 - self.beta2_pow;
 
+        let c = Coefs {
+            lr,
+            beta1,
+            beta2,
+            eps,
+            bc1,
+            bc2,
+        };
         for ((p, g), (m, v)) in params.iter_mut().zip(grads).zip(moments.iter_mut()) {
-            for i in 0..p.len() {
-                let gi = g[i] as f64;
-                m[i] = beta1 * m[i] + (1.0 - beta1) * gi;
-                v[i] = beta2 * v[i] + (1.0 - beta2) * gi * gi;
-                let m_hat = m[i] / bc1;
-                let v_hat = v[i] / bc2;
-                p[i] = (p[i] as f64 - lr * m_hat / (v_hat.sqrt() + eps)) as f32;
-            }
+            update(p, g, m, v, c);
         }
+    }
+}
+
+/// The scalars of one Adam step.
+#[derive(Clone, Copy)]
+struct Coefs {
+    lr: f64,
+    beta1: f64,
+    beta2: f64,
+    eps: f64,
+    bc1: f64,
+    bc2: f64,
+}
+
+/// One tensor's Adam update. The arithmetic is the same on every path (Rust
+/// never fuses a multiply and an add by itself, and IEEE division and square
+/// root are exact-rounded in every vector width), so the AVX build gives the
+/// scalar build's bits, only several lanes at a time.
+fn update(p: &mut [f32], g: &[f32], m: &mut [f64], v: &mut [f64], c: Coefs) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: AVX was detected at run time just above.
+        return unsafe { update_avx(p, g, m, v, c) };
+    }
+    update_lanes(p, g, m, v, c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn update_avx(p: &mut [f32], g: &[f32], m: &mut [f64], v: &mut [f64], c: Coefs) {
+    update_lanes(p, g, m, v, c)
+}
+
+#[inline(always)]
+fn update_lanes(p: &mut [f32], g: &[f32], m: &mut [f64], v: &mut [f64], c: Coefs) {
+    for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+        let gi = g as f64;
+        *m = c.beta1 * *m + (1.0 - c.beta1) * gi;
+        *v = c.beta2 * *v + (1.0 - c.beta2) * gi * gi;
+        let m_hat = *m / c.bc1;
+        let v_hat = *v / c.bc2;
+        *p = (*p as f64 - c.lr * m_hat / (v_hat.sqrt() + c.eps)) as f32;
     }
 }

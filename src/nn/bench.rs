@@ -6,7 +6,7 @@ use rand::RngCore;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{Adam, AdamConfig, Cfde, CfdeSpec, Mlp, MlpSpec};
+use super::{Adam, AdamConfig, Cfde, CfdeSpec, DfdxCfde, Mlp, MlpSpec, NnError};
 
 /// Mean wall-clock time per call, in microseconds.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -60,20 +60,54 @@ pub fn bench_mlp(spec: &MlpSpec, batch: usize, iters: usize) -> BenchResult {
     }
 }
 
+/// The two implementations of the flow, for timing them side by side.
+trait Flow: Sized {
+    fn build(spec: &CfdeSpec, seed: u64) -> Result<Self, NnError>;
+    fn log_prob(&self, x: &[f32], codes: &[usize], n: usize) -> Vec<f32>;
+    fn train_step(&mut self, x: &[f32], codes: &[usize], n: usize, opt: &mut Adam) -> f32;
+}
+
+macro_rules! flow {
+    ($t:ty) => {
+        impl Flow for $t {
+            fn build(spec: &CfdeSpec, seed: u64) -> Result<Self, NnError> {
+                <$t>::new(spec, seed)
+            }
+            fn log_prob(&self, x: &[f32], codes: &[usize], n: usize) -> Vec<f32> {
+                <$t>::log_prob(self, x, codes, n)
+            }
+            fn train_step(&mut self, x: &[f32], codes: &[usize], n: usize, opt: &mut Adam) -> f32 {
+                <$t>::train_step(self, x, codes, n, opt)
+            }
+        }
+    };
+}
+flow!(Cfde);
+flow!(DfdxCfde);
+
 /// Times `iters` [`Cfde::log_prob`] calls and `iters` [`Cfde::train_step`]s
 /// (Adam included) on a random batch of `batch` rows with codes `r mod n_codes`,
-/// after a short warm-up. `iters == 0` is treated as 1.
+/// after a short warm-up, on the native flow or (`dfdx`) its dfdx reference.
+/// `iters == 0` is treated as 1.
 ///
 /// # Panics
 /// If the spec is invalid.
-pub fn bench_cfde(spec: &CfdeSpec, batch: usize, iters: usize) -> BenchResult {
+pub fn bench_cfde(spec: &CfdeSpec, batch: usize, iters: usize, dfdx: bool) -> BenchResult {
+    if dfdx {
+        time_flow::<DfdxCfde>(spec, batch, iters)
+    } else {
+        time_flow::<Cfde>(spec, batch, iters)
+    }
+}
+
+fn time_flow<F: Flow>(spec: &CfdeSpec, batch: usize, iters: usize) -> BenchResult {
     let iters = iters.max(1);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let x: Vec<f32> = (0..batch * spec.dim)
         .map(|_| (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32 * 4.0 - 2.0)
         .collect();
     let codes: Vec<usize> = (0..batch).map(|r| r % spec.n_codes.max(1)).collect();
-    let mut cfde = match Cfde::new(spec, 0) {
+    let mut cfde = match F::build(spec, 0) {
         Ok(c) => c,
         Err(e) => panic!("bench_cfde: {e}"),
     };

@@ -2,10 +2,11 @@
 //!
 //! The public API speaks only plain Rust (`&[f32]`, `Vec<f32>`): no dfdx type
 //! leaks out, so the framework can be swapped by touching only this folder.
-//! dfdx itself is confined to the private `backend` (MLP) and `made`
-//! (conditional MADE flow, [`Cfde`]) modules.
+//! dfdx itself is confined to the private `backend` (MLP) and `made::reference`
+//! (the CFDE's dfdx version, the tests' reference) modules.
 //! `native` holds [`NativeMlp`], a dfdx-free MLP in plain Rust with the same
-//! parameter layout, for small networks trained many times per second (PPO).
+//! parameter layout, for small networks trained many times per second (PPO);
+//! [`Cfde`] runs on its kernels.
 //!
 //! Layout conventions (used by `forward`, `params`, checkpoints):
 //! * batches are row-major `n × width`;
@@ -13,8 +14,9 @@
 //!   shape `(out, in)` (PyTorch / dfdx `Linear` layout), then the bias `(out)`.
 //!
 //! Determinism: initialisation is generated in plain Rust from a ChaCha8 stream,
-//! so it is bit-identical on every machine. Forward/backward run on dfdx's CPU
-//! backend, whose only multi-threaded kernel is the matmul (gemm + rayon);
+//! so it is bit-identical on every machine. The native kernels run on the
+//! caller's thread with every sum in a fixed order. The dfdx MLP runs on dfdx's
+//! CPU backend, whose only multi-threaded kernel is the matmul (gemm + rayon);
 //! gemm splits work over output tiles only and each tile reduces over `k` in a
 //! fixed order, so results do not depend on the thread count (checked by
 //! `tests::determinism_independent_of_thread_count`). Results are bit-identical
@@ -34,7 +36,7 @@ mod tests;
 pub use adam::{Adam, AdamConfig};
 pub use backend::Mlp;
 pub use bench::{bench_cfde, bench_mlp, BenchResult};
-pub use made::{Cfde, CfdeSpec};
+pub use made::{Cfde, CfdeSpec, DfdxCfde};
 pub use native::{tanh_approx, NativeMlp};
 
 /// Element-wise activation applied after a linear layer.

@@ -1,7 +1,8 @@
 //! Conditional Flow-based Density Estimator (CFDE, MMICRL §4.1): a conditional
 //! masked autoregressive flow built from stacked MADE blocks (Germain et al.
-//! 2015), on dfdx with runtime (`usize`) shapes. Besides `backend.rs`, this is
-//! the only file that touches dfdx; the public API speaks plain Rust.
+//! 2015), in plain Rust on the native kernels, with its forward and backward
+//! passes written out (`pass.rs`). `reference/` is the same flow on dfdx's
+//! autograd, which the tests check this one against and `bench` times it by.
 //!
 //! Model. For a one-hot code `z` and `x ∈ R^D`, block `b` computes
 //!
@@ -17,29 +18,28 @@
 //! goes to a standard normal base:
 //! `log p(x|z) = Σ_i log N(u_i; 0, 1) − Σ_blocks Σ_i a_i`.
 //!
-//! Masks (constant tensors, multiplied into the weights inside the taped
-//! forward, so masked entries never influence the output and get zero
-//! gradient): inputs have degrees `1..=D`; hidden unit `k` of every hidden layer
+//! Masks (0/1 constants multiplied into the weights before every pass, so
+//! masked entries never influence the output and get zero gradient): inputs have degrees `1..=D`; hidden unit `k` of every hidden layer
 //! has degree `(k mod (D−1)) + 1` (`0` when `D = 1`); a hidden weight `[k, j]`
 //! is kept iff `deg(k) ≥ deg(j)`, an output weight `[i, k]` iff `i + 1 > deg(k)`.
 
-use dfdx::tensor::{Cpu, NoneTape, Tensor};
-
 mod spec;
 pub use spec::*;
-mod block;
-use block::*;
-mod forward;
-mod model;
+mod flow;
+mod init;
+mod layout;
+mod pass;
+mod reference;
+pub use reference::DfdxCfde;
 #[cfg(test)]
 mod tests;
+
+use super::native::kernels::Isa;
+use super::NnError;
 
 /// Bound on every log-scale a_i: scales lie in [e^-8, e^8] ≈ [3e-4, 3e3], far
 /// wider than the data needs, and exp(−a) can no longer overflow.
 pub const A_MAX: f32 = 8.0;
-
-type Mat<T = NoneTape> = Tensor<(usize, usize), f32, Cpu, T>;
-type Vector<T = NoneTape> = Tensor<(usize,), f32, Cpu, T>;
 
 /// Initial weights and biases of the two output heads are drawn from
 /// U(−HEAD_INIT, HEAD_INIT), so the initial flow is close to the identity.
@@ -50,20 +50,17 @@ const HALF_LN_2PI: f64 = 0.918_938_533_204_672_8;
 
 /// Conditional masked autoregressive flow `p(x | z)` over `x ∈ R^dim`,
 /// `z ∈ {0, …, n_codes−1}`.
-///
-/// Cloning is cheap (tensors are reference-counted; a clone is copied on first write).
 #[derive(Clone)]
 pub struct Cfde {
     spec: CfdeSpec,
-    dev: Cpu,
-    blocks: Vec<Block>,
-    /// Hidden masks, shared by all blocks: `masks[0]` is `(hidden[0], D)`,
-    /// `masks[l]` is `(hidden[l], hidden[l-1])`.
-    masks: Vec<Mat>,
-    /// Output mask `(D, hidden_last)`, shared by both heads of every block.
-    out_mask: Mat,
-    /// `(D, D)` anti-identity: `u.matmul(rev)` reverses the columns of `u`.
-    rev: Mat,
+    /// The parameters, one buffer per tensor in [`Cfde::params`] order (the
+    /// layout of the Adam moments).
+    parts: Vec<Vec<f32>>,
+    /// The masks, the same for every block.
+    masks: init::Masks,
+    /// Per block, the masked weights the passes multiply by, kept in step with `parts`.
+    weights: Vec<pass::Weights>,
+    isa: Isa,
 }
 
 impl std::fmt::Debug for Cfde {

@@ -1,9 +1,9 @@
 //! Tests of the CFDE: autoregressive structure, exact densities, gradients and determinism.
 
+use super::init::hidden_degree;
 use super::*;
 use crate::nn::AdamConfig;
 use crate::nn::{Adam, NnError};
-use dfdx::tensor::TensorFromVec;
 use rand::RngCore;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -92,11 +92,7 @@ fn made_jacobian_matches_finite_differences() {
     cfde.set_params(&p).unwrap();
     let x = [0.3f32, -0.7, 1.1];
     let (dm, da) = cfde.made_jacobian(1, &x, 1);
-    let eval = |xv: &[f32]| {
-        let xt = cfde.dev.tensor_from_vec(xv.to_vec(), (1, d));
-        let (m, a) = cfde.made_t(&cfde.blocks[1], xt, &cfde.one_hot(&[1]));
-        (m.as_vec(), a.as_vec())
-    };
+    let eval = |xv: &[f32]| cfde.block_outputs(1, xv, &[1]);
     let eps = 1e-3f32;
     for j in 0..d {
         let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
@@ -397,10 +393,10 @@ fn bench_cfde_reports_positive_times() {
     // `cargo test --release --lib bench_cfde -- --nocapture`.
     let iters = if cfg!(debug_assertions) { 3 } else { 300 };
     let s = spec(4, 2, &[64, 64], 3);
-    for batch in [256, 1024] {
-        let r = crate::nn::bench_cfde(&s, batch, iters);
+    for (batch, dfdx) in [(256, false), (1024, false), (256, true)] {
+        let r = crate::nn::bench_cfde(&s, batch, iters, dfdx);
         println!(
-            "bench_cfde {s:?} batch {batch}: log_prob {:.1} us, train step {:.1} us",
+            "bench_cfde {s:?} batch {batch} dfdx {dfdx}: log_prob {:.1} us, train step {:.1} us",
             r.forward_us, r.train_step_us
         );
         assert!(r.forward_us.is_finite() && r.forward_us > 0.0);
@@ -523,4 +519,104 @@ fn log_prob_panics_on_length_mismatch() {
 fn log_prob_panics_on_bad_code() {
     let cfde = Cfde::new(&spec(2, 2, &[4], 1), 0).unwrap();
     cfde.log_prob(&[1.0, 2.0], &[2], 1);
+}
+
+/// The native flow against its dfdx reference, from the same parameters: on
+/// random shapes (one to three blocks, one to three hidden layers, D from 1 to
+/// 5, weights scaled up so that ReLUs switch off and log-scales hit the clamp),
+/// log-densities, gradients and Jacobians agree to float rounding, on both
+/// kernel builds.
+#[test]
+fn the_native_flow_agrees_with_the_dfdx_reference() {
+    let shapes = [
+        (1, 2, vec![6], 1),
+        (2, 2, vec![8], 2),
+        (3, 3, vec![12, 10], 3),
+        (5, 2, vec![16, 9, 7], 2),
+        (4, 1, vec![20], 3),
+    ];
+    let mut g = Gauss::new(77);
+    for (case, (d, k, hidden, blocks)) in shapes.into_iter().enumerate() {
+        let s = spec(d, k, &hidden, blocks);
+        let mut native = Cfde::new(&s, case as u64).unwrap();
+        let mut reference = DfdxCfde::new(&s, case as u64).unwrap();
+        assert_eq!(
+            bits(&native.params()),
+            bits(&reference.params()),
+            "case {case}: init"
+        );
+        let p: Vec<f32> = native.params().iter().map(|v| v * 12.0 + 0.01).collect();
+        native.set_params(&p).unwrap();
+        reference.set_params(&p).unwrap();
+        let n = 23;
+        let x: Vec<f32> = (0..n * d).map(|_| 2.0 * g.next() as f32).collect();
+        let codes: Vec<usize> = (0..n).map(|r| (r * 7) % k).collect();
+        for flow in [native.clone(), native.clone().with_portable_kernels()] {
+            let (a, b) = (
+                flow.log_prob(&x, &codes, n),
+                reference.log_prob(&x, &codes, n),
+            );
+            for (r, (a, b)) in a.iter().zip(&b).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-4 * (1.0 + b.abs()),
+                    "case {case} row {r}: {a} vs {b}"
+                );
+            }
+            let (la, ga) = flow.nll_grad(&x, &codes, n);
+            let (lb, gb) = reference.nll_grad(&x, &codes, n);
+            assert!(
+                (la - lb).abs() <= 1e-4 * (1.0 + lb.abs()),
+                "case {case}: nll {la} vs {lb}"
+            );
+            let scale = gb.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+            assert!(
+                scale > 1e-3,
+                "case {case}: a vanishing gradient tests nothing"
+            );
+            for (i, (a, b)) in ga.iter().zip(&gb).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-4 * scale,
+                    "case {case} param {i}: {a} vs {b}"
+                );
+            }
+            for blk in 0..blocks {
+                let (dm, da) = flow.made_jacobian(blk, &x[..d], codes[0]);
+                let (rm, ra) = reference.made_jacobian(blk, &x[..d], codes[0]);
+                for (a, b) in dm.iter().chain(&da).zip(rm.iter().chain(&ra)) {
+                    assert!(
+                        (a - b).abs() <= 1e-4 * (1.0 + b.abs()),
+                        "case {case} block {blk}: {a} vs {b}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Trained side by side from the same init, the two implementations stay
+/// together: after 200 Adam steps on the blobs their losses agree to 1e-3 and
+/// both have learnt (the loss fell).
+#[test]
+fn native_and_reference_training_follow_the_same_path() {
+    let s = spec(2, 2, &[16, 16], 3);
+    let mut g = Gauss::new(5);
+    let (x, codes) = blobs(&mut g, 64);
+    let mut native = Cfde::new(&s, 3).unwrap();
+    let mut reference = DfdxCfde::new(&s, 3).unwrap();
+    let (mut oa, mut ob) = (adam(3e-3), adam(3e-3));
+    let (first_a, first_b) = (
+        native.train_step(&x, &codes, 64, &mut oa),
+        reference.train_step(&x, &codes, 64, &mut ob),
+    );
+    assert!((first_a - first_b).abs() < 1e-5, "{first_a} vs {first_b}");
+    let (mut la, mut lb) = (0.0, 0.0);
+    for _ in 0..200 {
+        la = native.train_step(&x, &codes, 64, &mut oa);
+        lb = reference.train_step(&x, &codes, 64, &mut ob);
+    }
+    assert!((la - lb).abs() < 1e-3 * (1.0 + lb.abs()), "{la} vs {lb}");
+    assert!(
+        la < first_a - 0.5,
+        "the flow did not learn: {first_a} → {la}"
+    );
 }

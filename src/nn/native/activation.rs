@@ -37,7 +37,7 @@ pub fn tanh_approx(x: f32) -> f32 {
     p / q
 }
 
-pub(super) fn activate(isa: Isa, act: Activation, z: &mut [f32]) {
+pub(in crate::nn) fn activate(isa: Isa, act: Activation, z: &mut [f32]) {
     match act {
         Activation::Identity => {}
         Activation::Relu => {

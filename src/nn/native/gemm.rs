@@ -5,19 +5,19 @@ use super::*;
 /// `C (m × q, row-major) = bias + A·B`, with `A(i, k) = a[i·rs + k·ks]` (so
 /// either orientation of a row-major matrix) and `B (k × q)` row-major; each
 /// row of C starts at `bias` (length q) or at zero. Sums run over k in order.
-pub(super) struct Gemm<'a> {
-    pub(super) m: usize,
-    pub(super) k: usize,
-    pub(super) q: usize,
-    pub(super) a: &'a [f32],
-    pub(super) rs: usize,
-    pub(super) ks: usize,
-    pub(super) b: &'a [f32],
-    pub(super) bias: Option<&'a [f32]>,
+pub(in crate::nn) struct Gemm<'a> {
+    pub(in crate::nn) m: usize,
+    pub(in crate::nn) k: usize,
+    pub(in crate::nn) q: usize,
+    pub(in crate::nn) a: &'a [f32],
+    pub(in crate::nn) rs: usize,
+    pub(in crate::nn) ks: usize,
+    pub(in crate::nn) b: &'a [f32],
+    pub(in crate::nn) bias: Option<&'a [f32]>,
 }
 
 impl Gemm<'_> {
-    pub(super) fn run(&self, isa: Isa, c: &mut [f32]) {
+    pub(in crate::nn) fn run(&self, isa: Isa, c: &mut [f32]) {
         assert_eq!(c.len(), self.m * self.q, "Gemm: output length");
         assert_eq!(self.b.len(), self.k * self.q, "Gemm: B length");
         if self.m == 0 || self.q == 0 {
@@ -33,12 +33,12 @@ impl Gemm<'_> {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn tiles_avx2(&self, c: &mut [f32]) {
+    pub(in crate::nn) unsafe fn tiles_avx2(&self, c: &mut [f32]) {
         self.tiles::<16, true>(c)
     }
 
     #[inline(always)]
-    pub(super) fn tiles<const NR: usize, const FMA: bool>(&self, c: &mut [f32]) {
+    pub(in crate::nn) fn tiles<const NR: usize, const FMA: bool>(&self, c: &mut [f32]) {
         let mut pack4: Vec<[f32; 4]> = Vec::with_capacity(self.k);
         let mut pack1: Vec<[f32; 1]> = Vec::new();
         let mut i = 0;
@@ -55,7 +55,7 @@ impl Gemm<'_> {
     /// Rows `i0 .. i0 + MR` of C, in column chunks of NR accumulators each.
     /// A's rows are packed first (`pack[k][r] = A(i0 + r, k)`), once per row tile.
     #[inline(always)]
-    pub(super) fn tile<const MR: usize, const NR: usize, const FMA: bool>(
+    pub(in crate::nn) fn tile<const MR: usize, const NR: usize, const FMA: bool>(
         &self,
         i0: usize,
         pack: &mut Vec<[f32; MR]>,
@@ -94,7 +94,7 @@ impl Gemm<'_> {
 
 /// `Σ_k pack[k][r]·B[k, j0 + j]` over a full chunk of NR columns, from `init`.
 #[inline(always)]
-pub(super) fn microkernel<const MR: usize, const NR: usize, const FMA: bool>(
+pub(in crate::nn) fn microkernel<const MR: usize, const NR: usize, const FMA: bool>(
     pack: &[[f32; MR]],
     b: &[f32],
     q: usize,
@@ -110,7 +110,7 @@ pub(super) fn microkernel<const MR: usize, const NR: usize, const FMA: bool>(
 
 /// [`microkernel`] for the last `w < NR` columns (B read through a zero-padded row).
 #[inline(always)]
-pub(super) fn microkernel_partial<const MR: usize, const NR: usize, const FMA: bool>(
+pub(in crate::nn) fn microkernel_partial<const MR: usize, const NR: usize, const FMA: bool>(
     pack: &[[f32; MR]],
     b: &[f32],
     q: usize,
@@ -129,7 +129,7 @@ pub(super) fn microkernel_partial<const MR: usize, const NR: usize, const FMA: b
 
 /// `acc[r][j] += a[r]·b[j]`: one step of the k loop over the register tile.
 #[inline(always)]
-pub(super) fn rank1<const MR: usize, const NR: usize, const FMA: bool>(
+pub(in crate::nn) fn rank1<const MR: usize, const NR: usize, const FMA: bool>(
     acc: &mut [[f32; NR]; MR],
     a: &[f32; MR],
     b: &[f32],
@@ -144,7 +144,14 @@ pub(super) fn rank1<const MR: usize, const NR: usize, const FMA: bool>(
 
 /// `z (n × out) = bias + X·Wᵀ` by dot products over the inputs, for narrow
 /// outputs; `X (n × fan_in)`, `W (out × fan_in)`, both row-major.
-pub(super) fn dot_rows(isa: Isa, x: &[f32], w: &[f32], b: &[f32], fan_in: usize, z: &mut [f32]) {
+pub(in crate::nn) fn dot_rows(
+    isa: Isa,
+    x: &[f32],
+    w: &[f32],
+    b: &[f32],
+    fan_in: usize,
+    z: &mut [f32],
+) {
     match isa {
         Isa::Portable => dot_rows_impl::<8, false>(x, w, b, fan_in, z),
         #[cfg(target_arch = "x86_64")]
@@ -155,12 +162,18 @@ pub(super) fn dot_rows(isa: Isa, x: &[f32], w: &[f32], b: &[f32], fan_in: usize,
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub(super) unsafe fn dot_rows_avx2(x: &[f32], w: &[f32], b: &[f32], fan_in: usize, z: &mut [f32]) {
+pub(in crate::nn) unsafe fn dot_rows_avx2(
+    x: &[f32],
+    w: &[f32],
+    b: &[f32],
+    fan_in: usize,
+    z: &mut [f32],
+) {
     dot_rows_impl::<8, true>(x, w, b, fan_in, z)
 }
 
 #[inline(always)]
-pub(super) fn dot_rows_impl<const L: usize, const FMA: bool>(
+pub(in crate::nn) fn dot_rows_impl<const L: usize, const FMA: bool>(
     x: &[f32],
     w: &[f32],
     b: &[f32],
@@ -197,7 +210,7 @@ pub(super) fn dot_rows_impl<const L: usize, const FMA: bool>(
 }
 
 /// `dst (cols × rows) = srcᵀ` for `src (rows × cols)`, both row-major.
-pub(super) fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
+pub(in crate::nn) fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) {
     for (r, row) in src.chunks_exact(cols).enumerate().take(rows) {
         for (c, &v) in row.iter().enumerate() {
             dst[c * rows + r] = v;
@@ -205,8 +218,50 @@ pub(super) fn transpose(src: &[f32], rows: usize, cols: usize, dst: &mut [f32]) 
     }
 }
 
+/// `dW (out × fan_in) = dZᵀ·X` for `dZ (n × out)` and `X (n × fan_in)`, both
+/// row-major: directly when the input is at least as wide, else as its
+/// transpose `Xᵀ·dZ` (the wider rows suit the kernel) transposed back.
+#[allow(clippy::too_many_arguments)]
+pub(in crate::nn) fn weight_grad(
+    isa: Isa,
+    dz: &[f32],
+    x: &[f32],
+    n: usize,
+    out: usize,
+    fan_in: usize,
+    gw: &mut [f32],
+) {
+    if fan_in >= out {
+        Gemm {
+            m: out,
+            k: n,
+            q: fan_in,
+            a: dz,
+            rs: 1,
+            ks: out,
+            b: x,
+            bias: None,
+        }
+        .run(isa, gw);
+    } else {
+        let mut gwt = vec![0.0f32; fan_in * out];
+        Gemm {
+            m: fan_in,
+            k: n,
+            q: out,
+            a: x,
+            rs: 1,
+            ks: fan_in,
+            b: dz,
+            bias: None,
+        }
+        .run(isa, &mut gwt);
+        transpose(&gwt, fan_in, out, gw);
+    }
+}
+
 /// `out[j] = Σ_i m[i, j]` over the rows of `m (· × width)`, in row order.
-pub(super) fn column_sums(m: &[f32], width: usize, out: &mut [f32]) {
+pub(in crate::nn) fn column_sums(m: &[f32], width: usize, out: &mut [f32]) {
     out.fill(0.0);
     for row in m.chunks_exact(width) {
         for (o, &v) in out.iter_mut().zip(row) {

@@ -2,7 +2,7 @@
 
 /// Which build of the kernels runs (detected once per network).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) enum Isa {
+pub(in crate::nn) enum Isa {
     /// The target's baseline vector unit, separate multiply and add.
     Portable,
     /// x86-64 AVX2 with fused multiply-add.
@@ -11,7 +11,7 @@ pub(super) enum Isa {
 }
 
 impl Isa {
-    pub(super) fn detect() -> Isa {
+    pub(in crate::nn) fn detect() -> Isa {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
@@ -22,7 +22,7 @@ impl Isa {
 }
 
 #[inline(always)]
-pub(super) fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
+pub(in crate::nn) fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
     if FMA {
         a.mul_add(b, c)
     } else {

@@ -32,7 +32,15 @@ pub use activation::*;
 mod tests;
 
 /// Outputs narrower than this use the dot-product kernel in the forward pass.
-const NARROW: usize = 8;
+pub(in crate::nn) const NARROW: usize = 8;
+
+/// The kernels, for the other plain-Rust network of this folder (the CFDE).
+pub(in crate::nn) mod kernels {
+    pub(in crate::nn) use super::activation::activate;
+    pub(in crate::nn) use super::gemm::{column_sums, dot_rows, transpose, weight_grad, Gemm};
+    pub(in crate::nn) use super::isa::Isa;
+    pub(in crate::nn) use super::NARROW;
+}
 
 /// A fully-connected f32 network with runtime sizes, computed in plain Rust.
 #[derive(Clone)]
@@ -208,35 +216,7 @@ impl NativeMlp {
             let (gw, gb) = grad[start..end].split_at_mut(out * fan_in);
             end = start;
             column_sums(&dy, out, gb);
-            if fan_in >= out {
-                // dW = dZᵀ·X, (out × in) directly.
-                Gemm {
-                    m: out,
-                    k: n,
-                    q: fan_in,
-                    a: &dy,
-                    rs: 1,
-                    ks: out,
-                    b: input,
-                    bias: None,
-                }
-                .run(self.isa, gw);
-            } else {
-                // dWᵀ = Xᵀ·dZ (in × out, wider rows), then transposed.
-                let mut gwt = vec![0.0f32; fan_in * out];
-                Gemm {
-                    m: fan_in,
-                    k: n,
-                    q: out,
-                    a: input,
-                    rs: 1,
-                    ks: fan_in,
-                    b: &dy,
-                    bias: None,
-                }
-                .run(self.isa, &mut gwt);
-                transpose(&gwt, fan_in, out, gw);
-            }
+            weight_grad(self.isa, &dy, input, n, out, fan_in, gw);
             if l > 0 {
                 // dX = dZ·W, (n × in).
                 let mut dx = vec![0.0f32; n * fan_in];

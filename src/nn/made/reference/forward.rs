@@ -6,29 +6,13 @@ use dfdx::shapes::{Axes2, Axis, HasShape, Rank0};
 use dfdx::tensor::{Cpu, Gradients, PutTape, SplitTape, Tape, TensorFromVec, Trace};
 use dfdx::tensor_ops::{Backward, PermuteTo, SumTo, TryMatMul};
 
-impl Cfde {
+impl DfdxCfde {
     pub(super) fn check_x(&self, x: &[f32], n: usize) {
-        let d = self.spec.dim;
-        assert_eq!(
-            Some(x.len()),
-            n.checked_mul(d),
-            "Cfde: `x` has length {}, expected n ({n}) × dim ({d})",
-            x.len()
-        );
+        layout::check_x(&self.spec, x, n)
     }
 
     pub(super) fn check_inputs(&self, x: &[f32], codes: &[usize], n: usize) {
-        self.check_x(x, n);
-        assert_eq!(
-            codes.len(),
-            n,
-            "Cfde: `codes` has length {}, expected n ({n})",
-            codes.len()
-        );
-        let k = self.spec.n_codes;
-        if let Some(bad) = codes.iter().find(|&&c| c >= k) {
-            panic!("Cfde: code {bad} out of range (n_codes = {k})");
-        }
+        layout::check_inputs(&self.spec, x, codes, n)
     }
 
     /// `(n, n_codes)` one-hot matrix of `codes`.
@@ -151,23 +135,6 @@ impl Cfde {
 
     /// Splits a flat vector into per-tensor buffers, checking the total length.
     pub(super) fn split_flat(&self, flat: &[f32]) -> Result<Vec<Vec<f32>>, NnError> {
-        let expected = self.num_params();
-        if flat.len() != expected {
-            return Err(NnError::ParamLength {
-                expected,
-                got: flat.len(),
-            });
-        }
-        let lens = self.spec.block_tensor_lens();
-        let mut rest = flat;
-        let mut parts = Vec::with_capacity(lens.len() * self.blocks.len());
-        for _ in &self.blocks {
-            for &len in &lens {
-                let (head, tail) = rest.split_at(len);
-                parts.push(head.to_vec());
-                rest = tail;
-            }
-        }
-        Ok(parts)
+        layout::split_flat(&self.spec, flat)
     }
 }

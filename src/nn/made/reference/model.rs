@@ -1,4 +1,4 @@
-//! Building a CFDE and its public API: log-densities, training steps, gradients, Jacobians and parameters.
+//! The reference flow's construction and API: log-densities, training steps, gradients, Jacobians and parameters.
 
 use super::*;
 use crate::nn::backend::single_threaded_matmul;
@@ -6,95 +6,58 @@ use crate::nn::{Adam, NnError};
 use dfdx::shapes::Rank0;
 use dfdx::tensor::{Cpu, Gradients, TensorFromVec, Trace};
 use dfdx::tensor_ops::{Backward, SumTo};
-use rand_chacha::rand_core::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 
-impl Cfde {
-    /// Deterministic init from `seed`, one ChaCha8 stream, tensors in
-    /// [`Cfde::params`] order: every hidden weight and bias from
-    /// U(±1/sqrt(fan_in)) (PyTorch's default `Linear` init; `fan_in` excludes
-    /// the code), the code matrix `C` from U(±1/sqrt(n_codes)), both output heads'
-    /// weights and biases from U(±1e-2) so the initial flow is close to the
-    /// identity. Masked weight entries are stored as 0.
-    pub fn new(spec: &CfdeSpec, seed: u64) -> Result<Cfde, NnError> {
+impl DfdxCfde {
+    /// The same initial parameters as [`Cfde::new`] (one shared init), as dfdx tensors.
+    pub fn new(spec: &CfdeSpec, seed: u64) -> Result<DfdxCfde, NnError> {
         spec.validate()?;
         single_threaded_matmul();
         let dev = Cpu::default();
         let d = spec.dim;
         let hidden = &spec.hidden;
         let hl = *hidden.last().expect("validated: hidden non-empty");
-
-        // Masks (as f32 0/1 buffers first, so init can zero masked entries).
-        let mut mask_bufs: Vec<(Vec<f32>, (usize, usize))> = Vec::new();
-        let in_deg: Vec<usize> = (1..=d).collect();
-        let mut prev_deg = in_deg;
-        for &h in hidden {
-            let deg: Vec<usize> = (0..h).map(|k| hidden_degree(k, d)).collect();
-            let buf = (0..h)
-                .flat_map(|k| {
-                    let dk = deg[k];
-                    prev_deg.iter().map(move |&pj| (dk >= pj) as u8 as f32)
-                })
-                .collect();
-            mask_bufs.push((buf, (h, prev_deg.len())));
-            prev_deg = deg;
-        }
-        let out_buf: Vec<f32> = (0..d)
-            .flat_map(|i| prev_deg.iter().map(move |&mk| (i + 1 > mk) as u8 as f32))
-            .collect();
-
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut draw = |len: usize, bound: f64, mask: Option<&[f32]>| -> Vec<f32> {
-            let mut v: Vec<f32> = (0..len).map(|_| uniform(&mut rng, bound)).collect();
-            if let Some(m) = mask {
-                v.iter_mut().zip(m).for_each(|(w, &m)| *w *= m);
-            }
-            v
-        };
-        let inv_sqrt = |n: usize| 1.0 / (n as f64).sqrt();
-        let blocks = (0..spec.blocks)
-            .map(|_| {
-                let h0 = hidden[0];
-                let w1 = draw(h0 * d, inv_sqrt(d), Some(&mask_bufs[0].0));
-                let b1 = draw(h0, inv_sqrt(d), None);
-                let c = draw(h0 * spec.n_codes, inv_sqrt(spec.n_codes), None);
-                let mut layers = Vec::with_capacity(hidden.len() - 1);
-                for l in 1..hidden.len() {
-                    let (out, fan_in) = (hidden[l], hidden[l - 1]);
-                    let w = draw(out * fan_in, inv_sqrt(fan_in), Some(&mask_bufs[l].0));
-                    let b = draw(out, inv_sqrt(fan_in), None);
-                    layers.push((
-                        dev.tensor_from_vec(w, (out, fan_in)),
-                        dev.tensor_from_vec(b, (out,)),
-                    ));
-                }
-                let wm = draw(d * hl, HEAD_INIT, Some(&out_buf));
-                let bm = draw(d, HEAD_INIT, None);
-                let wa = draw(d * hl, HEAD_INIT, Some(&out_buf));
-                let ba = draw(d, HEAD_INIT, None);
+        let m = init::masks(spec);
+        let parts = init::initial_parts(spec, &m, seed);
+        let per_block = spec.block_tensor_lens().len();
+        let blocks = parts
+            .chunks(per_block)
+            .map(|p| {
+                let mat =
+                    |i: usize, shape: (usize, usize)| dev.tensor_from_vec(p[i].clone(), shape);
+                let vec = |i: usize| dev.tensor_from_vec(p[i].clone(), (p[i].len(),));
+                let layers = (1..hidden.len())
+                    .map(|l| (mat(1 + 2 * l, (hidden[l], hidden[l - 1])), vec(2 + 2 * l)))
+                    .collect();
+                let h = 1 + 2 * hidden.len();
                 Block {
-                    w1: dev.tensor_from_vec(w1, (h0, d)),
-                    b1: dev.tensor_from_vec(b1, (h0,)),
-                    c: dev.tensor_from_vec(c, (h0, spec.n_codes)),
+                    w1: mat(0, (hidden[0], d)),
+                    b1: vec(1),
+                    c: mat(2, (hidden[0], spec.n_codes)),
                     hidden: layers,
-                    wm: dev.tensor_from_vec(wm, (d, hl)),
-                    bm: dev.tensor_from_vec(bm, (d,)),
-                    wa: dev.tensor_from_vec(wa, (d, hl)),
-                    ba: dev.tensor_from_vec(ba, (d,)),
+                    wm: mat(h, (d, hl)),
+                    bm: vec(h + 1),
+                    wa: mat(h + 2, (d, hl)),
+                    ba: vec(h + 3),
                 }
             })
             .collect();
-
-        let masks = mask_bufs
+        let mut prev = d;
+        let masks = m
+            .hidden
             .into_iter()
-            .map(|(buf, shape)| dev.tensor_from_vec(buf, shape))
+            .zip(hidden)
+            .map(|(buf, &h)| {
+                let t = dev.tensor_from_vec(buf, (h, prev));
+                prev = h;
+                t
+            })
             .collect();
-        let out_mask = dev.tensor_from_vec(out_buf, (d, hl));
+        let out_mask = dev.tensor_from_vec(m.out, (d, hl));
         let rev_buf = (0..d * d)
             .map(|k| (k / d + k % d == d - 1) as u8 as f32)
             .collect();
         let rev = dev.tensor_from_vec(rev_buf, (d, d));
-        Ok(Cfde {
+        Ok(DfdxCfde {
             spec: spec.clone(),
             dev,
             blocks,
@@ -198,7 +161,7 @@ impl Cfde {
     }
 
     /// Mean NLL of the batch and its gradient w.r.t. all parameters, flattened
-    /// in [`Cfde::params`] order (masked weight entries get exactly 0).
+    /// in [`DfdxCfde::params`] order (masked weight entries get exactly 0).
     /// `n == 0` gives `(0, zeros)`.
     ///
     /// # Panics

@@ -4,8 +4,6 @@ use super::*;
 use dfdx::shapes::{Axes2, Axis, HasShape};
 use dfdx::tensor::{Cpu, Gradients, PutTape, SplitTape, Tape};
 use dfdx::tensor_ops::{BroadcastTo, PermuteTo, TryMatMul};
-use rand::RngCore;
-use rand_chacha::ChaCha8Rng;
 
 /// Parameters of one MADE block.
 #[derive(Clone)]
@@ -64,7 +62,7 @@ impl Block {
 
     /// Copies the block's tensors from `parts` (in [`Block::parts`] order).
     pub(super) fn set_parts<'a>(&mut self, parts: &mut impl Iterator<Item = &'a [f32]>) {
-        let mut next = || parts.next().expect("Cfde: parameter parts exhausted");
+        let mut next = || parts.next().expect("DfdxCfde: parameter parts exhausted");
         self.w1.copy_from(next());
         self.b1.copy_from(next());
         self.c.copy_from(next());
@@ -76,22 +74,6 @@ impl Block {
         self.bm.copy_from(next());
         self.wa.copy_from(next());
         self.ba.copy_from(next());
-    }
-}
-
-/// Uniform sample in `[-bound, bound)` from 53 random bits (same mapping as
-/// `backend.rs`, so the stream is pinned by this code and ChaCha8 alone).
-pub(super) fn uniform(rng: &mut ChaCha8Rng, bound: f64) -> f32 {
-    let u = (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-    ((2.0 * u - 1.0) * bound) as f32
-}
-
-/// MADE degree of hidden unit `k` for input dimension `d`.
-pub(super) fn hidden_degree(k: usize, d: usize) -> usize {
-    if d >= 2 {
-        k % (d - 1) + 1
-    } else {
-        0
     }
 }
 
