@@ -1,4 +1,4 @@
-//! The method keys a spec may set, each declared once in [`declare_keys!`]'s
+//! The method keys a spec may set, each declared once in `declare_keys!`'s
 //! table below: its name, its type, its documentation, its group (which
 //! methods take it), the environments it applies to and where its value goes
 //! in [`MethodParams`]. The patch type [`ParamsPatch`], its merging, applying

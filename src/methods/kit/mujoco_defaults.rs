@@ -53,7 +53,7 @@ struct EnvDefaults {
 pub const DRIVING: &str = "driving";
 
 /// A continuous environment's task: the key of its presets. Every task has
-/// its own row in [`Task::presets`]; a task without one has no variant, so
+/// its own row in `Task::presets`; a task without one has no variant, so
 /// no task falls through to another's settings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Task {
