@@ -93,7 +93,8 @@ mod tests {
     #[test]
     fn a_run_id_is_pinned() {
         // The id of setting 1 × b2cl × seed 1 under the default profile: it
-        // changes only when a default (or the config's JSON form) does.
+        // changes only when a default, the config's JSON form or its schema
+        // version does. Under schema 1 it was 45c2ee1ea04be2cd.
         let spec = crate::spec::Spec::parse(
             std::path::Path::new("s.yaml"),
             "name: t\nseeds: [1]\nenvironments:\n  - gridworld: {setting: 1}\nmethods: [b2cl]\n"
@@ -101,6 +102,7 @@ mod tests {
         )
         .unwrap();
         let p = crate::plan::expand(&spec).unwrap();
-        assert_eq!(p.runs[0].id, "45c2ee1ea04be2cd");
+        assert_eq!(p.runs[0].id, "bf0c78d81eac27a5");
+        assert_eq!(p.runs[0].config.schema1_id(), "45c2ee1ea04be2cd");
     }
 }

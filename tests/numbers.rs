@@ -10,6 +10,7 @@
 mod common;
 
 use common::{all_metrics, random_demos, run, shipped_specs, text, write_spec};
+use mmicrl_bench::plan::RunConfig;
 use mmicrl_bench::store::Store;
 use sha2::{Digest, Sha256};
 use std::fmt::Write as _;
@@ -25,8 +26,10 @@ fn sha(bytes: &[u8]) -> String {
         })
 }
 
-/// One line per run of `experiment`: environment, method, seed, run id and
-/// the digest of its metrics (name, iteration and the value's bits).
+/// One line per run of `experiment`: environment, method, seed, run id, the
+/// id the run had under config schema 1 (the mapping of the one deliberate
+/// change of ids), and the digest of its metrics (name, iteration and the
+/// value's bits).
 fn digests(db: &Path, experiment: &str) -> String {
     let s = Store::open_read_only(db).unwrap();
     let mut runs = s.experiment_runs(experiment).unwrap();
@@ -41,13 +44,16 @@ fn digests(db: &Path, experiment: &str) -> String {
             .iter()
             .flat_map(|(i, n, v)| format!("{i} {n} {v:016x}\n").into_bytes())
             .collect();
+        let config: RunConfig = serde_json::from_str(&r.config_json).unwrap();
+        assert_eq!(config.id(), r.run_id, "{r:?}");
         let _ = writeln!(
             out,
-            "{} {} {} {} {} metrics {}",
+            "{} {} {} {} (schema 1: {}) {} metrics {}",
             r.env,
             r.method,
             r.seed,
             r.run_id,
+            config.schema1_id(),
             m.len(),
             sha(&bytes)
         );

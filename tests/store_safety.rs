@@ -142,6 +142,10 @@ fn a_storm_of_kills_loses_and_duplicates_nothing() {
     // Random moments, from a fixed seed so that a failure can be replayed.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(20231210);
     let mut kills = 0;
+    // A sweep that finished before its kill took a share of the work with
+    // it; the waits shorten so that the storm does not run out of work
+    // before a dozen kills have landed (the load on the machine varies).
+    let mut window = whole;
     for _ in 0..60 {
         let mut child = bin()
             .args(["--db", db_s, "run", spec_s, "--jobs", "2"])
@@ -149,11 +153,13 @@ fn a_storm_of_kills_loses_and_duplicates_nothing() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        let wait = rng.gen_range(whole / 20..whole / 3);
+        let wait = rng.gen_range(window / 20..window / 3 + 1);
         std::thread::sleep(std::time::Duration::from_millis(wait));
         if child.try_wait().unwrap().is_none() {
             child.kill().unwrap(); // SIGKILL: no chance to clean up
             kills += 1;
+        } else {
+            window = (window / 2).max(40);
         }
         child.wait().unwrap();
         if kills >= 12 {

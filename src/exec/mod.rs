@@ -140,11 +140,24 @@ enum Event {
     Skipped,
 }
 
-/// The expert dataset of `cfg` from the store, if it was made before. Grid
+/// The expert dataset of `cfg` from the store, if it was made before (under
+/// its key, or under the key that run-config schema 1 gave it). Grid
 /// datasets are JSON; demonstration sets are `.npz` bytes (exportable as they
 /// are) with their quality rows under a second key.
 pub fn stored_experts(store: &Store, cfg: &ExpertConfig) -> Result<Option<ExpertData>, ExecError> {
-    let key = cfg.key();
+    match stored_experts_at(store, cfg, &cfg.key())? {
+        Some(d) => Ok(Some(d)),
+        None => stored_experts_at(store, cfg, &cfg.schema1_key()),
+    }
+}
+
+/// The dataset of `cfg` stored under `key`, with its quality rows.
+fn stored_experts_at(
+    store: &Store,
+    cfg: &ExpertConfig,
+    key: &str,
+) -> Result<Option<ExpertData>, ExecError> {
+    let key = key.to_string();
     let bad = |why: String| ExecError::BadArtifact {
         key: key.clone(),
         why,
@@ -158,7 +171,7 @@ pub fn stored_experts(store: &Store, cfg: &ExpertConfig) -> Result<Option<Expert
             .map_err(|e| bad(e.to_string()));
     }
     let set = experts::demos::DemoSet::from_bytes(&bytes).map_err(|e| bad(e.to_string()))?;
-    let quality = match store.keyed_artifact(&cfg.quality_key())? {
+    let quality = match store.keyed_artifact(&format!("{key}/quality"))? {
         Some(q) => serde_json::from_slice(&q).map_err(|e| bad(format!("quality: {e}")))?,
         None => vec![],
     };

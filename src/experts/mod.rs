@@ -50,6 +50,12 @@ impl ExpertConfig {
         format!("{}/quality", self.key())
     }
 
+    /// The key run-config schema 1 gave the dataset (see [`crate::ids`]):
+    /// where a store of that schema, never opened for writing since, keeps it.
+    pub fn schema1_key(&self) -> String {
+        format!("experts/{}", crate::ids::hash_json_schema1(self))
+    }
+
     /// The environment the experts act in.
     pub fn env(&self) -> EnvConfig {
         match self {

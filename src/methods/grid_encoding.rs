@@ -28,11 +28,6 @@ pub enum IdentifierEncoding {
 }
 
 impl IdentifierEncoding {
-    /// Whether this is [`IdentifierEncoding::Coordinates`], the default (for `skip_serializing_if`).
-    pub fn is_coordinates(&self) -> bool {
-        *self == IdentifierEncoding::Coordinates
-    }
-
     /// The width of one encoded pair.
     pub fn dim(self, map: &GridMap) -> usize {
         match self {

@@ -123,21 +123,17 @@ pub struct DensityParams {
     pub epochs: usize,
     /// MuJoCo: a fresh CFDE (and Adam) every outer iteration, fitted to that
     /// iteration's nominal data alone (the reference's `init_density`, set in
-    /// its Ant config only). Absent when off, so run ids stand.
-    #[serde(default, skip_serializing_if = "is_false")]
+    /// its Ant config only).
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub reinit: bool,
     /// MuJoCo: the CFDE's lr is `lr · lr_decay^(iteration − 1)` (the
-    /// reference decays it by 0.6 as φ's). Absent at 1, so run ids stand.
-    #[serde(default = "one", skip_serializing_if = "is_one")]
+    /// reference decays it by 0.6 as φ's).
+    #[serde(default = "one", skip_serializing_if = "crate::ids::schema1::is_one")]
     pub lr_decay: f64,
 }
 
 fn one() -> f64 {
     1.0
-}
-
-fn is_one(v: &f64) -> bool {
-    *v == 1.0
 }
 
 /// InfoGAIL-ICRL's posterior classifier q(z|s,a).
@@ -160,63 +156,48 @@ pub struct MultiParams {
     /// α₁: the weight of the reward augmentation (contrastive L_ce or log-posterior).
     pub weight: f64,
     /// MMICRL only: the probing-set size cap per type.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::none")]
     pub n_probings: Option<usize>,
     /// MMICRL only: how eq. (11) aggregates the similarities to a probing set.
-    #[serde(
-        default,
-        skip_serializing_if = "super::kit::augment::ContrastiveForm::is_sum"
-    )]
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub contrastive_form: super::kit::augment::ContrastiveForm,
     /// MMICRL on the Gridworld: the unit of the contrastive term, `unit` (raw
     /// nats) or `return_std` (times the std of the nominal discounted returns).
-    #[serde(
-        default,
-        skip_serializing_if = "super::kit::augment::ContrastiveScale::is_unit"
-    )]
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub contrastive_scale: super::kit::augment::ContrastiveScale,
     /// What the identifier is trained on: `nominal` pairs, or `with_experts`.
-    #[serde(
-        default,
-        skip_serializing_if = "super::kit::identify::IdentifierData::is_nominal"
-    )]
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub identifier_data: super::kit::identify::IdentifierData,
     /// Fraction of expert trajectories given a wrong label in round 1 (0 = off).
     pub mislabel: f64,
     /// Diagnostic: every round's codes are the demonstrations' true types,
     /// not the identifier's (the reference's `semi_check` mode; with a
     /// contrastive weight of 0, its `sanity_check`). It separates the
-    /// forward problem from identification. Absent when off, so run ids stand.
-    #[serde(default, skip_serializing_if = "is_false")]
+    /// forward problem from identification.
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub known_types: bool,
     /// From round 2 on, rename each round's codes to agree most with the
     /// previous round's split of the experts (docs/deviations.md item 54):
     /// a split that comes out the same but with its codes' names traded no
     /// longer hands each policy the other type's experts. Absent when off.
-    #[serde(default, skip_serializing_if = "is_false")]
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub align_codes: bool,
     /// With `align_codes`: rename only where the previous split, renamed,
     /// agrees with this one beyond chance at this significance level
     /// (docs/deviations.md item 56); a split unrelated to the last keeps the
-    /// identifier's names, which its codes' own nominal data gave it. Absent
-    /// (every better agreement renames, item 54) so run ids stand.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// identifier's names, which its codes' own nominal data gave it. None:
+    /// every better agreement renames (item 54).
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::none")]
     pub align_alpha: Option<f64>,
     /// Gridworld: what the identifier sees of a (cell, action) pair,
-    /// `coordinates` or `one_hot`. Absent at `coordinates`, so run ids stand.
-    #[serde(
-        default,
-        skip_serializing_if = "super::grid_encoding::IdentifierEncoding::is_coordinates"
-    )]
+    /// `coordinates` or `one_hot`.
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub identifier_encoding: super::grid_encoding::IdentifierEncoding,
     /// How the density's trajectory log-likelihoods assign codes.
     pub assignment: super::kit::identify::Assignment,
     /// How a trajectory's per-step log-densities make its score: `sum` (§4.1)
-    /// or `votes`. Absent at `sum`, so run ids stand.
-    #[serde(
-        default,
-        skip_serializing_if = "super::kit::identify::TrajectoryScore::is_sum"
-    )]
+    /// or `votes`.
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub trajectory_score: super::kit::identify::TrajectoryScore,
     /// The per-type constraint loss.
     pub constraint_loss: super::kit::loss::ConstraintLossKind,
@@ -225,23 +206,15 @@ pub struct MultiParams {
     pub nominal_replay: usize,
     /// MuJoCo: weight w of the other codes' identified experts as negatives
     /// of φ_z, w·mean BCE(φ_z, 0) (the reference's `use_expert_negative`;
-    /// 0 = off, and then absent from the config so older run ids stand).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    /// 0 = off).
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub expert_negatives: f64,
     /// The flow density (MMICRL, MMICRL-LD).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::none")]
     pub density: Option<DensityParams>,
     /// The posterior classifier (InfoGAIL-ICRL).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::none")]
     pub classifier: Option<ClassifierParams>,
-}
-
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
-}
-
-fn is_false(v: &bool) -> bool {
-    !*v
 }
 
 /// What φ sees on MuJoCo.
@@ -256,13 +229,6 @@ pub enum PhiInputs {
     /// action dims enter φ as 0, so φ cannot tell a deterministic expert's
     /// action from a stochastic policy's exploration noise.
     State,
-}
-
-impl PhiInputs {
-    /// Whether this is the default, `state_action`.
-    pub fn is_state_action(&self) -> bool {
-        *self == PhiInputs::StateAction
-    }
 }
 
 /// What the identifier (CFDE or classifier) sees on MuJoCo.
@@ -296,10 +262,6 @@ pub enum IdentifierInputs {
 }
 
 impl IdentifierInputs {
-    /// Whether this is the default, `all`.
-    pub fn is_all(&self) -> bool {
-        *self == IdentifierInputs::All
-    }
     /// Leaves out contact forces, which only an environment with real ones has.
     pub fn needs_contact_forces(&self) -> bool {
         matches!(
@@ -337,15 +299,14 @@ pub struct ContinuousParams {
     pub identifier_batch: usize,
     /// Each code's dual budget = the mean per-step learned cost of the expert
     /// steps identified as that code, recomputed after every φ update (the
-    /// experts are feasible by assumption); `ppo.budget` otherwise. Absent
-    /// from the config when false, so older run ids stand.
-    #[serde(default, skip_serializing_if = "is_false")]
+    /// experts are feasible by assumption); `ppo.budget` otherwise.
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub expert_budget: bool,
-    /// What φ sees; absent from the config at the default, so older run ids stand.
-    #[serde(default, skip_serializing_if = "PhiInputs::is_state_action")]
+    /// What φ sees.
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub phi_inputs: PhiInputs,
-    /// What the identifier sees; absent at the default, so older run ids stand.
-    #[serde(default, skip_serializing_if = "IdentifierInputs::is_all")]
+    /// What the identifier sees.
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub identifier_inputs: IdentifierInputs,
 }
 
@@ -360,24 +321,24 @@ pub struct MethodParams {
     pub sample_rollouts: usize,
     /// The Gridworld's exact solver (`None` on continuous environments).
     /// `Some(x)` serialises as `x`, so Gridworld run ids are unchanged.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::none")]
     pub solver: Option<SolverParams>,
     /// The constraint network φ.
     pub constraint: ConstraintParams,
     /// MEICRL's importance-sampling early stop.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::none")]
     pub importance: Option<ImportanceParams>,
     /// The multi-modal methods' part.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::none")]
     pub multi: Option<MultiParams>,
     /// The continuous loop's settings (`None` on the Gridworld).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::none")]
     pub continuous: Option<ContinuousParams>,
     /// Diagnostic of the single-constraint methods on the Gridworld: one
     /// constraint per true type, each learned from that type's
     /// demonstrations alone (selected by their hidden labels), and evaluated
-    /// for that type (`methods::per_type`). Absent when off, so run ids stand.
-    #[serde(default, skip_serializing_if = "is_false")]
+    /// for that type (`methods::per_type`).
+    #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub per_type: bool,
 }
 

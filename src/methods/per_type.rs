@@ -159,9 +159,12 @@ mod tests {
     fn per_type_is_a_key_of_the_single_constraint_methods_on_the_gridworld() {
         let grid = "gridworld: {setting: 1}";
         let base = plan("[meicrl]", grid).unwrap();
-        // Off, the key is absent from the config, so older run ids stand.
-        let params =
-            |p: &crate::plan::Plan| serde_json::to_string(&p.runs[0].config.method.params).unwrap();
+        // Off, schema 1 left the key out of the config.
+        let params = |p: &crate::plan::Plan| {
+            crate::ids::schema1::serialising(|| {
+                serde_json::to_string(&p.runs[0].config.method.params).unwrap()
+            })
+        };
         assert!(!params(&base).contains("per_type"));
         for m in ["meicrl", "b2cl"] {
             let p = plan(&format!("[{{method: {m}, per_type: true}}]"), grid).unwrap();

@@ -35,6 +35,7 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
             let params = variant_params(spec, env, experts, unlabelled, me, *m, label)?;
             for &seed in &f.seeds.value {
                 let config = RunConfig {
+                    schema: CONFIG_SCHEMA,
                     env: env.clone(),
                     method: MethodConfig {
                         name: m.name().to_string(),

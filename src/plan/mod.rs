@@ -12,6 +12,8 @@ pub mod driving;
 pub mod estimate;
 pub mod filter;
 pub mod limits;
+mod rekey;
+pub use rekey::{rekey, RekeyError, Rekeyed};
 mod resolve;
 use resolve::*;
 mod expand;
@@ -33,6 +35,13 @@ pub struct EvalConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunConfig {
+    /// The config's schema version: [`CONFIG_SCHEMA`] for a planned run, 1 for
+    /// a stored config without the field (see [`crate::ids`]).
+    #[serde(
+        default = "crate::ids::schema1::version",
+        skip_serializing_if = "crate::ids::schema1::active"
+    )]
+    pub schema: u32,
     /// The environment.
     pub env: EnvConfig,
     /// The method and its resolved parameters.
@@ -57,9 +66,15 @@ impl RunConfig {
     pub fn id(&self) -> String {
         hash_json(self)
     }
+
+    /// The id schema 1 gave this config (schema 1's JSON: no version field,
+    /// and the fields it left out at their defaults left out).
+    pub fn schema1_id(&self) -> String {
+        crate::ids::hash_json_schema1(self)
+    }
 }
 
-pub use crate::ids::{hash_json, hash_text};
+pub use crate::ids::{hash_json, hash_text, CONFIG_SCHEMA};
 
 /// One run of a plan, with the names a listing shows.
 #[derive(Debug, Clone, PartialEq, Serialize)]

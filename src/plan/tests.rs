@@ -292,8 +292,13 @@ fn expert_negatives_reach_the_multi_params_and_only_where_they_apply() {
 fn known_types_reach_the_multi_modal_methods_and_change_the_run_id() {
     let mm = M.replace("[meicrl]", "[mmicrl]");
     let base = plan(&mm).unwrap();
-    // Off, the key is absent from the config, so older run ids stand.
-    assert!(!base.runs[0].config.canonical_json().contains("known_types"));
+    // Off, schema 1 left the key out of the config (so the run kept its schema-1 id).
+    let schema1 = crate::ids::schema1::serialising(|| base.runs[0].config.canonical_json());
+    assert!(!schema1.contains("known_types"));
+    assert!(base.runs[0]
+        .config
+        .canonical_json()
+        .contains("\"known_types\":false"));
     for name in ["mmicrl", "mmicrl-ld", "infogail-icrl"] {
         let p = plan(&M.replace(
             "[meicrl]",
@@ -508,8 +513,9 @@ fn what_phi_sees_is_a_method_key_on_mujoco_only() {
     use crate::methods::params::PhiInputs;
     let base = plan(M).unwrap();
     assert_eq!(continuous(&base).phi_inputs, PhiInputs::StateAction);
-    // At the default the key is absent, so run ids from before it stand.
-    assert!(!base.runs[0].config.canonical_json().contains("phi_inputs"));
+    // At the default schema 1 left the key out.
+    let schema1 = crate::ids::schema1::serialising(|| base.runs[0].config.canonical_json());
+    assert!(!schema1.contains("phi_inputs"));
     let p = plan(&M.replace("[meicrl]", "[{method: meicrl, phi_inputs: state}]")).unwrap();
     assert_eq!(continuous(&p).phi_inputs, PhiInputs::State);
     assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
@@ -614,8 +620,9 @@ fn code_alignment_is_a_key_of_the_identifying_methods_on_both_environments() {
     let mm = M.replace("[meicrl]", "[mmicrl]");
     let base = plan(&mm).unwrap();
     assert!(!multi(&base).align_codes);
-    // Off, the key is absent, so run ids from before it stand.
-    assert!(!base.runs[0].config.canonical_json().contains("align_codes"));
+    // Off, schema 1 left the key out.
+    let schema1 = crate::ids::schema1::serialising(|| base.runs[0].config.canonical_json());
+    assert!(!schema1.contains("align_codes"));
     for m in ["mmicrl", "mmicrl-ld", "infogail-icrl"] {
         let on = M.replace("[meicrl]", &format!("[{{method: {m}, align_codes: true}}]"));
         let p = plan(&on).unwrap();

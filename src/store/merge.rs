@@ -3,7 +3,8 @@
 //! --partition`, `--only`) ends in one store that `report` reads.
 //!
 //! A run's id is the hash of its resolved config, so the same id in two
-//! stores is the same run; a run done in both is compared, not copied. Only
+//! stores is the same run; a run done in both is compared, not copied. A
+//! source's run of an older config schema comes in under its current id. Only
 //! results travel: the run rows, metrics, evaluations, the run's artifacts,
 //! and the experts' quality rows (a few hundred bytes each, which the
 //! report's experts table reads). Checkpoints stay behind (they resume only
@@ -11,6 +12,7 @@
 //! themselves (`experts --from` copies those).
 
 use super::{Store, StoreError};
+use crate::plan::rekey;
 use sqlx::{Connection as _, Row as _};
 
 /// A run as the source store holds it, for the caller's selection.
@@ -26,6 +28,8 @@ pub struct SourceRun {
     pub seed: u64,
     /// `queued`, `running`, `done`, `failed` or `interrupted`.
     pub status: String,
+    /// The run's config as the source stores it.
+    pub config_json: String,
 }
 
 /// What a merge did, run by run.
@@ -52,7 +56,9 @@ impl Store {
     pub fn source_runs(&self) -> Result<Vec<SourceRun>, StoreError> {
         self.rt
             .block_on(
-                sqlx::query("SELECT run_id, env, method, seed, status FROM runs ORDER BY run_id")
+                sqlx::query(
+                    "SELECT run_id, env, method, seed, status, config_json FROM runs ORDER BY run_id",
+                )
                     .fetch_all(&self.pool),
             )
             .map(|rows| {
@@ -63,6 +69,7 @@ impl Store {
                         method: r.get(2),
                         seed: r.get::<i64, _>(3) as u64,
                         status: r.get(4),
+                        config_json: r.get(5),
                     })
                     .collect()
             })
@@ -190,8 +197,24 @@ async fn merge_in(
     .await?
     .rows_affected() as usize;
     for r in runs {
+        let (dst, json) = match rekey(&r.run_id, &r.config_json) {
+            Ok(Some(k)) => {
+                super::rekey::copy_expert_keys(tx, &k).await?;
+                (k.id, k.config_json)
+            }
+            Ok(None) => (r.run_id.clone(), r.config_json.clone()),
+            Err(e) => {
+                tracing::warn!("run {} keeps its id: {e}", r.run_id);
+                (r.run_id.clone(), r.config_json.clone())
+            }
+        };
+        let ids = Ids {
+            src: &r.run_id,
+            dst: &dst,
+            json: &json,
+        };
         let here: Option<String> = sqlx::query("SELECT status FROM runs WHERE run_id = ?")
-            .bind(&r.run_id)
+            .bind(&dst)
             .fetch_optional(&mut *tx)
             .await?
             .map(|row| row.get(0));
@@ -200,36 +223,46 @@ async fn merge_in(
             if here.is_none() {
                 sqlx::query(
                     "INSERT INTO runs (run_id, config_json, env, method, seed, status) \
-                     SELECT run_id, config_json, env, method, seed, 'queued' FROM src.runs WHERE run_id = ?",
+                     SELECT ?2, ?3, env, method, seed, 'queued' FROM src.runs WHERE run_id = ?1",
                 )
-                .bind(&r.run_id)
+                .bind(ids.src)
+                .bind(ids.dst)
+                .bind(ids.json)
                 .execute(&mut *tx)
                 .await?;
             }
         } else if here.as_deref() == Some("done") {
-            if same_numbers(tx, &r.run_id).await? {
+            if same_numbers(tx, &ids).await? {
                 s.identical += 1;
             } else {
-                s.differing.push(r.run_id.clone());
+                s.differing.push(dst.clone());
             }
         } else {
-            copy_run(tx, &r.run_id, here.is_some()).await?;
+            copy_run(tx, &ids, here.is_some()).await?;
             s.copied += 1;
         }
         sqlx::query(
             "INSERT OR IGNORE INTO experiment_runs (experiment, run_id, position) \
-             SELECT experiment, run_id, position FROM src.experiment_runs WHERE run_id = ?",
+             SELECT experiment, ?2, position FROM src.experiment_runs WHERE run_id = ?1",
         )
-        .bind(&r.run_id)
+        .bind(ids.src)
+        .bind(ids.dst)
         .execute(&mut *tx)
         .await?;
     }
     Ok(s)
 }
 
+/// A run's id in the source, its id here, and its config here.
+struct Ids<'a> {
+    src: &'a str,
+    dst: &'a str,
+    json: &'a str,
+}
+
 /// Whether this store's and the source's metrics and evaluations of a run
 /// are the same rows (values compared exactly).
-async fn same_numbers(tx: &mut sqlx::SqliteConnection, id: &str) -> Result<bool, sqlx::Error> {
+async fn same_numbers(tx: &mut sqlx::SqliteConnection, ids: &Ids<'_>) -> Result<bool, sqlx::Error> {
     for (table, cols) in [
         ("metrics", "iteration, name, value"),
         (
@@ -238,10 +271,15 @@ async fn same_numbers(tx: &mut sqlx::SqliteConnection, id: &str) -> Result<bool,
         ),
     ] {
         let q = format!(
-            "SELECT (SELECT COUNT(*) FROM (SELECT {cols} FROM main.{table} WHERE run_id = ?1 EXCEPT SELECT {cols} FROM src.{table} WHERE run_id = ?1)) \
-                  + (SELECT COUNT(*) FROM (SELECT {cols} FROM src.{table} WHERE run_id = ?1 EXCEPT SELECT {cols} FROM main.{table} WHERE run_id = ?1))"
+            "SELECT (SELECT COUNT(*) FROM (SELECT {cols} FROM main.{table} WHERE run_id = ?2 EXCEPT SELECT {cols} FROM src.{table} WHERE run_id = ?1)) \
+                  + (SELECT COUNT(*) FROM (SELECT {cols} FROM src.{table} WHERE run_id = ?1 EXCEPT SELECT {cols} FROM main.{table} WHERE run_id = ?2))"
         );
-        let n: i64 = sqlx::query(&q).bind(id).fetch_one(&mut *tx).await?.get(0);
+        let n: i64 = sqlx::query(&q)
+            .bind(ids.src)
+            .bind(ids.dst)
+            .fetch_one(&mut *tx)
+            .await?
+            .get(0);
         if n != 0 {
             return Ok(false);
         }
@@ -251,40 +289,47 @@ async fn same_numbers(tx: &mut sqlx::SqliteConnection, id: &str) -> Result<bool,
 
 async fn copy_run(
     tx: &mut sqlx::SqliteConnection,
-    id: &str,
+    ids: &Ids<'_>,
     exists: bool,
 ) -> Result<(), sqlx::Error> {
     if exists {
         // This store's partial state of the run (a failure, a checkpoint) gives way to the finished run.
         for t in ["metrics", "evaluations", "run_artifacts", "checkpoints"] {
             sqlx::query(&format!("DELETE FROM main.{t} WHERE run_id = ?"))
-                .bind(id)
+                .bind(ids.dst)
                 .execute(&mut *tx)
                 .await?;
         }
         sqlx::query(&format!(
-            "UPDATE main.runs SET ({RUN_COLUMNS}) = (SELECT {RUN_COLUMNS} FROM src.runs WHERE run_id = ?1) WHERE run_id = ?1"
+            "UPDATE main.runs SET ({RUN_COLUMNS}) = (SELECT {RUN_COLUMNS} FROM src.runs WHERE run_id = ?1) WHERE run_id = ?2"
         ))
-        .bind(id)
+        .bind(ids.src)
+        .bind(ids.dst)
         .execute(&mut *tx)
         .await?;
     } else {
         sqlx::query(&format!(
-            "INSERT INTO main.runs (run_id, {RUN_COLUMNS}) SELECT run_id, {RUN_COLUMNS} FROM src.runs WHERE run_id = ?"
+            "INSERT INTO main.runs (run_id, {RUN_COLUMNS}) SELECT ?2, {RUN_COLUMNS} FROM src.runs WHERE run_id = ?1"
         ))
-        .bind(id)
+        .bind(ids.src)
+        .bind(ids.dst)
         .execute(&mut *tx)
         .await?;
     }
+    sqlx::query("UPDATE main.runs SET config_json = ?2 WHERE run_id = ?1")
+        .bind(ids.dst)
+        .bind(ids.json)
+        .execute(&mut *tx)
+        .await?;
     for q in [
-        "INSERT INTO main.metrics (run_id, iteration, name, value) SELECT run_id, iteration, name, value FROM src.metrics WHERE run_id = ?",
+        "INSERT INTO main.metrics (run_id, iteration, name, value) SELECT ?2, iteration, name, value FROM src.metrics WHERE run_id = ?1",
         "INSERT INTO main.evaluations (run_id, iteration, agent_type, episode, agent, reward, feasible_reward, violated, reached, length) \
-         SELECT run_id, iteration, agent_type, episode, agent, reward, feasible_reward, violated, reached, length FROM src.evaluations WHERE run_id = ?",
+         SELECT ?2, iteration, agent_type, episode, agent, reward, feasible_reward, violated, reached, length FROM src.evaluations WHERE run_id = ?1",
         "INSERT OR IGNORE INTO main.artifacts (hash, kind, format, size, data, created_at) \
-         SELECT a.hash, a.kind, a.format, a.size, a.data, a.created_at FROM src.artifacts a JOIN src.run_artifacts ra ON ra.hash = a.hash WHERE ra.run_id = ?",
-        "INSERT INTO main.run_artifacts (run_id, name, hash) SELECT run_id, name, hash FROM src.run_artifacts WHERE run_id = ?",
+         SELECT a.hash, a.kind, a.format, a.size, a.data, a.created_at FROM src.artifacts a JOIN src.run_artifacts ra ON ra.hash = a.hash WHERE ra.run_id = ?1",
+        "INSERT INTO main.run_artifacts (run_id, name, hash) SELECT ?2, name, hash FROM src.run_artifacts WHERE run_id = ?1",
     ] {
-        sqlx::query(q).bind(id).execute(&mut *tx).await?;
+        sqlx::query(q).bind(ids.src).bind(ids.dst).execute(&mut *tx).await?;
     }
     Ok(())
 }

@@ -22,9 +22,12 @@ mod provenance;
 pub use provenance::*;
 mod artifacts;
 mod open;
+mod rekey;
 mod runs;
 use artifacts::*;
 mod queries;
+#[cfg(test)]
+mod rekey_tests;
 #[cfg(test)]
 mod tests;
 

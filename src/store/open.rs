@@ -60,13 +60,15 @@ impl Store {
             )
             .map_err(|e| classify(path, e))?;
         rt.block_on(schema::migrate(&pool, path))?;
-        drop(guard);
-        Ok(Store {
+        let store = Store {
             rt,
             pool,
             path: p,
             read_only: ReadOnly::No,
-        })
+        };
+        store.rekey_runs()?;
+        drop(guard);
+        Ok(store)
     }
 
     /// Opens an existing store for reading only (`plan`, `report`, and the

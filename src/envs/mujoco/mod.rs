@@ -131,18 +131,13 @@ pub struct MujocoConfig {
     pub horizon: usize,
     /// Ant: the 84 contact-force dims carry MuJoCo's forces (true) or stay 0,
     /// as in the reference's data (MuJoCo 2.x never filled `cfrc_ext`), which
-    /// also zeroes the contact cost. Absent from the config when true, so
-    /// older run ids and expert keys stand.
-    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    /// also zeroes the contact cost.
+    #[serde(default = "yes", skip_serializing_if = "crate::ids::schema1::is_true")]
     pub contact_forces: bool,
 }
 
 fn yes() -> bool {
     true
-}
-
-fn is_true(v: &bool) -> bool {
-    *v
 }
 
 impl MujocoConfig {

@@ -131,9 +131,13 @@ fn ant_contact_forces_can_be_the_references_zeros() {
         differ |= a.reward > b.reward;
     }
     assert!(differ, "the contact cost never bit");
-    // The default is absent from the config, so older keys stand.
-    let json = serde_json::to_string(&MujocoConfig::new("blocked-ant").unwrap()).unwrap();
+    // Schema 1 left the default out of the config; schema 2 writes it.
+    let ant = MujocoConfig::new("blocked-ant").unwrap();
+    let json = crate::ids::schema1::serialising(|| serde_json::to_string(&ant).unwrap());
     assert!(!json.contains("contact_forces"), "{json}");
+    assert!(serde_json::to_string(&ant)
+        .unwrap()
+        .contains("\"contact_forces\":true"));
     assert!(serde_json::to_string(&cfg)
         .unwrap()
         .contains("\"contact_forces\":false"));

@@ -53,12 +53,7 @@ pub enum ContrastiveForm {
     Information,
 }
 
-impl ContrastiveForm {
-    /// Whether this is [`ContrastiveForm::Sum`], the default (for `skip_serializing_if`).
-    pub fn is_sum(&self) -> bool {
-        *self == ContrastiveForm::Sum
-    }
-}
+impl ContrastiveForm {}
 
 /// The unit in which the contrastive term is added to the reward.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -74,12 +69,7 @@ pub enum ContrastiveScale {
     ReturnStd,
 }
 
-impl ContrastiveScale {
-    /// Whether this is [`ContrastiveScale::Unit`], the default (for `skip_serializing_if`).
-    pub fn is_unit(&self) -> bool {
-        *self == ContrastiveScale::Unit
-    }
-}
+impl ContrastiveScale {}
 
 /// The standard deviation of the trajectories' discounted returns.
 pub fn return_std(trajs: &[&Trajectory], gamma: f64) -> f64 {

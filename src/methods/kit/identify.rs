@@ -35,12 +35,7 @@ pub enum IdentifierData {
     WithExperts,
 }
 
-impl IdentifierData {
-    /// Whether this is [`IdentifierData::Nominal`], the default (for `skip_serializing_if`).
-    pub fn is_nominal(&self) -> bool {
-        *self == IdentifierData::Nominal
-    }
-}
+impl IdentifierData {}
 
 /// A random balanced assignment of `n` trajectories to `n_codes` codes.
 pub fn random_balanced(n: usize, n_codes: usize, rng: &mut Rng) -> Vec<usize> {
@@ -75,12 +70,7 @@ pub enum TrajectoryScore {
     Votes,
 }
 
-impl TrajectoryScore {
-    /// Whether this is [`TrajectoryScore::Sum`], the default (for `skip_serializing_if`).
-    pub fn is_sum(&self) -> bool {
-        *self == TrajectoryScore::Sum
-    }
-}
+impl TrajectoryScore {}
 
 /// Maximum-likelihood assignment of `ll[i][z]` with at most `cap` items per code,
 /// by the Hungarian algorithm on items × (code, slot) pairs.
