@@ -141,9 +141,11 @@ mod tests {
         let grid = "gridworld: {setting: 1}";
         let multi = |p: &crate::plan::Plan| p.runs[0].config.method.params.multi.clone().unwrap();
         let base = plan("[mmicrl]", grid).unwrap();
-        assert!(!serde_json::to_string(&multi(&base))
-            .unwrap()
-            .contains("identifier_encoding"));
+        assert!(
+            !crate::ids::schema1::serialising(|| serde_json::to_string(&multi(&base)))
+                .unwrap()
+                .contains("identifier_encoding")
+        );
         for m in ["mmicrl", "mmicrl-ld", "infogail-icrl"] {
             let p = plan(
                 &format!("[{{method: {m}, identifier_encoding: one_hot}}]"),

@@ -50,7 +50,7 @@ fn every_default_is_filled() {
             .len(),
         5
     );
-    assert!(j["method"]["params"].get("importance").is_none());
+    assert!(j["method"]["params"]["importance"].is_null());
     let j: serde_json::Value = serde_json::from_str(&p.runs[2].config.canonical_json()).unwrap();
     assert_eq!(j["method"]["params"]["importance"]["kl_forward"], 2.5);
 }
@@ -252,10 +252,10 @@ fn expert_negatives_reach_the_multi_params_and_only_where_they_apply() {
     assert_eq!(neg(&ant), 0.0);
     assert_eq!(loss(&ant), crate::methods::multi::ConstraintLossKind::Bce);
     // Off, the key is absent from the config.
-    assert!(!ant.runs[0]
-        .config
-        .canonical_json()
-        .contains("expert_negatives"));
+    assert!(
+        !crate::ids::schema1::serialising(|| ant.runs[0].config.canonical_json())
+            .contains("expert_negatives")
+    );
     let p = plan(&mm.replace(
         "[mmicrl]",
         "[{method: mmicrl, expert_negatives: 0, constraint_loss: me}]",
@@ -359,10 +359,10 @@ fn the_identifier_can_leave_out_the_ants_real_contact_forces_only() {
     // Every dim is the default elsewhere, and absent from the config.
     let hc = plan(&M.replace("[meicrl]", "[mmicrl]")).unwrap();
     assert_eq!(continuous(&hc).identifier_inputs, IdentifierInputs::All);
-    assert!(!hc.runs[0]
-        .config
-        .canonical_json()
-        .contains("identifier_inputs"));
+    assert!(
+        !crate::ids::schema1::serialising(|| hc.runs[0].config.canonical_json())
+            .contains("identifier_inputs")
+    );
     let base = plan(&ant.replace("[meicrl]", "[mmicrl]")).unwrap();
     let p = plan(&ant.replace("[meicrl]", key)).unwrap();
     assert_eq!(
@@ -473,11 +473,11 @@ fn expert_budget_reaches_the_continuous_params_of_multi_modal_methods() {
     let mm = M.replace("[meicrl]", "[mmicrl]");
     let base = plan(&mm).unwrap();
     assert!(!continuous(&base).expert_budget);
-    // Off, the key is absent, so run ids from before it existed stand.
-    assert!(!base.runs[0]
-        .config
-        .canonical_json()
-        .contains("expert_budget"));
+    // Schema 1 left the key out at its default.
+    assert!(
+        !crate::ids::schema1::serialising(|| base.runs[0].config.canonical_json())
+            .contains("expert_budget")
+    );
     let p = plan(&mm.replace("[mmicrl]", "[{method: mmicrl, expert_budget: true}]")).unwrap();
     assert!(continuous(&p).expert_budget);
     assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
@@ -541,8 +541,8 @@ fn the_densitys_reinit_and_lr_decay_are_mmicrl_keys_on_mujoco_only() {
     let base = plan(&mm).unwrap();
     assert!(!density(&base).reinit);
     assert_eq!(density(&base).lr_decay, 1.0);
-    // At the defaults the keys are absent, so run ids from before them stand.
-    let json = base.runs[0].config.canonical_json();
+    // At the defaults schema 1 left the keys out.
+    let json = crate::ids::schema1::serialising(|| base.runs[0].config.canonical_json());
     assert!(
         !json.contains("reinit") && !json.contains("lr_decay\":1.0"),
         "{json}"
@@ -577,11 +577,11 @@ fn trajectory_votes_are_a_key_of_the_density_methods_only() {
     let mm = M.replace("[meicrl]", "[mmicrl]");
     let base = plan(&mm).unwrap();
     assert_eq!(multi(&base).trajectory_score, TrajectoryScore::Sum);
-    // At the default the key is absent, so run ids from before it stand.
-    assert!(!base.runs[0]
-        .config
-        .canonical_json()
-        .contains("trajectory_score"));
+    // Schema 1 left the key out at its default.
+    assert!(
+        !crate::ids::schema1::serialising(|| base.runs[0].config.canonical_json())
+            .contains("trajectory_score")
+    );
     for m in ["mmicrl", "mmicrl-ld"] {
         let p = plan(&M.replace(
             "[meicrl]",
@@ -653,10 +653,10 @@ fn code_alignment_is_a_key_of_the_identifying_methods_on_both_environments() {
     assert_eq!(multi(&sig).align_alpha, Some(0.05));
     assert!(sig.runs[0].config.canonical_json().contains("align_alpha"));
     let always = plan(&M.replace("[meicrl]", "[{method: mmicrl, align_codes: true}]")).unwrap();
-    assert!(!always.runs[0]
-        .config
-        .canonical_json()
-        .contains("align_alpha"));
+    assert!(
+        !crate::ids::schema1::serialising(|| always.runs[0].config.canonical_json())
+            .contains("align_alpha")
+    );
     for (bad, says) in [
         (
             "[{method: mmicrl, align_alpha: 0.05}]",

@@ -7,10 +7,6 @@ use dfdx::tensor::{Cpu, Gradients, PutTape, SplitTape, Tape, TensorFromVec, Trac
 use dfdx::tensor_ops::{Backward, PermuteTo, SumTo, TryMatMul};
 
 impl DfdxCfde {
-    pub(super) fn check_x(&self, x: &[f32], n: usize) {
-        layout::check_x(&self.spec, x, n)
-    }
-
     pub(super) fn check_inputs(&self, x: &[f32], codes: &[usize], n: usize) {
         layout::check_inputs(&self.spec, x, codes, n)
     }

@@ -77,10 +77,7 @@ impl DfdxCfde {
         self.spec.num_params()
     }
 
-    /// `log p(x_r | codes[r])` for each of the `n` rows of `x` (row-major `n × dim`).
-    ///
-    /// # Panics
-    /// If `x.len() != n · dim`, `codes.len() != n` or a code is `≥ n_codes`.
+    /// As [`Cfde::log_prob`].
     pub fn log_prob(&self, x: &[f32], codes: &[usize], n: usize) -> Vec<f32> {
         self.check_inputs(x, codes, n);
         if n == 0 {
@@ -90,36 +87,7 @@ impl DfdxCfde {
         self.log_prob_t(xt, &self.one_hot(codes)).as_vec()
     }
 
-    /// `n × n_codes` row-major: entry `[r, k]` is `log p(x_r | k)`; one batched
-    /// pass over `n · n_codes` rows.
-    ///
-    /// # Panics
-    /// If `x.len() != n · dim`.
-    pub fn log_prob_all(&self, x: &[f32], n: usize) -> Vec<f32> {
-        self.check_x(x, n);
-        if n == 0 {
-            return Vec::new();
-        }
-        let (d, k) = (self.spec.dim, self.spec.n_codes);
-        // Row r·k + c is x_r with code c, so the output is already n × k row-major.
-        let mut xs = Vec::with_capacity(n * k * d);
-        let mut codes = Vec::with_capacity(n * k);
-        for row in x.chunks_exact(d) {
-            for c in 0..k {
-                xs.extend_from_slice(row);
-                codes.push(c);
-            }
-        }
-        let xt = self.dev.tensor_from_vec(xs, (n * k, d));
-        self.log_prob_t(xt, &self.one_hot(&codes)).as_vec()
-    }
-
-    /// One Adam step on the mean negative log-likelihood of the batch; returns
-    /// that NLL (computed before the step). `n == 0` returns 0 and takes no step.
-    ///
-    /// # Panics
-    /// On bad input lengths or codes (see [`Cfde::log_prob`]), or if `opt` was
-    /// used with another model.
+    /// As [`Cfde::train_step`].
     pub fn train_step(&mut self, x: &[f32], codes: &[usize], n: usize, opt: &mut Adam) -> f32 {
         self.check_inputs(x, codes, n);
         if n == 0 {
@@ -130,42 +98,7 @@ impl DfdxCfde {
         nll
     }
 
-    /// Like [`Cfde::train_step`] but on the weighted NLL `−Σ_r w_r log p(x_r | codes[r])`,
-    /// with the weights used as given (not renormalised): pass frequencies that
-    /// sum to 1 for a weighted mean (`w_r = 1/n` is `train_step` up to rounding).
-    /// Returns that loss before the step; `n == 0` returns 0 and takes no step.
-    ///
-    /// # Panics
-    /// As [`Cfde::train_step`], and if `weights.len() != n`.
-    pub fn train_step_weighted(
-        &mut self,
-        x: &[f32],
-        codes: &[usize],
-        weights: &[f32],
-        n: usize,
-        opt: &mut Adam,
-    ) -> f32 {
-        self.check_inputs(x, codes, n);
-        assert_eq!(
-            weights.len(),
-            n,
-            "Cfde: `weights` has length {}, expected n ({n})",
-            weights.len()
-        );
-        if n == 0 {
-            return 0.0;
-        }
-        let (nll, grads) = self.grads(x, codes, Some(weights), n);
-        self.apply(&grads, opt);
-        nll
-    }
-
-    /// Mean NLL of the batch and its gradient w.r.t. all parameters, flattened
-    /// in [`DfdxCfde::params`] order (masked weight entries get exactly 0).
-    /// `n == 0` gives `(0, zeros)`.
-    ///
-    /// # Panics
-    /// On bad input lengths or codes (see [`Cfde::log_prob`]).
+    /// As [`Cfde::nll_grad`].
     pub fn nll_grad(&self, x: &[f32], codes: &[usize], n: usize) -> (f32, Vec<f32>) {
         self.check_inputs(x, codes, n);
         if n == 0 {
@@ -215,14 +148,7 @@ impl DfdxCfde {
         (dm.to_vec(), da.to_vec())
     }
 
-    /// All parameters, block by block. Within a block (hidden widths `H_0..H_L`,
-    /// `H = H_L`, `D = dim`, `K = n_codes`), row-major `(out, in)` weights:
-    ///
-    /// 1. `W_1` `(H_0, D)`, 2. `b_1` `(H_0)`, 3. `C` `(H_0, K)`,
-    /// 4. for each further hidden layer `l = 1..=L`: `W` `(H_l, H_{l-1})`, then `b` `(H_l)`,
-    /// 5. `W_m` `(D, H)`, 6. `b_m` `(D)`, 7. `W_a` `(D, H)`, 8. `b_a` `(D)`.
-    ///
-    /// Masked entries of `W_1`, `W`, `W_m`, `W_a` are stored but ignored.
+    /// All parameters, in [`Cfde::params`] order.
     pub fn params(&self) -> Vec<f32> {
         self.tensor_params().concat()
     }
