@@ -483,8 +483,12 @@ pub fn runs(path: &Path, spec_text: &str) -> Result<Vec<RunRow>, String> {
     for r in &plan.runs {
         let key = r.config.experts.key();
         if !data.contains_key(&key) {
-            let ds = experts::generate_any(&r.config.experts, &|_, _, _| {})
-                .map_err(|e| e.to_string())?;
+            let ds = experts::generate_any(
+                &r.config.experts,
+                &|_, _, _| {},
+                &experts::continuous::Checkpoints::none(),
+            )
+            .map_err(|e| e.to_string())?;
             data.insert(key.clone(), ds);
         }
         let t = Instant::now();

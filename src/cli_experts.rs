@@ -58,8 +58,12 @@ pub fn experts(db: &Path, a: ExpertsArgs) -> Result<i32> {
         };
         print_dataset(key, cfg, d, a.export.as_deref())?;
     }
+    let continued = match made.continued {
+        0 => String::new(),
+        n => format!(" ({n} agent type(s) continued from their training checkpoint)"),
+    };
     outln!(
-        "{} dataset(s): {} generated now, {} failed; {:.1} s",
+        "{} dataset(s): {} generated now{continued}, {} failed; {:.1} s",
         needed.len(),
         made.generated,
         made.errors.len(),

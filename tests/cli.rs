@@ -1300,6 +1300,87 @@ fn unlabelled_demonstrations_run_and_report_without_an_identification_accuracy()
 }
 
 #[test]
+fn killed_expert_training_continues_from_its_last_round_to_the_same_dataset() {
+    // A learned Blocked Point expert of 20 selection rounds, killed (SIGKILL)
+    // once a round's training checkpoint is in the store: the next `experts`
+    // continues from it, and the dataset is byte for byte the one an
+    // uninterrupted training makes.
+    let d = tempfile::tempdir().unwrap();
+    let spec = write_spec(
+        d.path(),
+        "name: ek\nseeds: [1]\nexpert_rollouts: 4\nenvironments:\n  - mujoco: {task: blocked-point, horizon: 20, expert_steps: 25600}\nmethods: [b2cl]\n",
+    );
+    let (db, fresh) = (d.path().join("ek.db"), d.path().join("fresh.db"));
+    let mut child = bin()
+        .args([
+            "--db",
+            db.to_str().unwrap(),
+            "experts",
+            spec.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    loop {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        let rounds = Store::open_read_only(&db)
+            .ok()
+            .and_then(|s| s.expert_training_rounds().ok())
+            .unwrap_or_default();
+        if !rounds.is_empty() {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "training ended before a checkpoint was seen"
+        );
+        assert!(t0.elapsed().as_secs() < 300);
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let (a, b) = (d.path().join("a"), d.path().join("b"));
+    let export = |store: &Path, to: &Path| {
+        let o = run(&[
+            "--db",
+            store.to_str().unwrap(),
+            "experts",
+            spec.to_str().unwrap(),
+            "--export",
+            to.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        text(&o)
+    };
+    let t = export(&db, &a);
+    assert!(
+        t.contains("continued from their training checkpoint"),
+        "{t}"
+    );
+    let t = export(&fresh, &b);
+    assert!(!t.contains("continued from"), "{t}");
+    let files = |dir: &Path| {
+        let mut v: Vec<(std::ffi::OsString, Vec<u8>)> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| {
+                let e = e.unwrap();
+                (e.file_name(), std::fs::read(e.path()).unwrap())
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(fa.len(), 1, "one exported dataset");
+    assert!(fa == fb, "the datasets differ");
+    let s = Store::open_read_only(&db).unwrap();
+    assert!(
+        s.expert_training_rounds().unwrap().is_empty(),
+        "checkpoints left behind"
+    );
+}
+
+#[test]
 fn a_killed_mujoco_run_continues_from_its_checkpoint_with_identical_results() {
     // The process is killed (SIGKILL: no chance to clean up) once the run's
     // first checkpoint is in the store; the next `run` continues from it and

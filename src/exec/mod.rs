@@ -231,6 +231,8 @@ pub struct Experts {
     pub errors: BTreeMap<String, String>,
     /// Datasets generated (rather than loaded) in this call.
     pub generated: usize,
+    /// Agent types whose training continued from a checkpoint in this call.
+    pub continued: usize,
 }
 
 /// Loads every dataset of `needed` from the store, generating (in the pool,
@@ -246,6 +248,7 @@ pub fn ensure_experts(
         datasets: BTreeMap::new(),
         errors: BTreeMap::new(),
         generated: 0,
+        continued: 0,
     };
     let mut missing = Vec::new();
     for (key, cfg) in needed {
@@ -271,45 +274,82 @@ pub fn ensure_experts(
     .unwrap_or_else(|_| ProgressStyle::default_bar())
     .progress_chars("=> ");
     // Each dataset goes into the store as soon as it is made (this thread is
-    // the one writer), so an interrupted experts phase keeps the finished ones.
-    type Made = (
-        String,
-        ExpertConfig,
-        Result<ExpertData, experts::ExpertError>,
-    );
-    let (tx, rx) = mpsc::channel::<Made>();
+    // the one writer), so an interrupted experts phase keeps the finished ones;
+    // a learned expert's training saves its state after every selection round,
+    // and continues from the state this binary saved.
+    let binary = binary_identity();
+    let mut resumes = BTreeMap::new();
+    for (key, cfg) in &missing {
+        if let ExpertConfig::Learned(_) = cfg {
+            let saved = store.expert_checkpoints(key, &binary)?;
+            for (k, (round, _)) in &saved {
+                tracing::info!(
+                    "experts of {} type {k}: continuing after round {round}",
+                    cfg.env().label()
+                );
+            }
+            out.continued += saved.len();
+            resumes.insert(
+                key.clone(),
+                saved.into_iter().map(|(k, (_, s))| (k, s)).collect(),
+            );
+        }
+    }
+    let (tx, rx) = mpsc::channel::<ExpertMsg>();
     let mut first_err: Option<ExecError> = None;
     std::thread::scope(|scope| {
         scope.spawn(|| {
             pool.install(|| {
                 use rayon::prelude::*;
                 missing.into_par_iter().for_each_with(tx, |tx, (k, c)| {
+                    let sender = std::sync::Mutex::new(tx.clone());
+                    let save = |t: usize, round: usize, state: Vec<u8>| {
+                        if let Ok(s) = sender.lock() {
+                            let _ = s.send(ExpertMsg::Checkpoint(k.clone(), t, round, state));
+                        }
+                    };
+                    let checkpoints = experts::continuous::Checkpoints {
+                        resume: resumes.get(&k).cloned().unwrap_or_default(),
+                        save: &save,
+                    };
                     let bar = mp.add(ProgressBar::new(1));
                     bar.set_style(style.clone());
                     bar.set_prefix("experts");
                     bar.set_message(c.env().label().to_string());
                     // Types train in parallel: the bar shows their sum.
                     let per_type = std::sync::Mutex::new(BTreeMap::<usize, (u64, u64)>::new());
-                    let d = experts::generate_any(&c, &|k, done, total| {
+                    let progress = |k, done, total| {
                         if let Ok(mut m) = per_type.lock() {
                             m.insert(k, (done, total));
                             bar.set_length(m.values().map(|v| v.1).sum());
                             bar.set_position(m.values().map(|v| v.0).sum());
                         }
-                    });
+                    };
+                    let d = experts::generate_any(&c, &progress, &checkpoints);
                     bar.finish_and_clear();
                     // The receiver lives until every sender is gone.
-                    let _ = tx.send((k, c, d));
+                    let _ = tx.send(ExpertMsg::Made(Box::new((k, c, d))));
                 });
             })
         });
-        for (key, cfg, d) in rx {
+        for msg in rx {
             if first_err.is_some() {
                 continue;
             }
+            let (key, cfg, d) = match msg {
+                ExpertMsg::Checkpoint(key, t, round, state) => {
+                    if let Err(e) = store.put_expert_checkpoint(&key, t, round, &binary, &state) {
+                        first_err = Some(e.into());
+                    }
+                    continue;
+                }
+                ExpertMsg::Made(made) => *made,
+            };
             match d {
                 Ok(d) => {
-                    if let Err(e) = store_experts(store, &cfg, &d) {
+                    if let Err(e) = store_experts(store, &cfg, &d)
+                        .and_then(|()| Ok(store.delete_expert_checkpoints(&key)?))
+                    {
                         first_err = Some(e);
                         continue;
                     }
@@ -337,6 +377,20 @@ pub fn ensure_experts(
         return Err(e);
     }
     Ok(out)
+}
+
+/// What the expert workers send the store's writer.
+enum ExpertMsg {
+    /// A training checkpoint: dataset key, agent type, round, state.
+    Checkpoint(String, usize, usize, Vec<u8>),
+    /// A dataset made (or its failure).
+    Made(
+        Box<(
+            String,
+            ExpertConfig,
+            Result<ExpertData, experts::ExpertError>,
+        )>,
+    ),
 }
 
 /// Runs one run: a pure function of its config and the expert dataset.

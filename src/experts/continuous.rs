@@ -217,11 +217,57 @@ pub struct TrainedExpert {
     pub episodes: Vec<EpisodeStats>,
 }
 
-/// Trains the expert of agent type `k`.
+/// An expert's training after one of its selection rounds: everything the
+/// next round reads, so that training continued from it ends bit for bit
+/// where uninterrupted training would (each round resets the environments
+/// from `rng`, so no physics state is carried).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainState {
+    /// Environment steps trained so far.
+    pub done: u64,
+    /// Selection rounds completed.
+    pub round: usize,
+    /// The agent.
+    pub agent: crate::rl::ppo::PpoState,
+    /// The training stream.
+    pub rng: crate::rl::ppo::RngState,
+    /// The selection episodes' stream.
+    pub eval_rng: crate::rl::ppo::RngState,
+    /// The best agent so far: its violation rate, feasible reward and state.
+    pub best: Option<(f64, f64, crate::rl::ppo::PpoState)>,
+    /// Every training episode so far.
+    pub episodes: Vec<EpisodeStats>,
+}
+
+/// Where the experts' training keeps its progress: the states to continue
+/// from, and where each new one goes.
+pub struct Checkpoints<'a> {
+    /// Per agent type, the serialised [`TrainState`] to continue from.
+    pub resume: std::collections::BTreeMap<usize, Vec<u8>>,
+    /// Called with (agent type, round, serialised state) after every round but the last.
+    pub save: &'a (dyn Fn(usize, usize, Vec<u8>) + Sync),
+}
+
+impl Checkpoints<'_> {
+    /// No saved states, and nowhere to save new ones.
+    pub fn none() -> Checkpoints<'static> {
+        Checkpoints {
+            resume: Default::default(),
+            save: &|_, _, _| {},
+        }
+    }
+}
+
+/// Trains the expert of agent type `k`, continuing from `resume` (a
+/// serialised [`TrainState`]) if given; `save(round, state)` gets the state
+/// after every selection round but the last.
 pub fn train(
     cfg: &LearnedExpert,
     k: usize,
     on_progress: &mut dyn FnMut(u64, u64),
+    resume: Option<&[u8]>,
+    save: &mut dyn FnMut(usize, Vec<u8>),
 ) -> Result<TrainedExpert, ExpertError> {
     let env_cfg = EnvConfig::Mujoco(cfg.env.clone());
     let err = |e: String| ExpertError::Training {
@@ -255,7 +301,23 @@ pub fn train(
     let mut episodes = Vec::new();
     let mut done = 0u64;
     let mut round = 0usize;
-    let mut seen = 0usize;
+    if let Some(bytes) = resume {
+        let st: TrainState = serde_json::from_slice(bytes)
+            .map_err(|e| err(format!("its training checkpoint cannot be read: {e}")))?;
+        if st.done >= cfg.steps || st.agent.obs_dim != obs_dim {
+            return Err(err(
+                "its training checkpoint does not fit this expert".into()
+            ));
+        }
+        agent = PpoLagrangian::from_state(st.agent).map_err(|e| err(e.to_string()))?;
+        (rng, eval_rng) = (st.rng.restore(), st.eval_rng.restore());
+        (best, episodes, done, round) = (st.best, st.episodes, st.done, st.round);
+        tracing::info!(
+            "{} type {k}: training continues after {done} steps",
+            cfg.env.task
+        );
+    }
+    let mut seen = episodes.len();
     while done < cfg.steps {
         let chunk = cfg.select_every.min(cfg.steps - done);
         let stats = agent
@@ -300,6 +362,21 @@ pub fn train(
         if better {
             best = Some((viol, feas, agent.state()));
         }
+        if done < cfg.steps {
+            let st = TrainState {
+                done,
+                round,
+                agent: agent.state(),
+                rng: crate::rl::ppo::RngState::of(&rng),
+                eval_rng: crate::rl::ppo::RngState::of(&eval_rng),
+                best: best.clone(),
+                episodes: episodes.clone(),
+            };
+            match serde_json::to_vec(&st) {
+                Ok(bytes) => save(round, bytes),
+                Err(e) => tracing::warn!("{} type {k}: no training checkpoint: {e}", cfg.env.task),
+            }
+        }
         on_progress(done, cfg.steps);
     }
     if let Some((_, _, state)) = best {
@@ -336,6 +413,7 @@ pub fn train(
 pub fn generate(
     cfg: &LearnedExpert,
     on_progress: &(dyn Fn(usize, u64, u64) + Sync),
+    checkpoints: &Checkpoints,
 ) -> Result<(DemoSet, Vec<ExpertQuality>), ExpertError> {
     use rayon::prelude::*;
     let env_cfg = EnvConfig::Mujoco(cfg.env.clone());
@@ -353,7 +431,11 @@ pub fn generate(
     let mut failures: Vec<ExpertError> = Vec::new();
     let trained: Vec<Result<TrainedExpert, ExpertError>> = (0..env_cfg.n_types())
         .into_par_iter()
-        .map(|k| train(cfg, k, &mut |d, t| on_progress(k, d, t)))
+        .map(|k| {
+            let resume = checkpoints.resume.get(&k).map(Vec::as_slice);
+            let mut save = |round, state| (checkpoints.save)(k, round, state);
+            train(cfg, k, &mut |d, t| on_progress(k, d, t), resume, &mut save)
+        })
         .collect();
     for (k, trained) in trained.into_iter().enumerate() {
         let trained = trained?;
@@ -530,4 +612,71 @@ pub fn import(cfg: &ImportedExpert) -> Result<DemoSet, ExpertError> {
     set.check_dims(env.obs_dim(), act_dim)
         .map_err(|e| ExpertError::Import(format!("{}: {e}", path.display())))?;
     Ok(set)
+}
+
+#[cfg(test)]
+mod checkpoint_tests {
+    use super::*;
+
+    /// A Blocked Point expert of four selection rounds of 512 steps each.
+    fn tiny() -> LearnedExpert {
+        let env = MujocoConfig::new("blocked-point").unwrap();
+        let mut cfg = learned_defaults(&env, Profile::Quick, 7);
+        cfg.ppo.n_steps = 128;
+        cfg.n_envs = 2;
+        cfg.steps = 4 * 256;
+        cfg.select_every = 256;
+        cfg.select_episodes = 2;
+        cfg.gate_episodes = 2;
+        cfg
+    }
+
+    fn bits(e: &TrainedExpert) -> (Vec<u32>, String) {
+        let st = e.agent.state();
+        let q = serde_json::to_string(&e.quality).unwrap();
+        (st.pi.iter().map(|v| v.to_bits()).collect(), q)
+    }
+
+    #[test]
+    fn training_continued_from_any_round_ends_where_uninterrupted_training_does() {
+        let cfg = tiny();
+        let mut saved: Vec<(usize, Vec<u8>)> = Vec::new();
+        let whole = train(&cfg, 1, &mut |_, _| {}, None, &mut |r, s| {
+            saved.push((r, s))
+        })
+        .unwrap();
+        assert_eq!(
+            saved.iter().map(|s| s.0).collect::<Vec<_>>(),
+            vec![1, 2, 3],
+            "one per round but the last"
+        );
+        for (round, state) in &saved {
+            let mut again = Vec::new();
+            let resumed = train(&cfg, 1, &mut |_, _| {}, Some(state), &mut |r, _| {
+                again.push(r)
+            })
+            .unwrap();
+            assert_eq!(
+                bits(&resumed),
+                bits(&whole),
+                "continued after round {round}"
+            );
+            assert_eq!(
+                resumed.episodes, whole.episodes,
+                "continued after round {round}"
+            );
+            assert_eq!(again, ((round + 1)..4).collect::<Vec<_>>());
+        }
+        // A state of another expert is refused, not continued from.
+        let mut other = cfg.clone();
+        other.steps = 256;
+        let e = train(&other, 1, &mut |_, _| {}, Some(&saved[0].1), &mut |_, _| {})
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("does not fit"), "{e}");
+        let e = train(&cfg, 1, &mut |_, _| {}, Some(b"{}"), &mut |_, _| {})
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("cannot be read"), "{e}");
+    }
 }

@@ -321,14 +321,16 @@ impl ExpertData {
 }
 
 /// Generates (or imports) the dataset of `cfg`. `on_progress(type, done, total)`
-/// reports training progress of learned experts.
+/// reports training progress of learned experts, whose training continues
+/// from and saves to `checkpoints`.
 pub fn generate_any(
     cfg: &ExpertConfig,
     on_progress: &(dyn Fn(usize, u64, u64) + Sync),
+    checkpoints: &continuous::Checkpoints,
 ) -> Result<ExpertData, ExpertError> {
     match cfg {
         ExpertConfig::Exact(e) => generate(e).map(ExpertData::Grid),
-        ExpertConfig::Learned(l) => continuous::generate(l, on_progress)
+        ExpertConfig::Learned(l) => continuous::generate(l, on_progress, checkpoints)
             .map(|(set, quality)| ExpertData::Demos { set, quality }),
         ExpertConfig::Imported(i) => {
             let set = continuous::import(i)?;

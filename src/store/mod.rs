@@ -9,6 +9,7 @@ use sqlx::SqlitePool;
 use std::path::{Path, PathBuf};
 
 mod checkpoint;
+mod expert_checkpoint;
 mod merge;
 mod schema;
 pub use checkpoint::{Checkpoint, Progress};
