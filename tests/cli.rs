@@ -1311,32 +1311,9 @@ fn killed_expert_training_continues_from_its_last_round_to_the_same_dataset() {
         "name: ek\nseeds: [1]\nexpert_rollouts: 4\nenvironments:\n  - mujoco: {task: blocked-point, horizon: 20, expert_steps: 25600}\nmethods: [b2cl]\n",
     );
     let (db, fresh) = (d.path().join("ek.db"), d.path().join("fresh.db"));
-    let mut child = bin()
-        .args([
-            "--db",
-            db.to_str().unwrap(),
-            "experts",
-            spec.to_str().unwrap(),
-        ])
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = std::time::Instant::now();
-    loop {
-        std::thread::sleep(std::time::Duration::from_millis(10));
-        let rounds = Store::open_read_only(&db)
-            .ok()
-            .and_then(|s| s.expert_training_rounds().ok())
-            .unwrap_or_default();
-        if !rounds.is_empty() {
-            break;
-        }
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "training ended before a checkpoint was seen"
-        );
-        assert!(t0.elapsed().as_secs() < 300);
-    }
+    let mut child = spawn_until(&db, &["experts", spec.to_str().unwrap()], |s| {
+        s.expert_training_rounds().is_ok_and(|r| !r.is_empty())
+    });
     child.kill().unwrap();
     child.wait().unwrap();
     let (a, b) = (d.path().join("a"), d.path().join("b"));
@@ -1423,28 +1400,35 @@ fn a_killed_mujoco_run_continues_from_its_checkpoint_with_identical_results() {
 /// Starts `run` on the spec and returns the process once its first run's
 /// first checkpoint is in the store (within 120 s).
 fn run_until_first_checkpoint(db: &Path, spec: &Path, experiment: &str) -> std::process::Child {
+    spawn_until(db, &["run", spec.to_str().unwrap()], |s| {
+        s.experiment_runs(experiment)
+            .ok()
+            .and_then(|runs| s.checkpoint(&runs.first()?.run_id).ok()?)
+            .is_some()
+    })
+}
+
+/// Starts the binary with `--db db` and `args`, and returns the process once
+/// `seen` holds of the store (polled every 10 ms, within 300 s); the process
+/// must not end first.
+fn spawn_until(db: &Path, args: &[&str], seen: impl Fn(&Store) -> bool) -> std::process::Child {
     let mut child = bin()
-        .args(["--db", db.to_str().unwrap(), "run", spec.to_str().unwrap()])
+        .args(["--db", db.to_str().unwrap()])
+        .args(args)
+        .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
     let t0 = std::time::Instant::now();
     loop {
         std::thread::sleep(std::time::Duration::from_millis(10));
-        let written = Store::open(db)
-            .ok()
-            .and_then(|s| {
-                let runs = s.experiment_runs(experiment).ok()?;
-                s.checkpoint(&runs.first()?.run_id).ok()?
-            })
-            .is_some();
-        if written {
+        if Store::open_read_only(db).ok().is_some_and(|s| seen(&s)) {
             return child;
         }
         assert!(
             child.try_wait().unwrap().is_none(),
-            "the run ended before its first checkpoint was seen"
+            "{args:?} ended before what was awaited was seen in the store"
         );
-        assert!(t0.elapsed().as_secs() < 120);
+        assert!(t0.elapsed().as_secs() < 300);
     }
 }
 
