@@ -26,8 +26,9 @@ pub fn plan(db: &Path, a: PlanArgs) -> Result<i32> {
         cli_slurm::print_estimate(&selected, &cli_slurm::rates(a.rates.as_deref())?, db)?;
         return Ok(0);
     }
-    let states = if db.exists() {
-        Store::open_read_only(db)?.run_states()?
+    let (states, training) = if db.exists() {
+        let s = Store::open_read_only(db)?;
+        (s.run_states()?, s.expert_training_rounds()?)
     } else {
         Default::default()
     };
@@ -47,8 +48,31 @@ pub fn plan(db: &Path, a: PlanArgs) -> Result<i32> {
         print_json(&plan, &rows, &note)?;
     } else {
         print_table(&rows, &note)?;
+        print_training(&selected, &training)?;
     }
     Ok(0)
+}
+
+/// The selected runs' expert training in progress: per dataset and agent
+/// type, the round its latest checkpoint was written after.
+fn print_training(
+    selected: &[plan::PlannedRun],
+    training: &[(String, usize, usize)],
+) -> Result<()> {
+    let mut shown = std::collections::BTreeSet::new();
+    for r in selected {
+        let key = r.config.experts.key();
+        if !shown.insert(key.clone()) {
+            continue;
+        }
+        for (_, k, round) in training.iter().filter(|t| t.0 == key) {
+            outln!(
+                "experts of {} type {k}: training checkpointed after round {round} (the next `experts` or `run` continues it)",
+                r.env
+            );
+        }
+    }
+    Ok(())
 }
 
 /// The plan as one JSON object: the experiment and its runs.

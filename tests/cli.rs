@@ -1316,6 +1316,17 @@ fn killed_expert_training_continues_from_its_last_round_to_the_same_dataset() {
     });
     child.kill().unwrap();
     child.wait().unwrap();
+    let o = run(&["--db", db.to_str().unwrap(), "plan", spec.to_str().unwrap()]);
+    assert!(
+        text(&o).contains("experts of blocked-point type"),
+        "{}",
+        text(&o)
+    );
+    assert!(
+        text(&o).contains("training checkpointed after round"),
+        "{}",
+        text(&o)
+    );
     let (a, b) = (d.path().join("a"), d.path().join("b"));
     let export = |store: &Path, to: &Path| {
         let o = run(&[
