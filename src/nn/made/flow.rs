@@ -10,7 +10,7 @@ impl Cfde {
     pub fn new(spec: &CfdeSpec, seed: u64) -> Result<Cfde, NnError> {
         spec.validate()?;
         let masks = init::masks(spec);
-        let parts = init::initial_parts(spec, &masks, seed);
+        let parts = init::initial_parts(spec, &masks, seed)?;
         let mut cfde = Cfde {
             spec: spec.clone(),
             parts,

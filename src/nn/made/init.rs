@@ -60,9 +60,18 @@ pub(super) fn uniform(rng: &mut ChaCha8Rng, bound: f64) -> f32 {
 /// code), the code matrix `C` from U(±1/sqrt(n_codes)), both output heads'
 /// weights and biases from U(±[`HEAD_INIT`]) so the initial flow is close to
 /// the identity. Masked weight entries are stored as 0.
-pub(super) fn initial_parts(spec: &CfdeSpec, masks: &Masks, seed: u64) -> Vec<Vec<f32>> {
+pub(super) fn initial_parts(
+    spec: &CfdeSpec,
+    masks: &Masks,
+    seed: u64,
+) -> Result<Vec<Vec<f32>>, NnError> {
+    spec.validate()?;
     let (d, hidden) = (spec.dim, &spec.hidden);
-    let hl = *hidden.last().expect("validated: hidden non-empty");
+    let Some(&hl) = hidden.last() else {
+        return Err(NnError::InvalidSpec(
+            "cfde: hidden must be non-empty".into(),
+        ));
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut draw = |len: usize, bound: f64, mask: Option<&[f32]>| -> Vec<f32> {
         let mut v: Vec<f32> = (0..len).map(|_| uniform(&mut rng, bound)).collect();
@@ -88,5 +97,5 @@ pub(super) fn initial_parts(spec: &CfdeSpec, masks: &Masks, seed: u64) -> Vec<Ve
         parts.push(draw(d * hl, HEAD_INIT, Some(&masks.out)));
         parts.push(draw(d, HEAD_INIT, None));
     }
-    parts
+    Ok(parts)
 }

@@ -15,9 +15,9 @@ impl DfdxCfde {
         let dev = Cpu::default();
         let d = spec.dim;
         let hidden = &spec.hidden;
-        let hl = *hidden.last().expect("validated: hidden non-empty");
         let m = init::masks(spec);
-        let parts = init::initial_parts(spec, &m, seed);
+        let parts = init::initial_parts(spec, &m, seed)?;
+        let hl = m.out.len() / d;
         let per_block = spec.block_tensor_lens().len();
         let blocks = parts
             .chunks(per_block)
