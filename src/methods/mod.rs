@@ -1,11 +1,12 @@
 //! Constraint-inference methods. Each is one file behind [`Method`] plus one
-//! line in [`registry`]; the shared loops are `single.rs` (one constraint for
-//! the mixture) and `multi.rs` (identification + one constraint per type) on
-//! the Gridworld and `continuous` on MuJoCo and driving, built from the
-//! pieces in `kit`.
+//! line in [`registry`]. Every method runs Algorithm 2 in [`engine`], over one
+//! environment family's phases: `single.rs` (one constraint for the mixture)
+//! and `multi` (identification + one constraint per type) on the Gridworld,
+//! `continuous` on MuJoCo and driving, built from the pieces in `kit`.
 
 pub mod b2cl;
 pub mod continuous;
+pub mod engine;
 pub mod grid_encoding;
 #[cfg(test)]
 mod grid_resume_tests;

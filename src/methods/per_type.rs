@@ -8,32 +8,32 @@
 //! run's failure it stands between "identification" and "the single-type
 //! constraint inference itself".
 
+use super::engine::{self, bad_checkpoint, latest, Hooks, Shared};
 use super::kit::loss::ConstraintLoss;
 use super::kit::output::{json, ModelArtifact, TrajectoriesArtifact};
-use super::single::{
-    bad_checkpoint, fit, latest, ConstraintMapArtifact, FitHooks, FitState, Fitted,
-};
+use super::single::{ConstraintMapArtifact, Fit, Fitted};
 use super::{MethodError, RunContext, RunOutput};
 use crate::envs::gridworld::GridMap;
 use crate::experts::Trajectory;
 use serde::{Deserialize, Serialize};
 
 /// A per-type run's checkpoint: the fits of the types before the current
-/// one, and the current fit's state (none between two types).
+/// one, and the current fit's checkpoint as the engine wrote it (none
+/// between two types).
 #[derive(Deserialize)]
 struct PerTypeState {
     done: Vec<Fitted>,
-    current: Option<FitState>,
+    current: Option<String>,
 }
 
 /// [`PerTypeState`] as written, borrowing what it holds.
 #[derive(Serialize)]
 struct SavedPerType<'a> {
     done: &'a [Fitted],
-    current: Option<&'a FitState>,
+    current: Option<&'a str>,
 }
 
-/// One [`fit`] per true type on that type's demonstrations, each from its own
+/// One [`Fit`] per true type on that type's demonstrations, each from its own
 /// seed subtree (`type{k}`); the metrics and evaluations of type k come from
 /// fit k, and the artifacts hold one learned map, policy and φ per type.
 pub fn run<L: ConstraintLoss>(
@@ -81,22 +81,25 @@ pub fn run<L: ConstraintLoss>(
         let progress = |iter: u32, of: u32| (ctx.progress)(done + iter, of * n_types as u32);
         let seeds = ctx.seeds.child(&format!("type{k}"));
         let done_fits = &state.done;
-        let checkpoint = |st: &FitState| {
-            let at = done + st.iteration;
+        let checkpoint = move |iter: u32, bytes: Vec<u8>, metrics| {
+            let current = String::from_utf8(bytes).map_err(|e| bad_checkpoint(&e))?;
             let bytes = serde_json::to_vec(&SavedPerType {
                 done: done_fits,
-                current: Some(st),
+                current: Some(&current),
             })
             .map_err(|e| bad_checkpoint(&e))?;
-            (ctx.checkpoint)(at, bytes, latest(&st.metrics, st.iteration));
+            (ctx.checkpoint)(done + iter, bytes, metrics);
             Ok(())
         };
-        let hooks = FitHooks {
+        let current = state.current.take();
+        let hooks = Hooks {
             progress: &progress,
-            resume: state.current.take(),
-            checkpoint: &checkpoint,
+            resume: current.as_deref().map(str::as_bytes),
+            checkpoint: Box::new(checkpoint),
         };
-        let f = fit(ctx, map, loss, &mine, &seeds, Some(k), hooks)?;
+        let phases = Fit::new(ctx, map, loss, &mine, &seeds, Some(k))?;
+        let shared = Shared::new(&seeds, mine.len(), 1, n_types);
+        let f = engine::run(ctx, phases, shared, iterations, hooks)?;
         state.done.push(f);
         let at = done + iterations;
         if at < total {

@@ -1,15 +1,17 @@
-//! The loop shared by the single-constraint baselines (B2CL, MEICRL) on the
-//! Gridworld: one constraint model φ for the whole unlabeled mixture, in
-//! alternation with the exact forward solver.
+//! The phases of the single-constraint baselines (B2CL, MEICRL) on the
+//! Gridworld, run by the engine with one code and no identification: one
+//! constraint model φ for the whole unlabeled mixture, in alternation with
+//! the exact forward solver.
 //!
-//! Per outer iteration (Algorithm 2 without identification): sample nominal
-//! trajectories from the current policy, update φ with the method's loss, solve
-//! the forward problem under the learned cost c = 1 − φ, evaluate.
+//! Per outer iteration: sample nominal trajectories from the current policy,
+//! update φ with the method's loss, solve the forward problem under the
+//! learned cost c = 1 − φ, evaluate.
 
+use super::engine::{self, bad_checkpoint, Identify, Metrics, Phases, Shared};
 use super::kit::grid::{expert_discounted_cost, gather, phi_map, step_batch};
 use super::kit::loss::{mean, ConstraintLoss, StepBatch};
 use super::kit::output::{json, ModelArtifact, TrajectoriesArtifact};
-use super::params::{ConstraintParams, SolverParams};
+use super::params::{ConstraintParams, MethodParams, SolverParams};
 use super::{Method, MethodError, Metric, RunContext, RunOutput};
 use crate::envs::gridworld::GridMap;
 use crate::envs::EnvConfig;
@@ -19,6 +21,7 @@ use crate::experts::{grid_tables, rollout, GridTables, Trajectory};
 use crate::nn::{Activation, Adam, AdamConfig, Mlp, MlpSpec};
 use crate::rl::forward;
 use crate::rl::ppo::RngState;
+use crate::seed::{Rng, SeedTree};
 use serde::{Deserialize, Serialize};
 
 /// The stored map of what a run learned.
@@ -65,22 +68,10 @@ pub fn run_single<L: ConstraintLoss>(
         return super::per_type::run(ctx, map, loss);
     }
     let experts: Vec<&Trajectory> = ctx.experts.trajectories.iter().collect();
-    let progress = |iter: u32, of: u32| (ctx.progress)(iter, of);
-    let checkpoint = |st: &FitState| {
-        let bytes = serde_json::to_vec(st).map_err(|e| bad_checkpoint(&e))?;
-        (ctx.checkpoint)(st.iteration, bytes, latest(&st.metrics, st.iteration));
-        Ok(())
-    };
-    let resume = ctx
-        .resume
-        .map(|b| serde_json::from_slice::<FitState>(b).map_err(|e| bad_checkpoint(&e)))
-        .transpose()?;
-    let hooks = FitHooks {
-        progress: &progress,
-        resume,
-        checkpoint: &checkpoint,
-    };
-    let fit = fit(ctx, map, loss, &experts, &ctx.seeds, None, hooks)?;
+    let phases = Fit::new(ctx, map, loss, &experts, &ctx.seeds, None)?;
+    let shared = Shared::new(&ctx.seeds, experts.len(), 1, map.n_types());
+    let iterations = ctx.method.params.iterations;
+    let fit = engine::run(ctx, phases, shared, iterations, engine::Hooks::of(ctx))?;
     let n_types = map.n_types();
     let mut out = RunOutput {
         metrics: fit.metrics,
@@ -142,16 +133,14 @@ pub struct Fitted {
     pub oracle: Option<Vec<Vec<bool>>>,
 }
 
-/// What one fit carries from one outer iteration to the next, as one
-/// serialisable value: φ's weights and optimiser, the policy (action
-/// probabilities per state) and ν, the generators' exact positions and
-/// every metric so far. Restoring it and running the remaining iterations
-/// gives the same numbers as never stopping (test
+/// What one fit carries from one outer iteration to the next beside the
+/// engine's state, as one serialisable value: φ's weights and optimiser, the
+/// policy (action probabilities per state) and ν, and the generators' exact
+/// positions. Restoring it and running the remaining iterations gives the
+/// same numbers as never stopping (test
 /// `interrupted_gridworld_runs_resume_to_identical_results`).
 #[derive(Clone, Serialize, Deserialize)]
 pub struct FitState {
-    /// Outer iterations completed.
-    pub iteration: u32,
     /// φ's weights.
     pub phi: Vec<f32>,
     /// φ's optimiser state.
@@ -164,209 +153,278 @@ pub struct FitState {
     pub sample_rng: RngState,
     /// Generator of the evaluation episodes.
     pub eval_rng: RngState,
-    /// Every metric so far.
-    pub metrics: Vec<Metric>,
 }
 
-/// Where a fit goes: its progress (iteration, iterations), the state to
-/// resume from, and the sink of its state after each iteration but its last.
-pub struct FitHooks<'a> {
-    /// Called with (iterations done, iterations) after each iteration.
-    pub progress: &'a dyn Fn(u32, u32),
-    /// The state to resume from, if any.
-    pub resume: Option<FitState>,
-    /// Takes the state after each iteration but the last; an error stops the fit.
-    pub checkpoint: &'a dyn Fn(&FitState) -> Result<(), MethodError>,
-}
-
-/// The error of a checkpoint that cannot be read or does not fit the run.
-pub(crate) fn bad_checkpoint(e: &dyn std::fmt::Display) -> MethodError {
-    MethodError::Other(format!("checkpoint: {e}"))
-}
-
-/// One iteration's metrics as the checkpoint sink takes them.
-pub(crate) fn latest(metrics: &[Metric], iter: u32) -> Vec<(String, f64)> {
-    metrics
-        .iter()
-        .filter(|m| m.iteration == iter)
-        .map(|m| (m.name.clone(), m.value))
-        .collect()
-}
-
-/// One φ learned from `experts` in alternation with the exact forward solver,
+/// One single-constraint fit on the Gridworld as the engine's phases: one φ
+/// learned from `experts` in alternation with the exact forward solver,
 /// evaluated for every true type, or with `only = Some(k)` for type k alone
 /// (whose training-side metrics, `train/*` and `solver/*`, then end in
 /// `/type{k}`).
-pub fn fit<L: ConstraintLoss>(
-    ctx: &RunContext,
-    map: &GridMap,
-    loss: &L,
-    expert_refs: &[&Trajectory],
-    seeds: &crate::seed::SeedTree,
-    only: Option<usize>,
-    hooks: FitHooks,
-) -> Result<Fitted, MethodError> {
-    let p = &ctx.method.params;
-    let sp = p.solver().map_err(|e| MethodError::Other(e.to_string()))?;
-    let tables: GridTables = grid_tables(map);
-    let n_types = map.n_types();
-    let spec = MlpSpec {
-        input: map.n_cells(),
-        hidden: p.constraint.hidden.clone(),
-        output: 1,
-        hidden_activation: Activation::Relu,
-        output_activation: Activation::Sigmoid,
-    };
-    let mut net = Mlp::new(&spec, seeds.seed("phi/init"));
-    let mut opt = Adam::new(AdamConfig {
-        lr: p.constraint.lr,
-        ..Default::default()
-    });
-    let expert_batch = step_batch(map, expert_refs);
-    let mut out = RunOutput::default();
-    let suffix = only.map_or(String::new(), |k| format!("/type{k}"));
-    let types: Vec<usize> = match only {
-        Some(k) => vec![k],
-        None => (0..n_types).collect(),
-    };
+pub struct Fit<'a, L> {
+    ctx: &'a RunContext<'a>,
+    map: &'a GridMap,
+    loss: &'a L,
+    p: &'a MethodParams,
+    sp: &'a SolverParams,
+    tables: GridTables,
+    experts: &'a [&'a Trajectory],
+    expert_batch: StepBatch,
+    spec: MlpSpec,
+    net: Mlp,
+    opt: Adam,
+    suffix: String,
+    types: Vec<usize>,
+    /// The one model for each type it acts for.
+    who: Vec<Option<usize>>,
+    /// The policy and ν, carried across iterations.
+    probs: Vec<f64>,
+    nu: f64,
+    /// φ's cell map at the last forward solve.
+    phi: Vec<f64>,
+    /// What each type's demonstrations determine (the hidden labels, for
+    /// evaluation only).
+    recoverable: Option<Vec<Vec<bool>>>,
+    sample_rng: Rng,
+    eval_rng: Rng,
+    evaluations: Vec<(u32, eval::Episode)>,
+    last_trajs: Vec<Trajectory>,
+}
 
-    // The forward solution for φ's current cost; ν and the policy persist across iterations.
-    let solve = |net: &Mlp, warm| solve_under(net, map, &tables, sp, expert_refs, warm);
-    let (first, mut phi, _) = solve(&net, None);
-    let (mut probs, mut nu) = (first.probs, first.nu);
-    // What each type's demonstrations determine (the hidden labels, for evaluation only).
-    let recoverable = ctx.experts.labels_for_evaluation().map(|l| {
-        let o = oracle::for_solver(sp.gamma, sp.temperature);
-        oracle::per_type(map, &ctx.experts.trajectories, l, &o)
-    });
-    let mut eval_rng = seeds.rng("eval");
-    let mut sample_rng = seeds.rng("nominal");
-    let mut start = 0;
-    if let Some(st) = hooks.resume {
-        if st.iteration >= p.iterations || st.probs.len() != probs.len() {
+impl<'a, L: ConstraintLoss> Fit<'a, L> {
+    /// The fit before its first iteration: φ from its seed, and the policy
+    /// for the true reward under the untrained φ.
+    pub fn new(
+        ctx: &'a RunContext<'a>,
+        map: &'a GridMap,
+        loss: &'a L,
+        experts: &'a [&'a Trajectory],
+        seeds: &SeedTree,
+        only: Option<usize>,
+    ) -> Result<Fit<'a, L>, MethodError> {
+        let p = &ctx.method.params;
+        let sp = p.solver().map_err(|e| MethodError::Other(e.to_string()))?;
+        let tables: GridTables = grid_tables(map);
+        let n_types = map.n_types();
+        let spec = MlpSpec {
+            input: map.n_cells(),
+            hidden: p.constraint.hidden.clone(),
+            output: 1,
+            hidden_activation: Activation::Relu,
+            output_activation: Activation::Sigmoid,
+        };
+        let net = Mlp::new(&spec, seeds.seed("phi/init"));
+        let opt = Adam::new(AdamConfig {
+            lr: p.constraint.lr,
+            ..Default::default()
+        });
+        let types: Vec<usize> = match only {
+            Some(k) => vec![k],
+            None => (0..n_types).collect(),
+        };
+        let (first, phi, _) = solve_under(&net, map, &tables, sp, experts, None);
+        let recoverable = ctx.experts.labels_for_evaluation().map(|l| {
+            let o = oracle::for_solver(sp.gamma, sp.temperature);
+            oracle::per_type(map, &ctx.experts.trajectories, l, &o)
+        });
+        Ok(Fit {
+            ctx,
+            map,
+            loss,
+            p,
+            sp,
+            expert_batch: step_batch(map, experts),
+            tables,
+            experts,
+            spec,
+            net,
+            opt,
+            suffix: only.map_or(String::new(), |k| format!("/type{k}")),
+            who: (0..n_types)
+                .map(|k| types.contains(&k).then_some(0))
+                .collect(),
+            types,
+            probs: first.probs,
+            nu: first.nu,
+            phi,
+            recoverable,
+            sample_rng: seeds.rng("nominal"),
+            eval_rng: seeds.rng("eval"),
+            evaluations: Vec::new(),
+            last_trajs: Vec::new(),
+        })
+    }
+}
+
+/// The single-constraint Gridworld phases: no identification, one code, the
+/// exact solver closing each iteration.
+impl<'a, L: ConstraintLoss> Phases for Fit<'a, L> {
+    type Nominal = StepBatch;
+    type Saved<'b>
+        = FitState
+    where
+        Self: 'b;
+    type State = FitState;
+    type Output = Fitted;
+    const FORWARD_FIRST: bool = false;
+
+    fn n_codes(&self) -> usize {
+        1
+    }
+    fn identifies(&self) -> bool {
+        false
+    }
+    fn forward(&mut self, _: u32, _: &Shared, m: &mut Metrics) -> Result<(), MethodError> {
+        let warm = Some((self.probs.clone(), self.nu));
+        let (sol, phi, budget) = solve_under(
+            &self.net,
+            self.map,
+            &self.tables,
+            self.sp,
+            self.experts,
+            warm,
+        );
+        self.phi = phi;
+        m.push((format!("solver/budget{}", self.suffix), budget));
+        m.extend(sol.metrics(&self.suffix));
+        (self.probs, self.nu) = (sol.probs, sol.nu);
+        Ok(())
+    }
+    fn nominal(&mut self, _: &mut Metrics) -> Result<StepBatch, MethodError> {
+        let nominal: Vec<Trajectory> = (0..self.p.sample_rollouts)
+            .map(|_| rollout(self.map, &self.probs, &mut self.sample_rng))
+            .collect();
+        let refs: Vec<&Trajectory> = nominal.iter().collect();
+        Ok(step_batch(self.map, &refs))
+    }
+    fn train_identifier(
+        &mut self,
+        _: u32,
+        _: &StepBatch,
+        _: &Shared,
+        _: &mut Metrics,
+    ) -> Result<(), MethodError> {
+        Ok(())
+    }
+    fn identification(&self, _: &mut Metrics) -> Result<Identify<'_>, MethodError> {
+        Err(MethodError::Other(
+            "a single-constraint method identifies no types".into(),
+        ))
+    }
+    fn fit_phis(
+        &mut self,
+        it: u32,
+        nominal: &StepBatch,
+        _: Option<&[usize]>,
+        _: &Shared,
+        m: &mut Metrics,
+    ) -> Result<(), MethodError> {
+        let c = &self.p.constraint;
+        self.opt.set_lr(c.lr * c.lr_decay.powi(it as i32));
+        let (last_loss, epochs_run) = update_phi(
+            &mut self.net,
+            &mut self.opt,
+            self.loss,
+            c,
+            self.map,
+            &self.expert_batch,
+            nominal,
+            it + 1,
+            &self.suffix,
+            m,
+        )?;
+        m.push((format!("train/loss{}", self.suffix), last_loss));
+        m.push((format!("train/epochs{}", self.suffix), epochs_run as f64));
+        phi_metrics(&self.net, [&self.expert_batch, nominal], &self.suffix, m);
+        Ok(())
+    }
+    fn augment(&mut self, _: &StepBatch, _: &mut Metrics) -> Result<(), MethodError> {
+        Ok(())
+    }
+    fn evaluate(
+        &mut self,
+        iter: u32,
+        iterations: u32,
+        _: &mut Shared,
+        m: &mut Metrics,
+    ) -> Result<(), MethodError> {
+        let (episodes, trajs) = eval::evaluate(
+            self.map,
+            std::slice::from_ref(&self.probs),
+            &self.who,
+            self.ctx.eval_episodes,
+            self.ctx.eval_deterministic,
+            &mut self.eval_rng,
+        );
+        let last = iter == iterations;
+        let oracle = self.recoverable.as_deref();
+        let mut push = |name: String, value: f64| m.push((name, value));
+        eval_metrics(
+            self.map,
+            &episodes,
+            &self.types,
+            &self.phi,
+            oracle,
+            last,
+            &mut push,
+        );
+        if last {
+            self.evaluations = episodes.into_iter().map(|e| (iter, e)).collect();
+            self.last_trajs = trajs;
+        }
+        Ok(())
+    }
+    fn saved(&self) -> FitState {
+        FitState {
+            phi: self.net.params(),
+            opt: self.opt.clone(),
+            probs: self.probs.clone(),
+            nu: self.nu,
+            sample_rng: RngState::of(&self.sample_rng),
+            eval_rng: RngState::of(&self.eval_rng),
+        }
+    }
+    fn restore(&mut self, st: FitState) -> Result<(), MethodError> {
+        if st.probs.len() != self.probs.len() {
             return Err(bad_checkpoint(
                 &"it does not match this run's configuration",
             ));
         }
-        net.set_params(&st.phi).map_err(|e| bad_checkpoint(&e))?;
-        opt = st.opt;
-        (probs, nu) = (st.probs, st.nu);
-        sample_rng = st.sample_rng.restore();
-        eval_rng = st.eval_rng.restore();
-        out.metrics = st.metrics;
-        start = st.iteration;
+        self.net
+            .set_params(&st.phi)
+            .map_err(|e| bad_checkpoint(&e))?;
+        self.opt = st.opt;
+        (self.probs, self.nu) = (st.probs, st.nu);
+        self.sample_rng = st.sample_rng.restore();
+        self.eval_rng = st.eval_rng.restore();
+        Ok(())
     }
-    let who: Vec<Option<usize>> = (0..n_types)
-        .map(|k| types.contains(&k).then_some(0))
-        .collect();
-    let mut last_trajs = Vec::new();
-    for it in start..p.iterations {
-        ctx.check_cancel()?;
-        let iter = it + 1;
-        // 1. Nominal trajectories from the current (stochastic) policy.
-        let nominal: Vec<Trajectory> = (0..p.sample_rollouts)
-            .map(|_| rollout(map, &probs, &mut sample_rng))
+    fn finish(self, shared: Shared) -> Result<Fitted, MethodError> {
+        let trajectories = self
+            .last_trajs
+            .iter()
+            .take(self.ctx.eval_episodes)
+            .map(|t| t.cells.clone())
             .collect();
-        let nominal_refs: Vec<&Trajectory> = nominal.iter().collect();
-        let nominal_batch = step_batch(map, &nominal_refs);
-        // 2. Constraint update.
-        opt.set_lr(p.constraint.lr * p.constraint.lr_decay.powi(it as i32));
-        let (last_loss, epochs_run) = update_phi(
-            &mut net,
-            &mut opt,
-            loss,
-            &p.constraint,
-            map,
-            &expert_batch,
-            &nominal_batch,
-            iter,
-            &suffix,
-            &mut out.metrics,
-        )?;
-        // 3. Forward solve under the new learned cost.
-        let (sol, ph, budget) = solve(&net, Some((probs.clone(), nu)));
-        phi = ph;
-        // 4. Evaluate for every true type with the one model.
-        let (episodes, trajs) = eval::evaluate(
-            map,
-            std::slice::from_ref(&sol.probs),
-            &who,
-            ctx.eval_episodes,
-            ctx.eval_deterministic,
-            &mut eval_rng,
-        );
-        let mut push = |name: String, value: f64| {
-            out.metrics.push(Metric {
-                iteration: iter,
-                name,
-                value,
-            })
-        };
-        let last = iter == p.iterations;
-        let oracle = recoverable.as_deref();
-        eval_metrics(map, &episodes, &types, &phi, oracle, last, &mut push);
-        push(format!("train/loss{suffix}"), last_loss);
-        push(format!("train/epochs{suffix}"), epochs_run as f64);
-        let batches = [&expert_batch, &nominal_batch];
-        train_metrics(&net, batches, &suffix, budget, &sol, &mut push);
-        (probs, nu) = (sol.probs, sol.nu);
-        if iter == p.iterations {
-            out.evaluations = episodes.into_iter().map(|e| (iter, e)).collect();
-            last_trajs = trajs;
-        } else {
-            (hooks.checkpoint)(&FitState {
-                iteration: iter,
-                phi: net.params(),
-                opt: opt.clone(),
-                probs: probs.clone(),
-                nu,
-                sample_rng: RngState::of(&sample_rng),
-                eval_rng: RngState::of(&eval_rng),
-                metrics: out.metrics.clone(),
-            })?;
-        }
-        (hooks.progress)(iter, p.iterations);
+        Ok(Fitted {
+            metrics: shared.metrics,
+            evaluations: self.evaluations,
+            cost: self.phi.iter().map(|f| 1.0 - f).collect(),
+            nu: self.nu,
+            trajectories,
+            spec: self.spec,
+            params: self.net.params(),
+            oracle: self.recoverable,
+        })
     }
-    let trajectories = last_trajs
-        .iter()
-        .take(ctx.eval_episodes)
-        .map(|t| t.cells.clone())
-        .collect();
-    Ok(Fitted {
-        metrics: out.metrics,
-        evaluations: out.evaluations,
-        cost: phi.iter().map(|f| 1.0 - f).collect(),
-        nu,
-        trajectories,
-        spec,
-        params: net.params(),
-        oracle: recoverable,
-    })
 }
 
-/// φ's mean on the expert and the nominal steps, the budget and the solver's
-/// certificate, as one iteration's metrics.
-fn train_metrics(
-    net: &Mlp,
-    [expert, nominal]: [&StepBatch; 2],
-    suffix: &str,
-    budget: f64,
-    sol: &forward::ForwardSolution,
-    push: &mut impl FnMut(String, f64),
-) {
+/// φ's mean on the expert and the nominal steps, as one iteration's metrics.
+fn phi_metrics(net: &Mlp, [expert, nominal]: [&StepBatch; 2], suffix: &str, metrics: &mut Metrics) {
     let phi = net.forward_one_hot();
-    push(
-        format!("train/phi_expert{suffix}"),
-        mean(&gather(&phi, expert)),
-    );
-    push(
-        format!("train/phi_nominal{suffix}"),
-        mean(&gather(&phi, nominal)),
-    );
-    push(format!("solver/budget{suffix}"), budget);
-    for (name, value) in sol.metrics(suffix) {
-        push(name, value);
-    }
+    let e = mean(&gather(&phi, expert));
+    metrics.push((format!("train/phi_expert{suffix}"), e));
+    let n = mean(&gather(&phi, nominal));
+    metrics.push((format!("train/phi_nominal{suffix}"), n));
 }
 
 /// The exact forward solution under the learned cost of `net`'s cell map
@@ -419,7 +477,7 @@ fn update_phi<L: ConstraintLoss>(
     nominal_batch: &StepBatch,
     iter: u32,
     suffix: &str,
-    metrics: &mut Vec<Metric>,
+    metrics: &mut Metrics,
 ) -> Result<(f64, usize), MethodError> {
     let phi_n0 = gather(&net.forward_one_hot(), nominal_batch);
     let state = loss.begin(&phi_n0, nominal_batch);
@@ -453,11 +511,7 @@ fn update_phi<L: ConstraintLoss>(
         epochs_run += 1;
         if epochs_run == c.epochs {
             for m in extra {
-                metrics.push(Metric {
-                    iteration: iter,
-                    name: format!("{}{suffix}", m.name),
-                    value: m.value,
-                });
+                metrics.push((format!("{}{suffix}", m.name), m.value));
             }
         }
     }

@@ -7,6 +7,7 @@ use super::episode::{record_episode, EpisodeRecord};
 use super::phi::PhiArtifact;
 use super::run::Run;
 use crate::eval;
+use crate::methods::engine::Shared;
 use crate::methods::kit::loss::ConstraintLoss;
 use crate::methods::kit::output::{json, IdentificationArtifact};
 use crate::methods::{MethodError, RunOutput};
@@ -16,7 +17,10 @@ impl<L: ConstraintLoss> Run<'_, L> {
     /// Phase 6: Each true type's episodes with its matched code, deterministic (by
     /// default); without labels, each code's episodes once and the matching
     /// of codes to types that keeps the true constraints best.
-    pub fn evaluate(&mut self) -> Result<Vec<eval::Episode>, MethodError> {
+    pub fn evaluate_types(
+        &mut self,
+        agent_for_type: &mut Vec<usize>,
+    ) -> Result<Vec<eval::Episode>, MethodError> {
         let s = self.s;
         let st = &mut self.st;
         let (n_types, n_codes) = (s.n_types, s.n_codes);
@@ -51,15 +55,15 @@ impl<L: ConstraintLoss> Run<'_, L> {
                         .collect()
                 })
                 .collect();
-            st.agent_for_type = eval::matching_by_constraints(&judged, n_types);
-            for (k, &c) in st.agent_for_type.iter().enumerate() {
+            *agent_for_type = eval::matching_by_constraints(&judged, n_types);
+            for (k, &c) in agent_for_type.iter().enumerate() {
                 for r in &by_code[c] {
                     episodes.push(r.judge(k, n_types, c));
                     self.last_eval.push((k, r.clone()));
                 }
             }
         } else {
-            for (k, &c) in st.agent_for_type.iter().enumerate() {
+            for (k, &c) in agent_for_type.iter().enumerate() {
                 for _ in 0..n_eval {
                     let r = record_episode(
                         &st.agents[c],
@@ -81,6 +85,7 @@ impl<L: ConstraintLoss> Run<'_, L> {
     pub fn eval_metrics(
         &self,
         episodes: &[eval::Episode],
+        shared: &Shared,
         metrics: &mut Vec<(String, f64)>,
     ) -> BoundaryArtifact {
         let (s, st) = (self.s, &self.st);
@@ -100,9 +105,9 @@ impl<L: ConstraintLoss> Run<'_, L> {
             &st.phis,
             &s.phi_norm,
             &s.expert_raw,
-            &st.tcodes,
+            &shared.tcodes,
             &s.expert_traj,
-            &st.agent_for_type,
+            &shared.agent_for_type,
             s.d,
             &s.axis,
         );
@@ -122,22 +127,12 @@ impl<L: ConstraintLoss> Run<'_, L> {
         boundary
     }
 
-    /// The state after iteration `iter`, to the run's checkpoint sink with
-    /// that iteration's metrics.
-    pub fn checkpoint(&mut self, iter: u32) -> Result<(), MethodError> {
-        self.st.iteration = iter;
-        let bytes = self.st.to_bytes()?;
-        let latest = crate::methods::single::latest(&self.st.metrics, iter);
-        (self.s.ctx.checkpoint)(iter, bytes, latest);
-        Ok(())
-    }
-
     /// The run's output: every metric, the last evaluation, and the
     /// artifacts (boundary, positions, identification, φ per code).
-    pub fn finish(self) -> Result<RunOutput, MethodError> {
+    pub fn output(self, shared: Shared) -> Result<RunOutput, MethodError> {
         let (s, st) = (self.s, self.st);
         let mut out = self.out;
-        out.metrics = st.metrics;
+        out.metrics = shared.metrics;
         let mut positions = vec![Vec::new(); s.n_types];
         for (k, r) in &self.last_eval {
             positions[*k].extend_from_slice(&r.positions);
@@ -147,16 +142,16 @@ impl<L: ConstraintLoss> Run<'_, L> {
             "positions",
             &PositionsArtifact {
                 positions,
-                agent_for_type: st.agent_for_type.clone(),
+                agent_for_type: shared.agent_for_type.clone(),
                 threshold: s.axis.threshold,
             },
         )?);
-        if !st.rounds.history.is_empty() {
+        if !shared.rounds.history.is_empty() {
             out.artifacts.push(json(
                 "identification",
                 "identification",
                 &IdentificationArtifact {
-                    codes: st.rounds.history,
+                    codes: shared.rounds.history,
                     labels: s.labels.clone(),
                 },
             )?);

@@ -1,5 +1,6 @@
-//! The loop every method runs on the continuous (MuJoCo) environments:
-//! Algorithm 2 with PPO-Lagrangian as the forward solver (the reference code).
+//! The phases every method runs on the continuous (MuJoCo and driving)
+//! environments, run by the engine: Algorithm 2 with PPO-Lagrangian as the
+//! forward solver (the reference code).
 //!
 //! Per outer iteration:
 //! 1. each code's policy π(·|z) trains for `forward_steps` with PPO-Lagrangian
@@ -32,6 +33,7 @@ mod boundary;
 mod episode;
 mod evaluate;
 mod model;
+mod phases;
 mod phi;
 mod run;
 mod setup;
@@ -48,6 +50,7 @@ pub use standardiser::{between_trajectory_dims, between_trajectory_share, Standa
 // The plan and the bench name these by their paths in this module.
 pub use crate::methods::kit::mujoco_defaults::{reference_expert_rollouts, DRIVING};
 
+use super::engine::{self, Shared};
 use super::kit::augment::Augment;
 use super::kit::identify::Identifier;
 use super::kit::loss::{Bce, ConstraintLoss, ConstraintLossKind, Eq7};
@@ -110,22 +113,14 @@ pub fn run_continuous<L: ConstraintLoss>(
         });
     };
     let (s, envs) = setup::Setup::new(ctx, design, axis)?;
-    let mut st = state::LoopState::new(&s)?;
-    if let Some(bytes) = ctx.resume {
-        st = state::LoopState::resume(bytes, &st, s.p.iterations)?;
-    }
-    let start = st.iteration;
-    let mut run = run::Run {
+    let run = run::Run {
         s: &s,
         envs,
         loss,
-        st,
+        st: state::LoopState::new(&s)?,
         last_eval: Vec::new(),
         out: RunOutput::default(),
     };
-    for it in start..s.p.iterations {
-        run.iteration(it)?;
-        (ctx.progress)(it + 1, s.p.iterations);
-    }
-    run.finish()
+    let shared = Shared::new(&ctx.seeds, s.n_demos, s.n_codes, s.n_types);
+    engine::run(ctx, run, shared, s.p.iterations, engine::Hooks::of(ctx))
 }

@@ -9,13 +9,12 @@ use super::setup::{other, Envs, Setup};
 use super::state::{adam, LoopState};
 use super::Model;
 use crate::eval;
+use crate::methods::engine::{Identify, Metrics};
 use crate::methods::kit::augment::{probing_sets, Augment};
 use crate::methods::kit::identify::{
-    identification_round, identify, traj_codes, ExpertSteps, Identifier, IdentifierData,
-    TrajectoryScore,
+    identify, traj_codes, ExpertSteps, Identifier, IdentifierData, TrajectoryScore,
 };
 use crate::methods::kit::loss::ConstraintLoss;
-use crate::methods::kit::output::{json, push_iteration};
 use crate::methods::params::MultiParams;
 use crate::methods::{MethodError, RunOutput};
 use crate::nn::Cfde;
@@ -25,6 +24,8 @@ use crate::rl::ppo::RewardShaper;
 /// and trajectory.
 pub struct Nominal {
     pub x: Vec<f32>,
+    /// The rows as the identifier sees them (multi-modal methods only).
+    pub ident_x: Vec<f32>,
     pub code: Vec<usize>,
     pub traj: Vec<usize>,
 }
@@ -40,55 +41,10 @@ pub struct Run<'a, L> {
     pub out: RunOutput,
 }
 
-type Metrics = Vec<(String, f64)>;
-
 impl<L: ConstraintLoss> Run<'_, L> {
-    /// One outer iteration `it` (0-based).
-    pub fn iteration(&mut self, it: u32) -> Result<(), MethodError> {
-        let iter = it + 1;
-        let mut metrics: Metrics = Vec::new();
-        // Wall time per phase, logged only (never stored: results stay a
-        // pure function of config and seed).
-        let mut clock = PhaseClock::start();
-        self.forward(&mut metrics)?;
-        clock.lap("forward");
-        let nominal = self.nominal(&mut metrics)?;
-        clock.lap("nominal");
-        match self.s.multi {
-            Some(mp) if self.st.model.is_some() => {
-                self.identify_and_fit(mp, it, &nominal, &mut metrics, &mut clock)?
-            }
-            _ => {
-                self.fit_one(it, &nominal, &mut metrics)?;
-                clock.lap("phi");
-            }
-        }
-        let episodes = self.evaluate()?;
-        clock.lap("eval");
-        let boundary = self.eval_metrics(&episodes, &mut metrics);
-        push_iteration(&mut self.st.metrics, iter, metrics);
-        if iter == self.s.p.iterations {
-            self.out.evaluations = episodes.into_iter().map(|e| (iter, e)).collect();
-            self.out.artifacts.push(json(
-                "constraint_boundary",
-                "constraint_boundary",
-                &boundary,
-            )?);
-        } else {
-            self.checkpoint(iter)?;
-        }
-        clock.lap("boundary+checkpoint");
-        tracing::debug!(
-            "{} iteration {iter}: {}",
-            self.s.ctx.method.name,
-            clock.summary()
-        );
-        Ok(())
-    }
-
-    /// Phase 1: Forward: PPO-Lagrangian per code under its learned cost, shaped by
+    /// Forward: PPO-Lagrangian per code under its learned cost, shaped by
     /// the augmentation of the previous iteration.
-    fn forward(&mut self, metrics: &mut Metrics) -> Result<(), MethodError> {
+    pub fn train_policies(&mut self, metrics: &mut Metrics) -> Result<(), MethodError> {
         let s = self.s;
         let st = &mut self.st;
         for z in 0..s.n_codes {
@@ -137,8 +93,8 @@ impl<L: ConstraintLoss> Run<'_, L> {
         Ok(())
     }
 
-    /// Phase 2: Nominal episodes, codes alternating (i mod L), stochastic actions.
-    fn nominal(&mut self, metrics: &mut Metrics) -> Result<Nominal, MethodError> {
+    /// Nominal episodes, codes alternating (i mod L), stochastic actions.
+    pub fn sample(&mut self, metrics: &mut Metrics) -> Result<Nominal, MethodError> {
         let s = self.s;
         let mut episodes: Vec<(usize, EpisodeRecord)> = Vec::with_capacity(s.p.sample_rollouts);
         for i in 0..s.p.sample_rollouts {
@@ -175,44 +131,33 @@ impl<L: ConstraintLoss> Run<'_, L> {
                 metrics.push((format!("train/nominal_final_x/code{z}"), mean));
             }
         }
-        Ok(Nominal { x, code, traj })
+        let ident_x = if self.st.model.is_some() {
+            s.ident_norm.view(&x).into_owned()
+        } else {
+            Vec::new()
+        };
+        Ok(Nominal {
+            x,
+            ident_x,
+            code,
+            traj,
+        })
     }
 
-    /// 3-5 of a multi-modal method: the identifier's training, the
-    /// identification, φ per code, and the augmentation.
-    fn identify_and_fit(
-        &mut self,
-        mp: &MultiParams,
-        it: u32,
-        nom: &Nominal,
-        metrics: &mut Metrics,
-        clock: &mut PhaseClock,
-    ) -> Result<(), MethodError> {
-        let ident_nom_x = self.s.ident_norm.view(&nom.x).into_owned();
-        self.train_identifier(mp, it, nom, &ident_nom_x, metrics)?;
-        clock.lap("identifier");
-        let step_codes = self.identify_experts(mp, it, metrics)?;
-        clock.lap("identify");
-        self.fit_phis(mp, it, nom, &step_codes, metrics)?;
-        clock.lap("phi");
-        self.augment(mp, nom, &ident_nom_x, metrics)?;
-        clock.lap("augment");
-        Ok(())
-    }
-
-    /// Phase 3: The identifier trains on the nominal pairs and their codes (and,
+    /// The identifier trains on the nominal pairs and their codes (and,
     /// with `identifier_data: with_experts`, the experts under the last
     /// round's codes).
-    fn train_identifier(
+    pub fn train_model(
         &mut self,
         mp: &MultiParams,
         it: u32,
         nom: &Nominal,
-        ident_nom_x: &[f32],
+        prev_codes: &[usize],
         metrics: &mut Metrics,
     ) -> Result<(), MethodError> {
         let s = self.s;
         let st = &mut self.st;
+        let ident_nom_x = &nom.ident_x;
         let (x, codes) = match mp.identifier_data {
             IdentifierData::Nominal => (ident_nom_x.to_vec(), nom.code.clone()),
             IdentifierData::WithExperts => (
@@ -224,7 +169,7 @@ impl<L: ConstraintLoss> Run<'_, L> {
                 nom.code
                     .iter()
                     .copied()
-                    .chain(s.expert_traj.iter().map(|&i| st.rounds.prev_codes[i]))
+                    .chain(s.expert_traj.iter().map(|&i| prev_codes[i]))
                     .collect(),
             ),
         };
@@ -248,20 +193,15 @@ impl<L: ConstraintLoss> Run<'_, L> {
         Ok(())
     }
 
-    /// Phase 3: The experts split among the codes; returns each step's code.
-    fn identify_experts(
-        &mut self,
-        mp: &MultiParams,
-        it: u32,
-        metrics: &mut Metrics,
-    ) -> Result<Vec<usize>, MethodError> {
+    /// What identification reads: the identifier's scores of the expert
+    /// steps; with labels, what each way of scoring a trajectory would
+    /// identify from the same density (a diagnostic, to `metrics`).
+    pub fn expert_scores(&self, metrics: &mut Metrics) -> Result<Identify<'_>, MethodError> {
         let s = self.s;
-        let st = &mut self.st;
-        let m = st.model.as_ref().ok_or_else(no_model)?;
+        let mp = s.multi.ok_or_else(no_model)?;
+        let m = self.st.model.as_ref().ok_or_else(no_model)?;
         let scores = m.scores(&s.ident_expert_x, s.expert_traj.len());
         if let (Some(labels), Model::Density(..)) = (&s.labels, m) {
-            // Evaluation only: what each way of scoring a trajectory would
-            // identify from this same density, whichever the run uses.
             for (name, score) in [
                 ("sum", TrajectoryScore::Sum),
                 ("votes", TrajectoryScore::Votes),
@@ -281,34 +221,22 @@ impl<L: ConstraintLoss> Run<'_, L> {
             }
         }
         // Both diagnostics were refused at set-up for a set without labels.
-        let ex = ExpertSteps {
-            traj_of_step: &s.expert_traj,
-            n_traj: s.n_demos,
-            labels: s.labels.as_deref(),
-            step_labels: s.step_labels.as_deref(),
-        };
-        let round = identification_round(
+        Ok(Identify {
             mp,
-            s.identifier(),
-            it,
-            &scores,
-            &ex,
-            s.n_codes,
-            s.n_types,
-            &mut st.rounds,
-            &mut st.label_rng,
-            metrics,
-        );
-        st.tcodes = round.tcodes;
-        if let Some(perm) = round.agent_for_type {
-            st.agent_for_type = perm;
-        }
-        Ok(round.step_codes)
+            identifier: s.identifier(),
+            scores,
+            experts: ExpertSteps {
+                traj_of_step: &s.expert_traj,
+                n_traj: s.n_demos,
+                labels: s.labels.as_deref(),
+                step_labels: s.step_labels.as_deref(),
+            },
+        })
     }
 
-    /// Phase 4: φ per code on the per-step codes (a step-level identifier's own),
+    /// φ per code on the per-step codes (a step-level identifier's own),
     /// then the experts' budgets.
-    fn fit_phis(
+    pub fn fit_codes(
         &mut self,
         mp: &MultiParams,
         it: u32,
@@ -355,18 +283,13 @@ impl<L: ConstraintLoss> Run<'_, L> {
         Ok(())
     }
 
-    /// Phase 5: The augmentation for the next forward phase: the probing sets of
+    /// The augmentation for the next forward phase: the probing sets of
     /// the contrastive methods (the log-posterior needs nothing stored).
-    fn augment(
-        &mut self,
-        mp: &MultiParams,
-        nom: &Nominal,
-        ident_nom_x: &[f32],
-        metrics: &mut Metrics,
-    ) -> Result<(), MethodError> {
+    pub fn probe(&mut self, nom: &Nominal, metrics: &mut Metrics) -> Result<(), MethodError> {
         let s = self.s;
         let st = &mut self.st;
-        if s.design.augment == Some(Augment::Contrastive) {
+        let ident_nom_x = &nom.ident_x;
+        if let (Some(Augment::Contrastive), Some(mp)) = (s.design.augment, s.multi) {
             let m = st.model.as_ref().ok_or_else(no_model)?;
             let nom_scores = m.scores(ident_nom_x, nom.code.len());
             let cap = mp.n_probings.unwrap_or(usize::MAX);
@@ -388,8 +311,8 @@ impl<L: ConstraintLoss> Run<'_, L> {
         Ok(())
     }
 
-    /// 4 of a single-constraint baseline: one φ for the whole mixture.
-    fn fit_one(
+    /// φ of a single-constraint baseline: one for the whole mixture.
+    pub fn fit_one(
         &mut self,
         it: u32,
         nom: &Nominal,
@@ -420,38 +343,8 @@ impl<L: ConstraintLoss> Run<'_, L> {
     }
 }
 
-/// Seconds spent in each phase of one outer iteration, for the debug log.
-pub struct PhaseClock {
-    last: std::time::Instant,
-    laps: Vec<(&'static str, f64)>,
-}
-
-impl PhaseClock {
-    pub fn start() -> Self {
-        PhaseClock {
-            last: std::time::Instant::now(),
-            laps: Vec::new(),
-        }
-    }
-
-    pub fn lap(&mut self, phase: &'static str) {
-        let now = std::time::Instant::now();
-        self.laps
-            .push((phase, now.duration_since(self.last).as_secs_f64()));
-        self.last = now;
-    }
-
-    pub fn summary(&self) -> String {
-        self.laps
-            .iter()
-            .map(|(p, s)| format!("{p} {s:.1}s"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    }
-}
-
 /// An identifying design's loop state without its identifier model (a
 /// checkpoint that does not fit the run).
-fn no_model() -> MethodError {
+pub fn no_model() -> MethodError {
     MethodError::Other("checkpoint: an identifying design has no identifier model".into())
 }

@@ -7,8 +7,7 @@
 use super::phi::NominalSet;
 use super::setup::Setup;
 use super::Model;
-use crate::methods::kit::identify::{random_balanced, Rounds};
-use crate::methods::{MethodError, Metric};
+use crate::methods::MethodError;
 use crate::nn::{Adam, AdamConfig, NativeMlp};
 use crate::rl::ppo::PpoLagrangian;
 use crate::seed::Rng;
@@ -19,8 +18,6 @@ use serde::{Deserialize, Serialize};
 /// `interrupted_run_resumes_to_identical_results`).
 #[derive(Serialize, Deserialize)]
 pub struct LoopState {
-    /// Outer iterations completed.
-    pub iteration: u32,
     #[serde(with = "saved::agents")]
     pub agents: Vec<PpoLagrangian>,
     #[serde(with = "saved::mlps")]
@@ -29,10 +26,6 @@ pub struct LoopState {
     /// The identifier (multi-modal methods).
     #[serde(with = "saved::model")]
     pub model: Option<Model>,
-    pub rounds: Rounds,
-    /// The code of each expert trajectory.
-    pub tcodes: Vec<usize>,
-    pub agent_for_type: Vec<usize>,
     #[serde(with = "saved::rngs")]
     pub forward_rngs: Vec<Rng>,
     #[serde(with = "saved::rng")]
@@ -40,15 +33,11 @@ pub struct LoopState {
     #[serde(with = "saved::rng")]
     pub ident_rng: Rng,
     #[serde(with = "saved::rng")]
-    pub label_rng: Rng,
-    #[serde(with = "saved::rng")]
     pub eval_rng: Rng,
     pub probing: Vec<Vec<Vec<f32>>>,
     /// Whether an augmentation exists for the next forward phase.
     pub have_augment: bool,
     pub replay: Vec<Vec<NominalSet>>,
-    /// Every metric so far.
-    pub metrics: Vec<Metric>,
     pub env_steps_total: u64,
 }
 
@@ -64,7 +53,7 @@ pub fn adam(lr: f64) -> Adam {
 impl LoopState {
     /// The state before the first iteration: every model from its own seed.
     pub fn new(s: &Setup) -> Result<LoopState, MethodError> {
-        let (ctx, n_codes, n_types) = (s.ctx, s.n_codes, s.n_types);
+        let (ctx, n_codes) = (s.ctx, s.n_codes);
         let other = super::setup::other;
         // Forward agents, one per code, each with its own seed; they persist.
         let agents: Vec<PpoLagrangian> = (0..n_codes)
@@ -98,60 +87,35 @@ impl LoopState {
             )?),
             _ => None,
         };
-        let rounds = Rounds {
-            prev_codes: random_balanced(s.n_demos, n_codes, &mut ctx.seeds.rng("initial")),
-            history: Vec::new(),
-        };
-        let tcodes: Vec<usize> = if n_codes == 1 {
-            vec![0; s.n_demos]
-        } else {
-            rounds.prev_codes.clone()
-        };
-        let agent_for_type: Vec<usize> = if n_codes == 1 {
-            vec![0; n_types]
-        } else {
-            (0..n_types).collect()
-        };
         Ok(LoopState {
-            iteration: 0,
             agents,
             phis,
             phi_opts,
             model,
-            rounds,
-            tcodes,
-            agent_for_type,
             forward_rngs: (0..n_codes)
                 .map(|z| ctx.seeds.rng(&format!("forward/{z}")))
                 .collect(),
             sample_rng: ctx.seeds.rng("nominal"),
             ident_rng: ctx.seeds.rng("identifier"),
-            label_rng: ctx.seeds.rng("mislabel"),
             eval_rng: ctx.seeds.rng("eval"),
             probing: vec![Vec::new(); n_codes],
             have_augment: false,
             replay: vec![Vec::new(); n_codes],
-            metrics: Vec::new(),
             env_steps_total: 0,
         })
     }
 
-    /// A checkpoint this run wrote, read back; refused unless its models
-    /// are those this run's configuration builds (`fresh`).
-    pub fn resume(
-        bytes: &[u8],
-        fresh: &LoopState,
-        iterations: u32,
-    ) -> Result<LoopState, MethodError> {
-        let bad = |e: &dyn std::fmt::Display| MethodError::Other(format!("checkpoint: {e}"));
-        let st: LoopState = serde_json::from_slice(bytes).map_err(|e| bad(&e))?;
+    /// A checkpoint's state, refused unless its models are those this
+    /// run's configuration builds (`fresh`).
+    pub fn fitting(st: LoopState, fresh: &LoopState) -> Result<LoopState, MethodError> {
+        let bad = crate::methods::engine::bad_checkpoint;
         let same_phis = st.phis.len() == fresh.phis.len()
             && st
                 .phis
                 .iter()
                 .zip(&fresh.phis)
                 .all(|(a, b)| a.spec() == b.spec());
-        if st.agents.len() != fresh.agents.len() || !same_phis || st.iteration >= iterations {
+        if st.agents.len() != fresh.agents.len() || !same_phis {
             return Err(bad(&"it does not match this run's configuration"));
         }
         let same_model = match (&st.model, &fresh.model) {
@@ -166,11 +130,6 @@ impl LoopState {
             return Err(bad(&"identifier state does not match the method"));
         }
         Ok(st)
-    }
-
-    /// This state as a checkpoint.
-    pub fn to_bytes(&self) -> Result<Vec<u8>, MethodError> {
-        serde_json::to_vec(self).map_err(|e| MethodError::Other(format!("checkpoint: {e}")))
     }
 }
 

@@ -1,5 +1,5 @@
-//! The loop shared by the multi-modal methods (MMICRL, MMICRL-LD, InfoGAIL-ICRL)
-//! on the Gridworld: Algorithm 2 with one code per agent type.
+//! The phases of the multi-modal methods (MMICRL, MMICRL-LD, InfoGAIL-ICRL)
+//! on the Gridworld, run by the engine: Algorithm 2 with one code per agent type.
 //!
 //! Per outer iteration:
 //! 1. sample nominal trajectories from π(·|z), alternating codes (as the reference code does);
@@ -26,6 +26,7 @@ mod run;
 mod setup;
 mod state;
 
+use super::engine::{self, Shared};
 use super::kit::augment::Augment;
 use super::kit::identify::Identifier;
 use super::{MethodError, RunContext, RunOutput};
@@ -81,17 +82,9 @@ pub fn run_multi(ctx: &RunContext, design: Design) -> Result<RunOutput, MethodEr
         });
     };
     let s = setup::Setup::new(ctx, map, design)?;
-    let mut run = run::Run::new(&s)?;
-    let start = match ctx.resume {
-        Some(bytes) => run.restore(bytes)?,
-        None => 0,
-    };
-    for it in start..s.p.iterations {
-        run.iteration(it)?;
-        run.checkpoint(it + 1)?;
-        (ctx.progress)(it + 1, s.p.iterations);
-    }
-    run.finish()
+    let run = run::Run::new(&s)?;
+    let shared = Shared::new(&ctx.seeds, s.experts.len(), s.n_codes, s.n_types);
+    engine::run(ctx, run, shared, s.p.iterations, engine::Hooks::of(ctx))
 }
 
 #[cfg(test)]

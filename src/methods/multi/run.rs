@@ -8,25 +8,23 @@ use super::state::{bad, LoopState, SavedModel};
 use super::MultiMapArtifact;
 use crate::eval::{self, oracle};
 use crate::experts::{rollout, Trajectory};
+use crate::methods::engine::{Identify, Metrics, Phases, Shared};
 use crate::methods::kit::augment::{
     contrastive_score, probing_sets, return_std, Augment, ContrastiveForm, ContrastiveScale,
 };
 use crate::methods::kit::grid::{expert_discounted_cost, phi_map, step_features, FEATURES};
 use crate::methods::kit::identify::{
-    distinct_rows, identification_round, random_balanced, softmax_xent, Distinct, ExpertSteps,
-    IdentifierData, Rounds,
+    distinct_rows, softmax_xent, Distinct, ExpertSteps, IdentifierData,
 };
 use crate::methods::kit::loss::{eq7_loss, Bce, ConstraintLoss, ConstraintLossKind, NO_STEPS};
 use crate::methods::kit::model::Model;
 use crate::methods::kit::output::{
-    json, push_iteration, IdentificationArtifact, ModelArtifact, TrajectoriesArtifact,
+    json, IdentificationArtifact, ModelArtifact, TrajectoriesArtifact,
 };
 use crate::methods::{MethodError, RunOutput};
 use crate::nn::{Adam, AdamConfig, Mlp};
 use crate::rl::ppo::RngState;
 use crate::seed::Rng;
-
-type Metrics = Vec<(String, f64)>;
 
 fn adam(lr: f64) -> Adam {
     Adam::new(AdamConfig {
@@ -36,7 +34,7 @@ fn adam(lr: f64) -> Adam {
 }
 
 /// One iteration's nominal trajectories and, per step, what the phases read.
-struct Nominal {
+pub struct Nominal {
     trajs: Vec<(usize, Trajectory)>,
     /// Every step's features (the contrastive score's) and encoding (the
     /// identifier's).
@@ -58,14 +56,13 @@ pub struct Run<'a> {
     /// across iterations.
     probs: Vec<Vec<f64>>,
     nu: Vec<f64>,
-    rounds: Rounds,
     sample_rng: Rng,
     noise_rng: Rng,
-    label_rng: Rng,
     eval_rng: Rng,
     /// Per code, the last iterations' nominal next cells and trajectory counts.
     replay: Vec<Vec<(Vec<usize>, usize)>>,
-    agent_for_type: Vec<usize>,
+    /// This iteration's augmentation per code, per (state, action) of the MDP.
+    aug: Vec<Vec<f64>>,
     last_trajs: Vec<Trajectory>,
     out: RunOutput,
 }
@@ -75,11 +72,6 @@ impl<'a> Run<'a> {
     /// and each code's policy for the true reward under its untrained φ.
     pub fn new(s: &'a Setup<'a>) -> Result<Run<'a>, MethodError> {
         let (ctx, n_codes) = (s.ctx, s.n_codes);
-        // The previous identification, per trajectory (`identifier_data: with_experts`).
-        let rounds = Rounds {
-            prev_codes: random_balanced(s.experts.len(), n_codes, &mut ctx.seeds.rng("initial")),
-            history: Vec::new(),
-        };
         let phis: Vec<Mlp> = (0..n_codes)
             .map(|z| Mlp::new(&s.phi_spec, ctx.seeds.seed(&format!("phi/init/{z}"))))
             .collect();
@@ -107,37 +99,18 @@ impl<'a> Run<'a> {
             model,
             probs,
             nu,
-            rounds,
             sample_rng: ctx.seeds.rng("nominal"),
             noise_rng: ctx.seeds.rng("dequantise"),
-            label_rng: ctx.seeds.rng("mislabel"),
             eval_rng: ctx.seeds.rng("eval"),
             replay: vec![Vec::new(); n_codes],
-            agent_for_type: (0..s.n_types).collect(),
+            aug: Vec::new(),
             last_trajs: Vec::new(),
             out: RunOutput::default(),
         })
     }
 
-    /// One outer iteration `it` (0-based).
-    pub fn iteration(&mut self, it: u32) -> Result<(), MethodError> {
-        self.s.ctx.check_cancel()?;
-        let iter = it + 1;
-        let mut metrics: Metrics = Vec::new();
-        let nom = self.nominal();
-        let distinct = self.identifier_rows(&nom);
-        metrics.push(("train/nominal_steps".into(), nom.code.len() as f64));
-        self.train_identifier(iter, &distinct, &mut metrics)?;
-        let (step_codes, tcodes) = self.identify(it, &mut metrics);
-        self.fit_phis(it, &nom, &step_codes, &mut metrics)?;
-        let aug = self.augmentation(&nom, &mut metrics);
-        self.solve(iter, &aug, &tcodes, &mut metrics)?;
-        self.evaluate(iter, metrics);
-        Ok(())
-    }
-
-    /// Phase 1: Nominal trajectories, codes alternating (i mod L).
-    fn nominal(&mut self) -> Nominal {
+    /// Nominal trajectories, codes alternating (i mod L).
+    fn sample(&mut self) -> Nominal {
         let (s, map) = (self.s, self.s.map);
         let trajs: Vec<(usize, Trajectory)> = (0..s.p.sample_rollouts)
             .map(|i| {
@@ -169,7 +142,7 @@ impl<'a> Run<'a> {
     /// The identifier's training rows: the nominal pairs with their codes
     /// (and, with `identifier_data: with_experts`, the experts under the
     /// last round's codes), as distinct rows weighted by frequency.
-    fn identifier_rows(&self, nom: &Nominal) -> Distinct {
+    fn identifier_rows(&self, nom: &Nominal, shared: &Shared) -> Distinct {
         let (s, map) = (self.s, self.s.map);
         let mut key = Vec::new();
         for (_, t) in &nom.trajs {
@@ -186,15 +159,15 @@ impl<'a> Run<'a> {
                     .code
                     .iter()
                     .copied()
-                    .chain(s.expert_traj.iter().map(|&i| self.rounds.prev_codes[i]))
+                    .chain(s.expert_traj.iter().map(|&i| shared.rounds.prev_codes[i]))
                     .collect();
                 distinct_rows(&keys, &x, s.id_dim, &codes)
             }
         }
     }
 
-    /// Phase 2: The identifier's training on the generated pairs and their codes.
-    fn train_identifier(
+    /// The identifier's training on the generated pairs and their codes.
+    fn train_model(
         &mut self,
         iter: u32,
         distinct: &Distinct,
@@ -235,38 +208,8 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// Phase 3: Identification of the expert data (per step; a trajectory-level
-    /// identifier gives all steps of a trajectory the same code): the code
-    /// of each step and of each trajectory.
-    fn identify(&mut self, it: u32, metrics: &mut Metrics) -> (Vec<usize>, Vec<usize>) {
-        let s = self.s;
-        let expert_scores = self.model.scores(&s.expert_id, s.expert_steps);
-        let ex = ExpertSteps {
-            traj_of_step: &s.expert_traj,
-            n_traj: s.experts.len(),
-            labels: Some(&s.labels),
-            step_labels: Some(&s.step_labels),
-        };
-        let round = identification_round(
-            s.mp,
-            s.design.identifier,
-            it,
-            &expert_scores,
-            &ex,
-            s.n_codes,
-            s.n_types,
-            &mut self.rounds,
-            &mut self.label_rng,
-            metrics,
-        );
-        if let Some(perm) = round.agent_for_type {
-            self.agent_for_type = perm;
-        }
-        (round.step_codes, round.tcodes)
-    }
-
-    /// Phase 4: φ_z per code: expert steps identified as z against nominal steps of z.
-    fn fit_phis(
+    /// φ_z per code: expert steps identified as z against nominal steps of z.
+    fn fit_codes(
         &mut self,
         it: u32,
         nom: &Nominal,
@@ -355,7 +298,7 @@ impl<'a> Run<'a> {
         Ok(last)
     }
 
-    /// Phase 5: Each code's augmentation of the reward, per (state, action) of
+    /// Each code's augmentation of the reward, per (state, action) of
     /// the MDP: the contrastive score over probing sets or the log-posterior.
     fn augmentation(&self, nom: &Nominal, metrics: &mut Metrics) -> Vec<Vec<f64>> {
         let (s, mp, n_codes) = (self.s, self.s.mp, self.s.n_codes);
@@ -413,7 +356,7 @@ impl<'a> Run<'a> {
 }
 
 impl Run<'_> {
-    /// Phase 6: Forward solve per code (ν_z and π_z carried across iterations)
+    /// Forward solve per code (ν_z and π_z carried across iterations)
     /// under r + α₁·augmentation and the learned cost 1 − φ_z.
     fn solve(
         &mut self,
@@ -462,12 +405,11 @@ impl Run<'_> {
         Ok(())
     }
 
-    /// Phase 7: Evaluation: each true type with its matched code; the iteration's
-    /// metrics go to the run's.
-    fn evaluate(&mut self, iter: u32, mut metrics: Metrics) {
+    /// Evaluation: each true type with its matched code.
+    fn judge(&mut self, iter: u32, agent_for_type: &[usize], metrics: &mut Metrics) {
         let (s, map, ctx) = (self.s, self.s.map, self.s.ctx);
         let policies: Vec<Vec<f64>> = self.probs.clone();
-        let aft: Vec<Option<usize>> = self.agent_for_type.iter().map(|&c| Some(c)).collect();
+        let aft: Vec<Option<usize>> = agent_for_type.iter().map(|&c| Some(c)).collect();
         let (episodes, trajs) = eval::evaluate(
             map,
             &policies,
@@ -481,7 +423,7 @@ impl Run<'_> {
             metrics.push((format!("eval/violation_rate/type{k}"), sm.violation_rate));
             metrics.push((format!("eval/feasible_reward/type{k}"), sm.feasible_reward));
             metrics.push((format!("eval/reach_rate/type{k}"), sm.reach_rate));
-            let ph = phi_map(&self.phis[self.agent_for_type[k]], map);
+            let ph = phi_map(&self.phis[agent_for_type[k]], map);
             metrics.push((
                 format!("recovery/iou/type{k}"),
                 eval::constraint_iou(&ph, &map.unsafe_mask(k)),
@@ -495,7 +437,6 @@ impl Run<'_> {
                 last,
             ));
         }
-        push_iteration(&mut self.out.metrics, iter, metrics);
         if iter == s.p.iterations {
             self.out.evaluations = episodes.into_iter().map(|e| (iter, e)).collect();
             self.last_trajs = trajs;
@@ -504,10 +445,11 @@ impl Run<'_> {
 
     /// The run's output, with its artifacts ordered by true type (code
     /// `agent_for_type[k]` for type k).
-    pub fn finish(self) -> Result<RunOutput, MethodError> {
+    fn output(self, shared: Shared) -> Result<RunOutput, MethodError> {
         let (s, map) = (self.s, self.s.map);
         let mut out = self.out;
-        let aft = &self.agent_for_type;
+        out.metrics = shared.metrics;
+        let aft = &shared.agent_for_type;
         let cost: Vec<Vec<f64>> = aft
             .iter()
             .map(|&c| {
@@ -545,7 +487,7 @@ impl Run<'_> {
             "identification",
             "identification",
             &IdentificationArtifact {
-                codes: self.rounds.history,
+                codes: shared.rounds.history,
                 labels: Some(s.labels.clone()),
             },
         )?);
@@ -564,50 +506,30 @@ impl Run<'_> {
 }
 
 impl Run<'_> {
-    /// The state after `iteration` outer iterations, as a checkpoint.
-    fn state(&self, iteration: u32) -> LoopState {
+    /// The state after an iteration, as a checkpoint.
+    fn state(&self) -> LoopState {
         let model = match &self.model {
             Model::Density(m, opt, _) => SavedModel::Density(m.params(), opt.clone()),
             Model::Classifier(m, opt, _) => SavedModel::Classifier(m.params(), opt.clone()),
         };
         LoopState {
-            iteration,
             phis: self.phis.iter().map(Mlp::params).collect(),
             phi_opts: self.phi_opts.clone(),
             model,
             probs: self.probs.clone(),
             nu: self.nu.clone(),
-            rounds: self.rounds.clone(),
             sample_rng: RngState::of(&self.sample_rng),
             noise_rng: RngState::of(&self.noise_rng),
-            label_rng: RngState::of(&self.label_rng),
             eval_rng: RngState::of(&self.eval_rng),
             replay: self.replay.clone(),
-            agent_for_type: self.agent_for_type.clone(),
-            metrics: self.out.metrics.clone(),
         }
     }
 
-    /// After iteration `iter` (1-based) but the last: the state to the run's
-    /// checkpoint sink, with that iteration's metrics.
-    pub fn checkpoint(&self, iter: u32) -> Result<(), MethodError> {
-        if iter >= self.s.p.iterations {
-            return Ok(());
-        }
-        let bytes = self.state(iter).to_bytes()?;
-        let latest = crate::methods::single::latest(&self.out.metrics, iter);
-        (self.s.ctx.checkpoint)(iter, bytes, latest);
-        Ok(())
-    }
-
-    /// This fresh run brought to the state of a checkpoint it wrote; the
-    /// iterations that checkpoint had completed. Refused unless its shapes
-    /// are those this run's configuration builds.
-    pub fn restore(&mut self, bytes: &[u8]) -> Result<u32, MethodError> {
-        let st = LoopState::from_bytes(bytes)?;
+    /// This fresh run brought to the state of a checkpoint it wrote; refused
+    /// unless its shapes are those this run's configuration builds.
+    fn restore_state(&mut self, st: LoopState) -> Result<(), MethodError> {
         let n_codes = self.s.n_codes;
-        let fits = st.iteration < self.s.p.iterations
-            && st.phis.len() == n_codes
+        let fits = st.phis.len() == n_codes
             && st.phi_opts.len() == n_codes
             && st.probs.len() == n_codes
             && st
@@ -616,9 +538,7 @@ impl Run<'_> {
                 .zip(&self.probs)
                 .all(|(a, b)| a.len() == b.len())
             && st.nu.len() == n_codes
-            && st.replay.len() == n_codes
-            && st.agent_for_type.len() == self.s.n_types
-            && st.rounds.prev_codes.len() == self.s.experts.len();
+            && st.replay.len() == n_codes;
         if !fits {
             return Err(bad(&"it does not match this run's configuration"));
         }
@@ -639,14 +559,97 @@ impl Run<'_> {
         self.phi_opts = st.phi_opts;
         self.probs = st.probs;
         self.nu = st.nu;
-        self.rounds = st.rounds;
         self.sample_rng = st.sample_rng.restore();
         self.noise_rng = st.noise_rng.restore();
-        self.label_rng = st.label_rng.restore();
         self.eval_rng = st.eval_rng.restore();
         self.replay = st.replay;
-        self.agent_for_type = st.agent_for_type;
-        self.out.metrics = st.metrics;
-        Ok(st.iteration)
+        Ok(())
+    }
+}
+
+/// The Gridworld's multi-modal phases: the exact tabular solver closes each
+/// iteration, under the costs and augmentation just learned.
+impl<'a> Phases for Run<'a> {
+    type Nominal = Nominal;
+    type Saved<'b>
+        = LoopState
+    where
+        Self: 'b;
+    type State = LoopState;
+    type Output = RunOutput;
+    const FORWARD_FIRST: bool = false;
+
+    fn n_codes(&self) -> usize {
+        self.s.n_codes
+    }
+    fn identifies(&self) -> bool {
+        true
+    }
+    fn forward(&mut self, it: u32, shared: &Shared, m: &mut Metrics) -> Result<(), MethodError> {
+        let aug = std::mem::take(&mut self.aug);
+        self.solve(it + 1, &aug, &shared.tcodes, m)
+    }
+    fn nominal(&mut self, m: &mut Metrics) -> Result<Nominal, MethodError> {
+        let nom = self.sample();
+        m.push(("train/nominal_steps".into(), nom.code.len() as f64));
+        Ok(nom)
+    }
+    fn train_identifier(
+        &mut self,
+        it: u32,
+        nom: &Nominal,
+        shared: &Shared,
+        m: &mut Metrics,
+    ) -> Result<(), MethodError> {
+        let distinct = self.identifier_rows(nom, shared);
+        self.train_model(it + 1, &distinct, m)
+    }
+    fn identification(&self, _: &mut Metrics) -> Result<Identify<'_>, MethodError> {
+        let s = self.s;
+        Ok(Identify {
+            mp: s.mp,
+            identifier: s.design.identifier,
+            scores: self.model.scores(&s.expert_id, s.expert_steps),
+            experts: ExpertSteps {
+                traj_of_step: &s.expert_traj,
+                n_traj: s.experts.len(),
+                labels: Some(&s.labels),
+                step_labels: Some(&s.step_labels),
+            },
+        })
+    }
+    fn fit_phis(
+        &mut self,
+        it: u32,
+        nom: &Nominal,
+        step_codes: Option<&[usize]>,
+        _: &Shared,
+        m: &mut Metrics,
+    ) -> Result<(), MethodError> {
+        let codes = step_codes.ok_or_else(|| bad(&"a multi-modal run without codes"))?;
+        self.fit_codes(it, nom, codes, m)
+    }
+    fn augment(&mut self, nom: &Nominal, m: &mut Metrics) -> Result<(), MethodError> {
+        self.aug = self.augmentation(nom, m);
+        Ok(())
+    }
+    fn evaluate(
+        &mut self,
+        iter: u32,
+        _: u32,
+        shared: &mut Shared,
+        m: &mut Metrics,
+    ) -> Result<(), MethodError> {
+        self.judge(iter, &shared.agent_for_type, m);
+        Ok(())
+    }
+    fn saved(&self) -> LoopState {
+        self.state()
+    }
+    fn restore(&mut self, state: LoopState) -> Result<(), MethodError> {
+        self.restore_state(state)
+    }
+    fn finish(self, shared: Shared) -> Result<RunOutput, MethodError> {
+        self.output(shared)
     }
 }

@@ -5,8 +5,7 @@
 //! each code's policy as its action probabilities and ν, and the generators
 //! as their exact positions.
 
-use crate::methods::kit::identify::Rounds;
-use crate::methods::{MethodError, Metric};
+use crate::methods::MethodError;
 use crate::nn::Adam;
 use crate::rl::ppo::RngState;
 use serde::{Deserialize, Serialize};
@@ -23,8 +22,6 @@ pub enum SavedModel {
 /// stopping (test `interrupted_gridworld_runs_resume_to_identical_results`).
 #[derive(Serialize, Deserialize)]
 pub struct LoopState {
-    /// Outer iterations completed.
-    pub iteration: u32,
     /// φ's weights and optimiser per code.
     pub phis: Vec<Vec<f32>>,
     pub phi_opts: Vec<Adam>,
@@ -32,28 +29,13 @@ pub struct LoopState {
     /// Each code's policy (action probabilities per state) and ν.
     pub probs: Vec<Vec<f64>>,
     pub nu: Vec<f64>,
-    pub rounds: Rounds,
     pub sample_rng: RngState,
     pub noise_rng: RngState,
-    pub label_rng: RngState,
     pub eval_rng: RngState,
     pub replay: Vec<Vec<(Vec<usize>, usize)>>,
-    pub agent_for_type: Vec<usize>,
-    /// Every metric so far.
-    pub metrics: Vec<Metric>,
 }
 
 /// The error of a checkpoint that cannot be read or does not fit the run.
 pub fn bad(e: &dyn std::fmt::Display) -> MethodError {
     MethodError::Other(format!("checkpoint: {e}"))
-}
-
-impl LoopState {
-    pub fn to_bytes(&self) -> Result<Vec<u8>, MethodError> {
-        serde_json::to_vec(self).map_err(|e| bad(&e))
-    }
-
-    pub fn from_bytes(bytes: &[u8]) -> Result<LoopState, MethodError> {
-        serde_json::from_slice(bytes).map_err(|e| bad(&e))
-    }
 }
