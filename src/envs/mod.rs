@@ -4,6 +4,7 @@
 pub mod driving;
 pub mod gridworld;
 pub mod mujoco;
+pub mod tabular;
 
 pub use gridworld::{GridMap, Gridworld};
 

@@ -4,8 +4,8 @@
 
 pub mod oracle;
 
+use crate::envs::gridworld::mdp::{rollout, Trajectory};
 use crate::envs::gridworld::{GridMap, N_ACTIONS};
-use crate::experts::{rollout, Trajectory};
 use crate::rl::tabular;
 use crate::seed::Rng;
 use serde::{Deserialize, Serialize};

@@ -13,8 +13,8 @@
 //! The result is the set the demonstrations can be said to require: the
 //! cells that a policy with the same reward would use but the experts avoid.
 
+use crate::envs::gridworld::mdp::{grid_tables, Trajectory};
 use crate::envs::gridworld::GridMap;
-use crate::experts::{grid_tables, Trajectory};
 use crate::rl::tabular::{self, SolverSettings, TabularMdp};
 
 /// The oracle's settings.

@@ -6,8 +6,8 @@
 use super::setup::Setup;
 use super::state::{bad, LoopState, SavedModel};
 use super::MultiMapArtifact;
+use crate::envs::gridworld::mdp::{rollout, Trajectory};
 use crate::eval::{self, oracle};
-use crate::experts::{rollout, Trajectory};
 use crate::methods::engine::{Identify, Metrics, Phases, Shared};
 use crate::methods::kit::augment::{
     contrastive_score, probing_sets, return_std, Augment, ContrastiveForm, ContrastiveScale,

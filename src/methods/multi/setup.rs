@@ -4,9 +4,9 @@
 //! solve of one code.
 
 use super::Design;
+use crate::envs::gridworld::mdp::{grid_tables, GridTables, Trajectory};
 use crate::envs::gridworld::{GridMap, N_ACTIONS};
 use crate::eval::oracle;
-use crate::experts::{grid_tables, GridTables, Trajectory};
 use crate::methods::grid_encoding::IdentifierEncoding;
 use crate::methods::kit::grid::table_features;
 use crate::methods::params::{MethodParams, MultiParams, SolverParams};

@@ -4,6 +4,8 @@
 //! the true cost of agent type k is 1 when the *next* cell is unsafe for k.
 //! The goal is absorbing: entering it ends the episode.
 
+pub mod mdp;
+
 use super::{Action, ActionSpace, Environment, Step};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
