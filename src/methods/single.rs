@@ -7,7 +7,7 @@
 //! update φ with the method's loss, solve the forward problem under the
 //! learned cost c = 1 − φ, evaluate.
 
-use super::engine::{self, bad_checkpoint, Identify, Metrics, Phases, Shared};
+use super::engine::{self, bad_checkpoint, Metrics, Phases, Shared};
 use super::kit::grid::{expert_discounted_cost, gather, phi_map, step_batch};
 use super::kit::loss::{mean, ConstraintLoss, StepBatch};
 use super::kit::output::{json, ModelArtifact, TrajectoriesArtifact};
@@ -296,20 +296,6 @@ impl<'a, L: ConstraintLoss> Phases for Fit<'a, L> {
         let refs: Vec<&Trajectory> = nominal.iter().collect();
         Ok(step_batch(self.map, &refs))
     }
-    fn train_identifier(
-        &mut self,
-        _: u32,
-        _: &StepBatch,
-        _: &Shared,
-        _: &mut Metrics,
-    ) -> Result<(), MethodError> {
-        Ok(())
-    }
-    fn identification(&self, _: &mut Metrics) -> Result<Identify<'_>, MethodError> {
-        Err(MethodError::Other(
-            "a single-constraint method identifies no types".into(),
-        ))
-    }
     fn fit_phis(
         &mut self,
         it: u32,
@@ -335,9 +321,6 @@ impl<'a, L: ConstraintLoss> Phases for Fit<'a, L> {
         m.push((format!("train/loss{}", self.suffix), last_loss));
         m.push((format!("train/epochs{}", self.suffix), epochs_run as f64));
         phi_metrics(&self.net, [&self.expert_batch, nominal], &self.suffix, m);
-        Ok(())
-    }
-    fn augment(&mut self, _: &StepBatch, _: &mut Metrics) -> Result<(), MethodError> {
         Ok(())
     }
     fn evaluate(

@@ -56,17 +56,23 @@ pub trait Phases {
     /// Phase: nominal episodes from the current policies.
     fn nominal(&mut self, m: &mut Metrics) -> Result<Self::Nominal, MethodError>;
     /// Phase (multi-modal): the identifier's training on the nominal pairs
-    /// and their codes.
+    /// and their codes; nothing for a family whose methods never identify.
     fn train_identifier(
         &mut self,
-        it: u32,
-        nom: &Self::Nominal,
-        shared: &Shared,
-        m: &mut Metrics,
-    ) -> Result<(), MethodError>;
+        _it: u32,
+        _nom: &Self::Nominal,
+        _shared: &Shared,
+        _m: &mut Metrics,
+    ) -> Result<(), MethodError> {
+        Ok(())
+    }
     /// Phase (multi-modal): what identification reads (and any diagnostic of
-    /// the scores, to `m`).
-    fn identification(&self, m: &mut Metrics) -> Result<Identify<'_>, MethodError>;
+    /// the scores, to `m`); an error for a family whose methods never identify.
+    fn identification(&self, _m: &mut Metrics) -> Result<Identify<'_>, MethodError> {
+        Err(MethodError::Other(
+            "a single-constraint method identifies no types".into(),
+        ))
+    }
     /// Phase: φ per code, on the expert steps of each code (`step_codes`;
     /// `None`: every step, for the one φ of a baseline) against its nominal steps.
     fn fit_phis(
@@ -77,8 +83,11 @@ pub trait Phases {
         shared: &Shared,
         m: &mut Metrics,
     ) -> Result<(), MethodError>;
-    /// Phase: each code's augmentation of the reward for its next forward phase.
-    fn augment(&mut self, nom: &Self::Nominal, m: &mut Metrics) -> Result<(), MethodError>;
+    /// Phase: each code's augmentation of the reward for its next forward
+    /// phase; nothing for a family without one.
+    fn augment(&mut self, _nom: &Self::Nominal, _m: &mut Metrics) -> Result<(), MethodError> {
+        Ok(())
+    }
     /// Phase: each true type judged with the code matched to it; iteration
     /// `iter` (1-based) of `iterations`. A family that matches codes to types
     /// by their behaviour sets `shared.agent_for_type` here.
