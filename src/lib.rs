@@ -65,6 +65,7 @@ pub mod ids;
 pub mod methods;
 pub mod nn;
 pub mod plan;
+pub mod profile;
 pub mod report;
 pub mod rl;
 pub mod seed;

@@ -9,9 +9,9 @@ use super::demos::{DemoSet, DemoTrajectory};
 use super::{ExpertError, ExpertQuality};
 use crate::envs::mujoco::{violates, MujocoConfig};
 use crate::envs::{Action, ActionSpace, EnvConfig, Environment};
+use crate::profile::Profile;
 use crate::rl::ppo::{CostFn, EpisodeStats, PpoConfig, PpoLagrangian};
 use crate::seed::{Rng, SeedTree};
-use crate::spec::Profile;
 use serde::{Deserialize, Serialize};
 use sha2::Digest as _;
 

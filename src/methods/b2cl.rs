@@ -11,7 +11,7 @@ use super::params::{MethodParams, ParamError};
 use super::single::run_single;
 use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
-use crate::spec::Profile;
+use crate::profile::Profile;
 
 /// B2CL, the method.
 pub struct B2cl;

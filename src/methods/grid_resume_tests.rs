@@ -25,7 +25,7 @@ fn mixture() -> Mixture {
 
 fn method(name: &str, per_type: bool) -> MethodConfig {
     let m = crate::methods::lookup(name).unwrap();
-    let mut params = m.defaults(crate::spec::Profile::Quick, &env()).unwrap();
+    let mut params = m.defaults(crate::profile::Profile::Quick, &env()).unwrap();
     params.iterations = 3;
     params.sample_rollouts = 6;
     params.constraint.epochs = 3;

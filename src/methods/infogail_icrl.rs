@@ -13,7 +13,7 @@ use super::multi::{run_multi, Design};
 use super::params::{ClassifierParams, MethodParams, MultiParams, ParamError};
 use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
-use crate::spec::Profile;
+use crate::profile::Profile;
 
 /// InfoGAIL-ICRL, the method.
 pub struct InfogailIcrl;

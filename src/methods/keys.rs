@@ -531,7 +531,7 @@ mod tests {
     use crate::envs::gridworld::GridMap;
     use crate::envs::mujoco::MujocoConfig;
     use crate::envs::EnvConfig;
-    use crate::spec::Profile;
+    use crate::profile::Profile;
 
     /// Two distinct values of a key's form, as JSON.
     fn two_values(form: &str) -> [serde_json::Value; 2] {

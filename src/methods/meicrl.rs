@@ -16,7 +16,7 @@ use super::params::{ImportanceParams, MethodParams, ParamError};
 use super::single::run_single;
 use super::{Method, MethodError, Metric, RunContext, RunOutput};
 use crate::envs::EnvConfig;
-use crate::spec::Profile;
+use crate::profile::Profile;
 
 /// MEICRL, the method.
 pub struct Meicrl;

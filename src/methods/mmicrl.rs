@@ -15,7 +15,7 @@ use super::multi::{run_multi, Design};
 use super::params::{MethodParams, MultiParams, ParamError};
 use super::{Method, MethodError, RunContext, RunOutput};
 use crate::envs::EnvConfig;
-use crate::spec::Profile;
+use crate::profile::Profile;
 
 /// MMICRL, the method.
 pub struct Mmicrl;

@@ -1,9 +1,9 @@
 //! Resolved method parameters: every default filled, as stored in a run config.
 
+use super::keys::ParamsPatch;
 use crate::rl::forward::SolverKind;
 use crate::rl::ppo::PpoConfig;
 use crate::rl::tabular::{DualSettings, SolverSettings};
-use crate::spec::ParamsPatch;
 use serde::{Deserialize, Serialize};
 
 /// How the forward solver turns φ into a per-step cost.

@@ -544,7 +544,7 @@ mod tests {
         let sp = crate::methods::lookup("b2cl")
             .unwrap()
             .defaults(
-                crate::spec::Profile::default(),
+                crate::profile::Profile::default(),
                 &EnvConfig::Gridworld(GridMap::setting(1).unwrap()),
             )
             .unwrap()

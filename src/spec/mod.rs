@@ -10,16 +10,7 @@ use std::path::{Path, PathBuf};
 
 pub use crate::methods::keys::ParamsPatch;
 
-/// A budget preset: `quick` for a laptop, `paper` for the paper's budgets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Profile {
-    /// Budgets sized for a laptop (the default).
-    #[default]
-    Quick,
-    /// The paper's budgets.
-    Paper,
-}
+pub use crate::profile::Profile;
 
 /// The top level of a spec file.
 #[derive(Debug, Deserialize)]

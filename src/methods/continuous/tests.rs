@@ -67,7 +67,7 @@ fn method(name: &str, iterations: u32) -> MethodConfig {
     };
     let m = crate::methods::lookup(name).unwrap();
     let mut params = m
-        .defaults(crate::spec::Profile::Quick, &EnvConfig::Mujoco(env))
+        .defaults(crate::profile::Profile::Quick, &EnvConfig::Mujoco(env))
         .unwrap();
     params.iterations = iterations;
     params.sample_rollouts = 4;

@@ -8,8 +8,8 @@ use crate::envs::EnvConfig;
 use crate::methods::params::{
     ConstraintParams, CostForm, DensityParams, MethodParams, MultiParams, ParamError, SolverParams,
 };
+use crate::profile::Profile;
 use crate::rl::forward::SolverKind;
-use crate::spec::Profile;
 
 /// The single-constraint baselines' shared Gridworld defaults ("uniform settings
 /// for all comparison baselines", paper §5). See docs/deviations.md for sources.

@@ -7,8 +7,8 @@ use crate::methods::params::{
     ConstraintParams, ContinuousParams, CostForm, DensityParams, IdentifierInputs,
     ImportanceParams, MethodParams, ParamError, PhiInputs,
 };
+use crate::profile::Profile;
 use crate::rl::ppo::PpoConfig;
-use crate::spec::Profile;
 
 /// Per-environment settings of the reference's `train_MMICRL_*.yaml`
 /// (the reference code), shared by every method ("uniform settings for all
