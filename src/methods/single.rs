@@ -301,7 +301,6 @@ impl<'a, L: ConstraintLoss> Phases for Fit<'a, L> {
         it: u32,
         nominal: &StepBatch,
         _: Option<&[usize]>,
-        _: &Shared,
         m: &mut Metrics,
     ) -> Result<(), MethodError> {
         let c = &self.p.constraint;

@@ -49,7 +49,6 @@ impl<'a, L: ConstraintLoss> Phases for Run<'a, L> {
         it: u32,
         nom: &Nominal,
         step_codes: Option<&[usize]>,
-        _: &Shared,
         m: &mut Metrics,
     ) -> Result<(), MethodError> {
         match (step_codes, self.s.multi) {

@@ -161,7 +161,7 @@ fn iteration<P: Phases>(
     } else {
         None
     };
-    p.fit_phis(it, &nom, step_codes.as_deref(), shared, m)?;
+    p.fit_phis(it, &nom, step_codes.as_deref(), m)?;
     clock.lap("phi");
     p.augment(&nom, m)?;
     clock.lap("augment");

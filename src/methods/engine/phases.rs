@@ -80,7 +80,6 @@ pub trait Phases {
         it: u32,
         nom: &Self::Nominal,
         step_codes: Option<&[usize]>,
-        shared: &Shared,
         m: &mut Metrics,
     ) -> Result<(), MethodError>;
     /// Phase: each code's augmentation of the reward for its next forward

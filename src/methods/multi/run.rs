@@ -623,7 +623,6 @@ impl<'a> Phases for Run<'a> {
         it: u32,
         nom: &Nominal,
         step_codes: Option<&[usize]>,
-        _: &Shared,
         m: &mut Metrics,
     ) -> Result<(), MethodError> {
         let codes = step_codes.ok_or_else(|| bad(&"a multi-modal run without codes"))?;
