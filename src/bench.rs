@@ -461,6 +461,34 @@ pub fn micro(iters: usize) -> Vec<MicroRow> {
             vs: Some((name, r.train_step_us / reference.train_step_us)),
         });
     }
+    // φ of one code on Half-Cheetah, one full-batch epoch: 5,000 expert,
+    // 5,000 nominal and 5,000 other-type expert rows of (observation, action),
+    // 18 + 6 wide; on dfdx's MLP, then on the plain-Rust one it runs on.
+    let spec = mlp(24, &[64, 64, 64], 1, Activation::Sigmoid);
+    let (batch, big_iters) = (15_000, (iters / 20).max(3));
+    let shape = format!("{}→{:?}→{}", spec.input, spec.hidden, spec.output);
+    let reference = crate::nn::bench_mlp(&spec, batch, big_iters);
+    out.push(MicroRow {
+        name: "phi-mujoco-dfdx".into(),
+        shape: shape.clone(),
+        batch,
+        forward_us: reference.forward_us,
+        train_step_us: reference.train_step_us,
+        vs: None,
+    });
+    if let Ok(r) = crate::nn::bench_native_mlp(&spec, batch, big_iters) {
+        out.push(MicroRow {
+            name: "phi-mujoco".into(),
+            shape,
+            batch,
+            forward_us: r.forward_us,
+            train_step_us: r.train_step_us,
+            vs: Some((
+                "phi-mujoco-dfdx".into(),
+                r.train_step_us / reference.train_step_us,
+            )),
+        });
+    }
     out
 }
 

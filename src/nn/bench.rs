@@ -6,7 +6,7 @@ use rand::RngCore;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{Adam, AdamConfig, Cfde, CfdeSpec, DfdxCfde, Mlp, MlpSpec, NnError};
+use super::{Adam, AdamConfig, Cfde, CfdeSpec, DfdxCfde, Mlp, MlpSpec, NativeMlp, NnError};
 
 /// Mean wall-clock time per call, in microseconds.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -58,6 +58,49 @@ pub fn bench_mlp(spec: &MlpSpec, batch: usize, iters: usize) -> BenchResult {
         forward_us,
         train_step_us,
     }
+}
+
+/// [`bench_mlp`] for the plain-Rust MLP (what PPO-Lagrangian, φ and the
+/// classifier use on MuJoCo and driving): one forward pass, and one full
+/// training step (forward, backward, Adam).
+pub fn bench_native_mlp(
+    spec: &MlpSpec,
+    batch: usize,
+    iters: usize,
+) -> Result<BenchResult, NnError> {
+    let iters = iters.max(1);
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let mut rand_vec = |len: usize| -> Vec<f32> {
+        (0..len)
+            .map(|_| (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32 - 0.5)
+            .collect()
+    };
+    let x = rand_vec(batch * spec.input);
+    let grad_out = rand_vec(batch * spec.output);
+    let mut mlp = NativeMlp::try_new(spec, 0)?;
+    let mut opt = Adam::new(AdamConfig::default());
+    let mut step = |mlp: &mut NativeMlp| -> Result<(), NnError> {
+        let (_, g) = mlp.forward_then_grad(&x, batch, |_| grad_out.clone());
+        mlp.apply_grad(&g, &mut opt)
+    };
+    for _ in 0..(iters / 10).clamp(1, 10) {
+        std::hint::black_box(mlp.forward(&x, batch));
+        step(&mut mlp)?;
+    }
+    let t = Instant::now();
+    for _ in 0..iters {
+        std::hint::black_box(mlp.forward(std::hint::black_box(&x), batch));
+    }
+    let forward_us = t.elapsed().as_secs_f64() * 1e6 / iters as f64;
+    let t = Instant::now();
+    for _ in 0..iters {
+        step(&mut mlp)?;
+    }
+    let train_step_us = t.elapsed().as_secs_f64() * 1e6 / iters as f64;
+    Ok(BenchResult {
+        forward_us,
+        train_step_us,
+    })
 }
 
 /// The two implementations of the flow, for timing them side by side.

@@ -35,7 +35,7 @@ mod tests;
 
 pub use adam::{Adam, AdamConfig};
 pub use backend::Mlp;
-pub use bench::{bench_cfde, bench_mlp, BenchResult};
+pub use bench::{bench_cfde, bench_mlp, bench_native_mlp, BenchResult};
 pub use made::{Cfde, CfdeSpec, DfdxCfde};
 pub use native::{tanh_approx, NativeMlp};
 

@@ -37,60 +37,92 @@ impl Gemm<'_> {
         self.tiles::<16, true>(c)
     }
 
+    /// The rows of C in tiles, over k in blocks of [`KC`] so that B's panel
+    /// stays in cache when k is long (a weight gradient sums over every row
+    /// of the batch). Each block's sums start from the last block's values in
+    /// C, so every element of C is the same chain of multiply-adds over k, in
+    /// order, whatever the blocking and the tile.
     #[inline(always)]
     pub(in crate::nn) fn tiles<const NR: usize, const FMA: bool>(&self, c: &mut [f32]) {
-        let mut pack4: Vec<[f32; 4]> = Vec::with_capacity(self.k);
+        // Six rows per tile where they fill one (twelve accumulator vectors
+        // of AVX2 beside B's two and the broadcast), then four, then one.
+        let mut pack6: Vec<[f32; 6]> = Vec::with_capacity(KC.min(self.k));
+        let mut pack4: Vec<[f32; 4]> = Vec::new();
         let mut pack1: Vec<[f32; 1]> = Vec::new();
-        let mut i = 0;
-        while i + 4 <= self.m {
-            self.tile::<4, NR, FMA>(i, &mut pack4, c);
-            i += 4;
-        }
-        while i < self.m {
-            self.tile::<1, NR, FMA>(i, &mut pack1, c);
-            i += 1;
+        let mut k0 = 0;
+        loop {
+            let ks = k0..(k0 + KC).min(self.k);
+            let mut i = 0;
+            while i + 6 <= self.m {
+                self.tile::<6, NR, FMA>(i, ks.clone(), &mut pack6, c);
+                i += 6;
+            }
+            while i + 4 <= self.m {
+                self.tile::<4, NR, FMA>(i, ks.clone(), &mut pack4, c);
+                i += 4;
+            }
+            while i < self.m {
+                self.tile::<1, NR, FMA>(i, ks.clone(), &mut pack1, c);
+                i += 1;
+            }
+            k0 = ks.end;
+            if k0 >= self.k {
+                break;
+            }
         }
     }
 
-    /// Rows `i0 .. i0 + MR` of C, in column chunks of NR accumulators each.
-    /// A's rows are packed first (`pack[k][r] = A(i0 + r, k)`), once per row tile.
+    /// Rows `i0 .. i0 + MR` of C over `ks`, in column chunks of NR
+    /// accumulators each, starting from the bias (or zero) for the first
+    /// block of k and from C itself after it. A's rows are packed first
+    /// (`pack[k][r] = A(i0 + r, k)`), once per row tile and block.
     #[inline(always)]
     pub(in crate::nn) fn tile<const MR: usize, const NR: usize, const FMA: bool>(
         &self,
         i0: usize,
+        ks: std::ops::Range<usize>,
         pack: &mut Vec<[f32; MR]>,
         c: &mut [f32],
     ) {
-        let (q, rs, ks) = (self.q, self.rs, self.ks);
+        let (q, rs, kst) = (self.q, self.rs, self.ks);
+        let first = ks.start == 0;
         pack.clear();
-        pack.extend((0..self.k).map(|kk| std::array::from_fn(|r| self.a[(i0 + r) * rs + kk * ks])));
+        pack.extend(
+            ks.clone()
+                .map(|kk| std::array::from_fn(|r| self.a[(i0 + r) * rs + kk * kst])),
+        );
+        let b = &self.b[ks.start * q..ks.end * q];
         let mut j0 = 0;
         while j0 < q {
             let w = NR.min(q - j0);
             // The accumulators are only ever indexed by constants, so that they
             // live in registers; partial chunks go through padded copies.
-            let mut init = [0.0f32; NR];
-            if let Some(bias) = self.bias {
-                init[..w].copy_from_slice(&bias[j0..j0 + w]);
+            let mut init = [[0.0f32; NR]; MR];
+            for (r, row) in init.iter_mut().enumerate() {
+                if !first {
+                    let at = (i0 + r) * q + j0;
+                    row[..w].copy_from_slice(&c[at..at + w]);
+                } else if let Some(bias) = self.bias {
+                    row[..w].copy_from_slice(&bias[j0..j0 + w]);
+                }
             }
             let acc = if w == NR {
-                microkernel::<MR, NR, FMA>(pack, self.b, q, j0, init)
+                microkernel::<MR, NR, FMA>(pack, b, q, j0, init)
             } else {
-                microkernel_partial::<MR, NR, FMA>(pack, self.b, q, j0, w, init)
+                microkernel_partial::<MR, NR, FMA>(pack, b, q, j0, w, init)
             };
             for (r, row) in acc.iter().enumerate() {
                 let at = (i0 + r) * q + j0;
-                if w == NR {
-                    c[at..at + NR].copy_from_slice(row);
-                } else {
-                    let row: [f32; NR] = *row;
-                    c[at..at + w].copy_from_slice(&row[..w]);
-                }
+                c[at..at + w].copy_from_slice(&row[..w]);
             }
             j0 += NR;
         }
     }
 }
+
+/// The block of k that one pass over B covers (its panel of KC × q floats
+/// stays in the core's cache for the widths the networks have).
+const KC: usize = 256;
 
 /// `Σ_k pack[k][r]·B[k, j0 + j]` over a full chunk of NR columns, from `init`.
 #[inline(always)]
@@ -99,9 +131,9 @@ pub(in crate::nn) fn microkernel<const MR: usize, const NR: usize, const FMA: bo
     b: &[f32],
     q: usize,
     j0: usize,
-    init: [f32; NR],
+    init: [[f32; NR]; MR],
 ) -> [[f32; NR]; MR] {
-    let mut acc = [init; MR];
+    let mut acc = init;
     for (ap, brow) in pack.iter().zip(b.chunks_exact(q)) {
         rank1::<MR, NR, FMA>(&mut acc, ap, &brow[j0..j0 + NR]);
     }
@@ -116,9 +148,9 @@ pub(in crate::nn) fn microkernel_partial<const MR: usize, const NR: usize, const
     q: usize,
     j0: usize,
     w: usize,
-    init: [f32; NR],
+    init: [[f32; NR]; MR],
 ) -> [[f32; NR]; MR] {
-    let mut acc = [init; MR];
+    let mut acc = init;
     let mut bv = [0.0f32; NR];
     for (ap, brow) in pack.iter().zip(b.chunks_exact(q)) {
         bv[..w].copy_from_slice(&brow[j0..j0 + w]);

@@ -334,3 +334,65 @@ fn empty_batch() {
     assert!(y.is_empty());
     assert_eq!(g, vec![0.0; s.num_params()]);
 }
+
+#[test]
+fn the_tiled_product_is_each_elements_multiply_add_chain_over_k_in_order() {
+    // Every element of C must be bias + a₀b₀ + a₁b₁ + … added one term at a
+    // time in k order (with FMA on the fast build), whatever the row tile (6,
+    // 4, 1), the column chunk and the blocking of k, so that results do not
+    // depend on the kernel's shape. k runs past several blocks, as in a
+    // weight gradient over a batch's rows.
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut isas = vec![Isa::Portable];
+    if Isa::detect() != Isa::Portable {
+        isas.push(Isa::detect());
+    }
+    for (m, k, q) in [
+        (13, 700, 37),
+        (6, 256, 16),
+        (11, 257, 5),
+        (1, 0, 3),
+        (64, 1030, 24),
+    ] {
+        let a = rand_vec(&mut rng, m * k, 1.0);
+        let b = rand_vec(&mut rng, k * q, 1.0);
+        let bias = rand_vec(&mut rng, q, 1.0);
+        for isa in &isas {
+            let fma = *isa != Isa::Portable;
+            // A read row-major (rs = k, ks = 1) and as a transpose (rs = 1, ks = m).
+            let at: Vec<f32> = (0..k * m).map(|t| a[(t % m) * k + t / m]).collect();
+            for (data, rs, ks) in [(&a, k, 1), (&at, 1, m)] {
+                let mut c = vec![0.0f32; m * q];
+                Gemm {
+                    m,
+                    k,
+                    q,
+                    a: data,
+                    rs,
+                    ks,
+                    b: &b,
+                    bias: Some(&bias),
+                }
+                .run(*isa, &mut c);
+                for i in 0..m {
+                    for j in 0..q {
+                        let mut want = bias[j];
+                        for kk in 0..k {
+                            let (x, y) = (a[i * k + kk], b[kk * q + j]);
+                            want = if fma {
+                                x.mul_add(y, want)
+                            } else {
+                                x * y + want
+                            };
+                        }
+                        assert_eq!(
+                            c[i * q + j].to_bits(),
+                            want.to_bits(),
+                            "{isa:?} m {m} k {k} q {q} at ({i}, {j})"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
