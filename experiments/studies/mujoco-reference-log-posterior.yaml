@@ -13,6 +13,9 @@
 # does, the bonus keeps it; if not, the classifier's step-level split does.
 # Quick profile, as mujoco-reference-demos.yaml; its infogail-icrl runs are
 # the baseline.
+# Measured (docs/findings/reference-demos-log-posterior.md): without the bonus
+# type 0 violates in every episode on seeds 123 and 456, as MMICRL's does, and
+# is kept on 321; the bonus keeps it, not the learned constraint.
 name: mujoco-reference-log-posterior
 seeds: [123, 321, 456]
 profile: quick
