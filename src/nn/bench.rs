@@ -23,41 +23,19 @@ pub struct BenchResult {
 /// # Panics
 /// If the spec is invalid (zero width).
 pub fn bench_mlp(spec: &MlpSpec, batch: usize, iters: usize) -> BenchResult {
-    let iters = iters.max(1);
-    let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let mut rand_vec = |len: usize| -> Vec<f32> {
-        (0..len)
-            .map(|_| (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32 - 0.5)
-            .collect()
-    };
-    let x = rand_vec(batch * spec.input);
-    let grad_out = rand_vec(batch * spec.output);
-    let mut mlp = Mlp::new(spec, 0);
+    let (x, grad_out) = random_batch(spec, batch);
+    let mlp = std::cell::RefCell::new(Mlp::new(spec, 0));
     let mut opt = Adam::new(AdamConfig::default());
-
-    // Warm-up fills dfdx's allocation cache and the CPU caches.
-    let warm = (iters / 10).clamp(1, 10);
-    for _ in 0..warm {
-        std::hint::black_box(mlp.forward(&x, batch));
-        std::hint::black_box(mlp.backward_step(&x, batch, &grad_out, &mut opt));
-    }
-
-    let t = Instant::now();
-    for _ in 0..iters {
-        std::hint::black_box(mlp.forward(std::hint::black_box(&x), batch));
-    }
-    let forward_us = t.elapsed().as_secs_f64() * 1e6 / iters as f64;
-
-    let t = Instant::now();
-    for _ in 0..iters {
-        std::hint::black_box(mlp.backward_step(&x, batch, &grad_out, &mut opt));
-    }
-    let train_step_us = t.elapsed().as_secs_f64() * 1e6 / iters as f64;
-
-    BenchResult {
-        forward_us,
-        train_step_us,
-    }
+    time_passes(
+        iters,
+        || {
+            std::hint::black_box(mlp.borrow().forward(std::hint::black_box(&x), batch));
+        },
+        || {
+            let mut m = mlp.borrow_mut();
+            std::hint::black_box(m.backward_step(&x, batch, &grad_out, &mut opt));
+        },
+    )
 }
 
 /// [`bench_mlp`] for the plain-Rust MLP (what PPO-Lagrangian, φ and the
@@ -68,7 +46,30 @@ pub fn bench_native_mlp(
     batch: usize,
     iters: usize,
 ) -> Result<BenchResult, NnError> {
-    let iters = iters.max(1);
+    let (x, grad_out) = random_batch(spec, batch);
+    let mlp = std::cell::RefCell::new(NativeMlp::try_new(spec, 0)?);
+    let mut opt = Adam::new(AdamConfig::default());
+    let mut failed = None;
+    let r = time_passes(
+        iters,
+        || {
+            std::hint::black_box(mlp.borrow().forward(std::hint::black_box(&x), batch));
+        },
+        || {
+            let (_, g) = mlp
+                .borrow()
+                .forward_then_grad(&x, batch, |_| grad_out.clone());
+            if let Err(e) = mlp.borrow_mut().apply_grad(&g, &mut opt) {
+                failed = Some(e);
+            }
+        },
+    );
+    failed.map_or(Ok(r), Err)
+}
+
+/// A random input batch of `batch` rows for `spec` and a random gradient
+/// at its output, both in [−0.5, 0.5).
+fn random_batch(spec: &MlpSpec, batch: usize) -> (Vec<f32>, Vec<f32>) {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut rand_vec = |len: usize| -> Vec<f32> {
         (0..len)
@@ -76,31 +77,32 @@ pub fn bench_native_mlp(
             .collect()
     };
     let x = rand_vec(batch * spec.input);
-    let grad_out = rand_vec(batch * spec.output);
-    let mut mlp = NativeMlp::try_new(spec, 0)?;
-    let mut opt = Adam::new(AdamConfig::default());
-    let mut step = |mlp: &mut NativeMlp| -> Result<(), NnError> {
-        let (_, g) = mlp.forward_then_grad(&x, batch, |_| grad_out.clone());
-        mlp.apply_grad(&g, &mut opt)
-    };
+    (x, rand_vec(batch * spec.output))
+}
+
+/// Microseconds per call of `forward` and of `train`, over `iters` calls of
+/// each (at least 1) after a short warm-up of both, which fills allocation
+/// caches and the CPU's.
+fn time_passes(iters: usize, mut forward: impl FnMut(), mut train: impl FnMut()) -> BenchResult {
+    let iters = iters.max(1);
     for _ in 0..(iters / 10).clamp(1, 10) {
-        std::hint::black_box(mlp.forward(&x, batch));
-        step(&mut mlp)?;
+        forward();
+        train();
     }
     let t = Instant::now();
     for _ in 0..iters {
-        std::hint::black_box(mlp.forward(std::hint::black_box(&x), batch));
+        forward();
     }
     let forward_us = t.elapsed().as_secs_f64() * 1e6 / iters as f64;
     let t = Instant::now();
     for _ in 0..iters {
-        step(&mut mlp)?;
+        train();
     }
     let train_step_us = t.elapsed().as_secs_f64() * 1e6 / iters as f64;
-    Ok(BenchResult {
+    BenchResult {
         forward_us,
         train_step_us,
-    })
+    }
 }
 
 /// The two implementations of the flow, for timing them side by side.
