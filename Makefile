@@ -60,10 +60,12 @@ $(MJ_LIB) $(MJ_MODELS) &:
 	touch $(MJ_LIB) $(MJ_MODELS)
 
 ## The licence-free default driving data (docs/driving.md): a seeded
-## leader-follower simulation written as highD recording 01 into data/driving/.
+## leader-follower simulation written as highD recordings 01 (data seed 0) and
+## 02 (data seed 1) into data/driving/.
 DRIVING_DIR := data/driving
 driving-data: build
 	$(BIN) driving-data $(DRIVING_DIR) --seed 0 --recording 01
+	$(BIN) driving-data $(DRIVING_DIR) --seed 1 --recording 02
 
 ## The driving experiment (paper §5.4) on the default data, and its report.
 driving: driving-data

@@ -10,6 +10,7 @@ profile: quick
 eval_episodes: 10
 environments:
   - driving: {data: ../data/driving, recordings: ["01"]}
+  - driving: {name: driving-02, data: ../data/driving, recordings: ["02"]}
 methods:
   - mmicrl
   - mmicrl-ld

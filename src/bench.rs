@@ -61,6 +61,8 @@ pub struct PhysicsRow {
     pub batch: usize,
     /// Steps per second over all `batch` environments.
     pub batch_env_steps_per_s: f64,
+    /// What φ sees on the task: observation plus action dims.
+    pub inputs: usize,
 }
 
 /// PPO-Lagrangian: the learner's pieces and end-to-end training throughput.
@@ -92,8 +94,9 @@ pub struct PpoBench {
 pub struct TrainRow {
     /// The task's name.
     pub task: String,
-    /// `kl-stop` (the default config), `full-epochs` (KL early stop off) or
-    /// `kl-stop-dfdx` (the default config on the dfdx network backend).
+    /// `kl-stop` (the experts' config), `full-epochs` (KL early stop off),
+    /// `kl-stop-dfdx` (the experts' config on the dfdx network backend) or
+    /// `forward` (the methods' forward-problem config and lockstep width).
     pub variant: String,
     /// Env steps learned from.
     pub env_steps: u64,
@@ -135,7 +138,7 @@ pub fn ppo(
 ) -> Result<PpoBench, String> {
     use crate::envs::mujoco::MujocoConfig;
     use crate::envs::{ActionSpace, EnvConfig, Environment};
-    use crate::rl::ppo::{bench as pb, NetBackend, PpoLagrangian, TrueCost};
+    use crate::rl::ppo::{bench as pb, NetBackend, PpoConfig, PpoLagrangian, TrueCost};
     let e = |e: crate::rl::ppo::RlError| e.to_string();
     let (native, dfdx) = (NetBackend::Native, NetBackend::Dfdx);
     let forward_b1_us = pb::bench_policy_forward_with(native, 1, iters * 10).map_err(e)?;
@@ -169,16 +172,54 @@ pub fn ppo(
         };
         let base =
             crate::experts::continuous::learned_defaults(&mcfg, crate::spec::Profile::Quick, 1);
-        for (variant, kl, backend) in [
-            ("kl-stop", base.ppo.target_kl, native),
-            ("full-epochs", None, native),
-            ("kl-stop-dfdx", base.ppo.target_kl, dfdx),
+        // The methods' forward problem on the task: its own PPO config and
+        // lockstep width (the quick profile's), what the cost model prices.
+        let fwd = crate::methods::kit::mujoco_defaults::Task::from_name(task)
+            .and_then(|t| {
+                crate::methods::kit::mujoco_defaults::mujoco_defaults(
+                    crate::spec::Profile::Quick,
+                    t,
+                )
+                .continuous
+            })
+            .ok_or_else(|| format!("`{task}` has no forward-problem defaults"))?;
+        for (variant, cfg, n_envs) in [
+            (
+                "kl-stop",
+                PpoConfig {
+                    backend: native,
+                    ..base.ppo.clone()
+                },
+                base.n_envs,
+            ),
+            (
+                "full-epochs",
+                PpoConfig {
+                    target_kl: None,
+                    backend: native,
+                    ..base.ppo.clone()
+                },
+                base.n_envs,
+            ),
+            (
+                "kl-stop-dfdx",
+                PpoConfig {
+                    backend: dfdx,
+                    ..base.ppo.clone()
+                },
+                base.n_envs,
+            ),
+            (
+                FORWARD,
+                PpoConfig {
+                    backend: native,
+                    ..fwd.ppo.clone()
+                },
+                fwd.n_envs,
+            ),
         ] {
-            let mut cfg = base.ppo.clone();
-            cfg.target_kl = kl;
-            cfg.backend = backend;
             let mut envs: Vec<Box<dyn Environment>> =
-                (0..base.n_envs).map(|_| make()).collect::<Result<_, _>>()?;
+                (0..n_envs).map(|_| make()).collect::<Result<_, _>>()?;
             let ActionSpace::Box { low, high } = envs[0].action_space() else {
                 return Err("continuous action space expected".into());
             };
@@ -290,6 +331,7 @@ pub fn physics(seconds: f64, batch: usize) -> Result<Vec<PhysicsRow>, String> {
             env_steps_per_s: single,
             batch: envs.len(),
             batch_env_steps_per_s: batched,
+            inputs: envs[0].obs_dim() + low.len(),
         });
     }
     rows.push(driving_physics(seconds, batch)?);
@@ -366,7 +408,21 @@ fn driving_physics(seconds: f64, batch: usize) -> Result<PhysicsRow, String> {
         env_steps_per_s: single,
         batch: batch.max(1),
         batch_env_steps_per_s: batched,
+        inputs: Driving::from_scenes(cfg.clone(), scenes.clone()).obs_dim() + 1,
     })
+}
+
+/// The PPO-Lagrangian variant that trains in the methods' forward-problem
+/// config, whose rate the cost model uses.
+const FORWARD: &str = "forward";
+
+/// The micro row of φ's Half-Cheetah shape on the plain-Rust MLP, whose
+/// rates the cost model's network part uses.
+const PHI_MUJOCO: &str = "phi-mujoco";
+
+/// φ on Half-Cheetah: 18 observation and 6 action dims, [64, 64, 64].
+fn phi_mujoco_spec() -> MlpSpec {
+    mlp(24, &[64, 64, 64], 1, Activation::Sigmoid)
 }
 
 fn mlp(input: usize, hidden: &[usize], output: usize, out_act: Activation) -> MlpSpec {
@@ -464,7 +520,7 @@ pub fn micro(iters: usize) -> Vec<MicroRow> {
     // φ of one code on Half-Cheetah, one full-batch epoch: 5,000 expert,
     // 5,000 nominal and 5,000 other-type expert rows of (observation, action),
     // 18 + 6 wide; on dfdx's MLP, then on the plain-Rust one it runs on.
-    let spec = mlp(24, &[64, 64, 64], 1, Activation::Sigmoid);
+    let spec = phi_mujoco_spec();
     let (batch, big_iters) = (15_000, (iters / 20).max(3));
     let shape = format!("{}→{:?}→{}", spec.input, spec.hidden, spec.output);
     let reference = crate::nn::bench_mlp(&spec, batch, big_iters);
@@ -478,7 +534,7 @@ pub fn micro(iters: usize) -> Vec<MicroRow> {
     });
     if let Ok(r) = crate::nn::bench_native_mlp(&spec, batch, big_iters) {
         out.push(MicroRow {
-            name: "phi-mujoco".into(),
+            name: PHI_MUJOCO.into(),
             shape,
             batch,
             forward_us: r.forward_us,
@@ -663,7 +719,7 @@ pub fn rates(r: &BenchReport, source: String) -> Result<crate::plan::estimate::R
     use crate::plan::estimate::{Rates, TaskRate};
     let mut mujoco = std::collections::BTreeMap::new();
     for t in r.ppo.iter().flat_map(|p| &p.train) {
-        if t.variant != "kl-stop" {
+        if t.variant != FORWARD {
             continue;
         }
         if let Some(ph) = r.physics.iter().find(|p| p.task == t.task) {
@@ -672,6 +728,7 @@ pub fn rates(r: &BenchReport, source: String) -> Result<crate::plan::estimate::R
                 TaskRate {
                     train_steps_per_s: t.steps_per_s,
                     rollout_steps_per_s: ph.env_steps_per_s,
+                    inputs: ph.inputs,
                 },
             );
         }
@@ -682,15 +739,27 @@ pub fn rates(r: &BenchReport, source: String) -> Result<crate::plan::estimate::R
         .filter(|x| x.env.starts_with("gridworld"))
         .collect();
     let iterations: u32 = grid.iter().map(|x| x.iterations).sum();
-    if mujoco.is_empty() || iterations == 0 {
+    // φ's shape on Half-Cheetah, the plain-Rust MLP: rows × weights per second.
+    let net = r.micro.iter().find(|m| m.name == PHI_MUJOCO);
+    let (Some(net), false, false) = (net, mujoco.is_empty(), iterations == 0) else {
         return Err(
-            "--save-rates needs the physics, ppo and runs sections (with Gridworld runs)".into(),
+            "--save-rates needs the nn, physics, ppo and runs sections (with Gridworld runs)"
+                .into(),
         );
-    }
+    };
+    let spec = phi_mujoco_spec();
+    let work = net.batch as f64
+        * [&[spec.input][..], &spec.hidden, &[spec.output]]
+            .concat()
+            .windows(2)
+            .map(|w| (w[0] * w[1]) as f64)
+            .sum::<f64>();
     Ok(Rates {
         source,
         mujoco,
         gridworld_seconds_per_iteration: grid.iter().map(|x| x.seconds).sum::<f64>()
             / iterations as f64,
+        network_train_per_s: work / (net.train_step_us * 1e-6),
+        network_forward_per_s: work / (net.forward_us * 1e-6),
     })
 }

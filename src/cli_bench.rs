@@ -81,7 +81,7 @@ fn measure(a: &BenchArgs) -> Result<bench::BenchReport> {
 /// Writes the cost model's rates from the figures, saying where they were measured.
 fn save_rates(a: &BenchArgs, r: &bench::BenchReport, path: &Path) -> Result<()> {
     let source = format!(
-        "mmicrl-bench bench --only physics,ppo,runs --ppo-tasks {} --ppo-steps {}, on {} ({} CPUs), {}",
+        "mmicrl-bench bench --only nn,physics,ppo,runs --ppo-tasks {} --ppo-steps {}, on {} ({} CPUs), {}",
         a.ppo_tasks.join(","),
         a.ppo_steps,
         Provenance::current().host,

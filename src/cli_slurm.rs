@@ -69,7 +69,7 @@ pub fn estimates(runs: &[plan::PlannedRun], rates: &estimate::Rates) -> Result<V
         .map(|r| {
             estimate::core_seconds(&r.config, rates).with_context(|| {
                 format!(
-                    "the rates ({}) have no entry for `{}`: measure it with `bench --only physics,ppo,runs --ppo-tasks {} --save-rates FILE` and pass --rates FILE",
+                    "the rates ({}) have no entry for `{}`: measure it with `bench --only nn,physics,ppo,runs --ppo-tasks {} --save-rates FILE` and pass --rates FILE",
                     rates.source, r.env, r.env
                 )
             })
@@ -91,17 +91,19 @@ pub fn print_estimate(runs: &[plan::PlannedRun], rates: &estimate::Rates, db: &P
         e.2 += st.train + st.rollout;
     }
     outln!(
-        "{:<28} {:<18} {:>5} {:>14} {:>11}",
+        "{:<28} {:<18} {:>5} {:>14} {:>11} {:>12}",
         "environment",
         "method",
         "runs",
         "env steps",
-        "core-hours"
+        "core-hours",
+        "core-s/run"
     );
     for ((env, method), (n, secs, steps)) in &by {
         outln!(
-            "{env:<28} {method:<18} {n:>5} {steps:>14} {:>11.2}",
-            secs / 3600.0
+            "{env:<28} {method:<18} {n:>5} {steps:>14} {:>11.2} {:>12.1}",
+            secs / 3600.0,
+            secs / *n as f64
         );
     }
     let total: f64 = est.iter().sum();

@@ -244,8 +244,9 @@ declare_keys! {
     dual: DualRule, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.ppo.dual = v; }
     }
-    /// What φ sees, `state_action` (the reference's, all dims) or
-    /// `state` (the action dims enter as 0; docs/deviations.md 47).
+    /// What φ sees, `state_action` (the reference's, all dims), `state`
+    /// (the action dims enter as 0; docs/deviations.md 47) or, a diagnostic,
+    /// `axis` (dim 0 alone: the root x, or driving's gap).
     phi_inputs: PhiInputs, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.phi_inputs = v; }
     }

@@ -217,7 +217,7 @@ pub struct MultiParams {
     pub classifier: Option<ClassifierParams>,
 }
 
-/// What φ sees on MuJoCo.
+/// What φ sees on the continuous environments.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PhiInputs {
@@ -229,6 +229,11 @@ pub enum PhiInputs {
     /// action dims enter φ as 0, so φ cannot tell a deterministic expert's
     /// action from a stochastic policy's exploration noise.
     State,
+    /// Diagnostic: the constraint axis alone (dim 0: the root x on MuJoCo,
+    /// the gap on driving); every other dim enters φ as 0. It tells φ which
+    /// feature the true constraint is on, and so separates where φ places a
+    /// boundary from which features it separates the steps by.
+    Axis,
 }
 
 /// What the identifier (CFDE or classifier) sees on MuJoCo.

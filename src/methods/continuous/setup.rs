@@ -125,10 +125,11 @@ impl<'a> Setup<'a> {
         let norm = Standardiser::fit(&expert_raw, d);
         let mut expert_x = expert_raw.clone();
         norm.apply(&mut expert_x);
-        // φ's view of the same rows: every dim, or the observation only.
+        // φ's view of the same rows: every dim, the observation only, or dim 0.
         let phi_norm = match cp.phi_inputs {
             PhiInputs::StateAction => norm.clone(),
             PhiInputs::State => norm.zeroing_from(obs_dim),
+            PhiInputs::Axis => norm.zeroing_from(1),
         };
         let phi_expert_x = phi_norm.view(&expert_x).into_owned();
         let ident_norm = identifier_view(

@@ -15,7 +15,7 @@ pub struct Standardiser {
     /// Population standard deviation of each dimension (1 where it is below 1e-6).
     pub std: Vec<f32>,
     /// Dims from this index on enter as 0 (`phi_inputs: state`: φ's view
-    /// without the action). Absent when every dim is kept.
+    /// without the action; `axis`: dim 0 alone). Absent when every dim is kept.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub zeroed_from: Option<usize>,
     /// Dims `[a, b)` enter as 0 too (`identifier_inputs:

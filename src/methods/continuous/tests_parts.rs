@@ -197,7 +197,7 @@ fn a_state_only_phi_cannot_separate_experts_from_nominal_steps_by_their_actions(
         };
         let norm = match inputs {
             PhiInputs::StateAction => norm,
-            PhiInputs::State => norm.zeroing_from(1),
+            PhiInputs::State | PhiInputs::Axis => norm.zeroing_from(1),
         };
         let (mut ex, mut nx) = (expert_raw.clone(), nom_raw.clone());
         norm.apply(&mut ex);
