@@ -762,7 +762,22 @@ fn bench_trains_ppo_lagrangian_on_the_driving_environment() {
     assert!(o.status.success(), "{}", text(&o));
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let rows = j["ppo"]["train"].as_array().unwrap();
-    assert_eq!(rows.len(), 3, "{j}");
+    // The experts' config (KL stop, full epochs, dfdx) and the methods' forward config.
+    let variants: Vec<&str> = rows
+        .iter()
+        .map(|r| r["variant"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        variants,
+        ["kl-stop", "full-epochs", "kl-stop-dfdx", "forward"],
+        "{j}"
+    );
+    // φ sees the driving observation (5 dims) and the acceleration.
+    assert_eq!(
+        j["physics"].as_array().unwrap().last().unwrap()["inputs"],
+        6,
+        "{j}"
+    );
     for r in rows {
         assert_eq!(r["task"], "driving", "{r}");
         assert!(r["steps_per_s"].as_f64().unwrap() > 0.0, "{r}");

@@ -284,7 +284,7 @@ mod tests {
     fn bad_rates_name_the_file_and_the_form() {
         let e = Rates::parse(
             "r.json",
-            "{\"source\": \"x\", \"mujoco\": {}, \"gridworld_seconds_per_iteration\": 0}",
+            "{\"source\": \"x\", \"mujoco\": {}, \"gridworld_seconds_per_iteration\": 0, \"network_train_per_s\": 1, \"network_forward_per_s\": 1}",
         )
         .unwrap_err()
         .to_string();
@@ -293,6 +293,14 @@ mod tests {
             "{e}"
         );
         assert!(Rates::parse("r.json", "[]").is_err());
+        // A file of the former form, without the network rates, names them.
+        let e = Rates::parse(
+            "r.json",
+            "{\"source\": \"x\", \"mujoco\": {}, \"gridworld_seconds_per_iteration\": 1}",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("network_train_per_s"), "{e}");
     }
 
     #[test]

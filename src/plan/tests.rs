@@ -519,6 +519,9 @@ fn what_phi_sees_is_a_method_key_on_mujoco_only() {
     let p = plan(&M.replace("[meicrl]", "[{method: meicrl, phi_inputs: state}]")).unwrap();
     assert_eq!(continuous(&p).phi_inputs, PhiInputs::State);
     assert_ne!(base.runs[0].config.id(), p.runs[0].config.id());
+    let axis = plan(&M.replace("[meicrl]", "[{method: meicrl, phi_inputs: axis}]")).unwrap();
+    assert_eq!(continuous(&axis).phi_inputs, PhiInputs::Axis);
+    assert_ne!(axis.runs[0].config.id(), p.runs[0].config.id());
     let same =
         plan(&M.replace("[meicrl]", "[{method: meicrl, phi_inputs: state_action}]")).unwrap();
     assert_eq!(base.runs[0].config.id(), same.runs[0].config.id());

@@ -126,11 +126,7 @@ impl<'a> Setup<'a> {
         let mut expert_x = expert_raw.clone();
         norm.apply(&mut expert_x);
         // φ's view of the same rows: every dim, the observation only, or dim 0.
-        let phi_norm = match cp.phi_inputs {
-            PhiInputs::StateAction => norm.clone(),
-            PhiInputs::State => norm.zeroing_from(obs_dim),
-            PhiInputs::Axis => norm.zeroing_from(1),
-        };
+        let phi_norm = phi_view(&norm, cp.phi_inputs, obs_dim);
         let phi_expert_x = phi_norm.view(&expert_x).into_owned();
         let ident_norm = identifier_view(
             ctx,
@@ -257,4 +253,14 @@ fn identifier_view(
             }
         }
     })
+}
+
+/// φ's view of standardised (observation, action) rows under `inputs`:
+/// every dim, the `obs_dim` observation dims, or dim 0 (the constraint axis).
+pub fn phi_view(norm: &Standardiser, inputs: PhiInputs, obs_dim: usize) -> Standardiser {
+    match inputs {
+        PhiInputs::StateAction => norm.clone(),
+        PhiInputs::State => norm.zeroing_from(obs_dim),
+        PhiInputs::Axis => norm.zeroing_from(1),
+    }
 }

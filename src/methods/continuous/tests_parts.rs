@@ -162,6 +162,24 @@ fn a_state_only_phi_gives_the_same_cost_whatever_the_action() {
 }
 
 #[test]
+fn phis_views_keep_every_dim_the_observation_or_the_axis_alone() {
+    use super::setup::phi_view;
+    let norm = Standardiser {
+        mean: vec![0.0; 3],
+        std: vec![1.0; 3],
+        zeroed_from: None,
+        zeroed_span: None,
+        zeroed_dims: None,
+    };
+    // Two rows of (gap, speed, action): two observation dims and one action.
+    let rows = [30.0f32, 25.0, 0.5, 12.0, 20.0, -1.0];
+    let view = |i| phi_view(&norm, i, 2).view(&rows).into_owned();
+    assert_eq!(view(PhiInputs::StateAction), rows);
+    assert_eq!(view(PhiInputs::State), [30.0, 25.0, 0.0, 12.0, 20.0, 0.0]);
+    assert_eq!(view(PhiInputs::Axis), [30.0, 0.0, 0.0, 12.0, 0.0, 0.0]);
+}
+
+#[test]
 fn a_state_only_phi_cannot_separate_experts_from_nominal_steps_by_their_actions() {
     // Experts and nominal steps share their states and differ only in the
     // action (0 against ±1, a stochastic policy's spread): φ on every dim
