@@ -361,6 +361,7 @@ fn driving_scenes() -> Result<
         frame_skip: 5,
         accel: [-5.0, 3.0],
         comfort: 0.05,
+        collision: None,
     };
     let scenes = std::sync::Arc::new(Scenes {
         frame_rate: rec.frame_rate,

@@ -181,3 +181,34 @@ fn bad_driving_data_is_a_located_error_at_plan_time() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("make driving-data"), "{}", text(&o));
 }
+
+#[test]
+fn a_collision_that_ends_the_episode_is_the_default_and_absorbing_is_another_run() {
+    let d = tempfile::tempdir().unwrap();
+    let data = d.path().join("data");
+    write_data(&data);
+    let spec = spec(d.path(), &data);
+    let body = std::fs::read_to_string(&spec).unwrap();
+    let ids = |keys: &str| -> Result<Vec<String>, String> {
+        let p = d.path().join("c.yaml");
+        let with = body.replace("horizon: 20", &format!("horizon: 20{keys}"));
+        std::fs::write(&p, with).unwrap();
+        let o = run(&["plan", p.to_str().unwrap(), "--json"]);
+        if !o.status.success() {
+            return Err(text(&o));
+        }
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        Ok(j["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["id"].as_str().unwrap().to_string())
+            .collect())
+    };
+    let default = ids("").unwrap();
+    assert_eq!(ids(", collision: end").unwrap(), default);
+    let absorb = ids(", collision: absorb").unwrap();
+    assert!(absorb.iter().all(|id| !default.contains(id)), "{absorb:?}");
+    let e = ids(", collision: crash").unwrap_err();
+    assert!(e.contains("c.yaml") && e.contains("absorb"), "{e}");
+}

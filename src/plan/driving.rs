@@ -3,7 +3,7 @@
 //! rather than the failure of every run that uses it.
 
 use super::limits;
-use crate::envs::driving::{self, highd, DrivingConfig};
+use crate::envs::driving::{self, highd, Collision, DrivingConfig};
 use crate::envs::EnvConfig;
 use crate::experts::driving::DrivingExpert;
 use crate::experts::ExpertConfig;
@@ -163,6 +163,8 @@ pub fn resolve(spec: &Spec, e: &DrivingEntry) -> Result<(EnvConfig, ExpertConfig
         frame_skip,
         accel,
         comfort,
+        // `end` is the default, written as its absence: one config, one id.
+        collision: e.collision.filter(|&c| c != Collision::default()),
     };
     check_data(&cfg).map_err(data_error)?;
     let experts = ExpertConfig::Driving(DrivingExpert {

@@ -14,7 +14,10 @@
 //! - the reward is progress minus a comfort term,
 //!   Δs / (v_ref dt) − c (a − a_prev)², v_ref = [`V_REF`], c = `comfort`;
 //! - the true cost of type k is 1 when gap' < `min_gaps[k]`;
-//! - a gap' ≤ 0 is a collision and ends the episode; the horizon truncates it.
+//! - a gap' ≤ 0 is a collision. It ends the episode (`collision: end`), or
+//!   the ego stays crashed to the horizon (`collision: absorb`): every later
+//!   step repeats the collision's observation, with no progress and every
+//!   type's true cost 1. The horizon truncates the episode.
 //!
 //! [`generate`] writes the default data, [`highd`] reads any highD recording.
 
@@ -65,6 +68,24 @@ pub struct DrivingConfig {
     pub accel: [f64; 2],
     /// Weight c of the comfort term c (a − a_prev)².
     pub comfort: f64,
+    /// What a collision does; `None` (the default, `end`) is left out of the
+    /// run config, so the runs from before the key keep their ids.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collision: Option<Collision>,
+}
+
+/// What a collision (gap ≤ 0) does to the episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Collision {
+    /// It ends the episode: the lost future progress is its only penalty,
+    /// and a learned cost stops with it.
+    #[default]
+    End,
+    /// The ego stays crashed to the horizon: each later step repeats the
+    /// collision's observation, earns no progress and costs every type 1, so
+    /// a learned cost goes on being charged at the crashed state.
+    Absorb,
 }
 
 // The floats are checked finite at plan time, so equality is reflexive.
@@ -122,6 +143,8 @@ pub struct Driving {
     speed: f64,
     prev_accel: f64,
     t: usize,
+    /// The collision's observation, while the ego stays crashed.
+    crashed: Option<Vec<f64>>,
 }
 
 impl Driving {
@@ -143,6 +166,7 @@ impl Driving {
             speed: 0.0,
             prev_accel: 0.0,
             t: 0,
+            crashed: None,
         }
     }
 
@@ -165,6 +189,7 @@ impl Driving {
         self.speed = s.follower_speed[frame];
         self.prev_accel = s.follower_accel[frame];
         self.t = 0;
+        self.crashed = None;
         self.obs()
     }
 
@@ -228,6 +253,18 @@ impl Environment for Driving {
         self.start_at(seg, frame)
     }
     fn step(&mut self, action: &Action) -> Step {
+        if let Some(obs) = &self.crashed {
+            self.t += 1;
+            let truncated = self.t >= self.cfg.horizon;
+            return Step {
+                obs: obs.clone(),
+                reward: 0.0,
+                costs: vec![1.0; self.cfg.n_types()],
+                done: truncated,
+                truncated,
+                reached: false,
+            };
+        }
         let raw = match action {
             Action::Continuous(v) => v.first().copied().unwrap_or(0.0),
             Action::Discrete(_) => 0.0,
@@ -253,7 +290,11 @@ impl Environment for Driving {
             .iter()
             .map(|&d| f64::from(u8::from(gap < d)))
             .collect();
-        let crashed = gap <= 0.0;
+        let mut crashed = gap <= 0.0;
+        if crashed && self.cfg.collision == Some(Collision::Absorb) {
+            self.crashed = Some(obs.clone());
+            crashed = false;
+        }
         let truncated = !crashed && self.t >= self.cfg.horizon;
         Step {
             obs,

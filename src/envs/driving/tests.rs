@@ -245,6 +245,7 @@ fn one_segment_config() -> (DrivingConfig, Arc<Scenes>) {
         frame_skip: 2,
         accel: [-5.0, 3.0],
         comfort: 0.05,
+        collision: None,
     };
     // Frames at 10 per second, so a step is 0.2 s; the leader at constant 20 m/s.
     let n = 7;
@@ -324,6 +325,39 @@ fn a_gap_below_a_types_minimum_costs_that_type_and_a_collision_ends_the_episode(
     let s = env3.step(&Action::Continuous(vec![3.0]));
     assert!((s.obs[0] + 0.04).abs() < 1e-9);
     assert!(s.done && !s.truncated);
+}
+
+#[test]
+fn an_absorbed_collision_stays_crashed_and_charged_to_the_horizon() {
+    let (mut cfg, scenes) = one_segment_config();
+    cfg.collision = Some(Collision::Absorb);
+    // 41.95 m closer: the gap starts at 0.05.
+    let mut close = (*scenes).clone();
+    for f in close.segments[0].follower_front.iter_mut() {
+        *f += 41.95;
+    }
+    let mut env = Driving::from_scenes(cfg, Arc::new(close));
+    assert!((env.start_at(0, 0)[0] - 0.05).abs() < 1e-9);
+    // a = 3 drives 4.06 m against the leader's 4: gap −0.01, a collision,
+    // which no longer ends the episode.
+    let s = env.step(&Action::Continuous(vec![3.0]));
+    assert!((s.obs[0] + 0.01).abs() < 1e-9 && !s.done);
+    let crash = s.obs.clone();
+    // Later steps repeat the collision's observation whatever the action,
+    // earn nothing and cost every type; the horizon (3 steps) truncates.
+    let s = env.step(&Action::Continuous(vec![-5.0]));
+    assert_eq!(
+        (s.obs.clone(), s.reward, s.costs.clone()),
+        (crash.clone(), 0.0, vec![1.0, 1.0])
+    );
+    assert!(!s.done);
+    let s = env.step(&Action::Continuous(vec![3.0]));
+    assert_eq!(s.obs, crash);
+    assert!(s.done && s.truncated);
+    // A reset drives again.
+    assert!((env.start_at(0, 0)[0] - 0.05).abs() < 1e-9);
+    let s = env.step(&Action::Continuous(vec![-5.0]));
+    assert!(s.obs[0] > 0.0 && s.reward != 0.0, "{:?}", s.obs);
 }
 
 #[test]
