@@ -750,11 +750,9 @@ pub fn rates(r: &BenchReport, source: String) -> Result<crate::plan::estimate::R
     };
     let spec = phi_mujoco_spec();
     let work = net.batch as f64
-        * [&[spec.input][..], &spec.hidden, &[spec.output]]
-            .concat()
-            .windows(2)
-            .map(|w| (w[0] * w[1]) as f64)
-            .sum::<f64>();
+        * crate::plan::estimate::weights(
+            &[&[spec.input][..], &spec.hidden, &[spec.output]].concat(),
+        );
     Ok(Rates {
         source,
         mujoco,

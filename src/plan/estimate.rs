@@ -144,8 +144,9 @@ pub struct NetworkWork {
     pub forward: f64,
 }
 
-/// Weights of a dense network of these widths, input first.
-fn weights(widths: &[usize]) -> f64 {
+/// Weights of a dense network of these widths, input first (the unit of
+/// the network rates, per row).
+pub fn weights(widths: &[usize]) -> f64 {
     widths.windows(2).map(|w| (w[0] * w[1]) as f64).sum()
 }
 
