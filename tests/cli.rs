@@ -786,6 +786,76 @@ fn bench_trains_ppo_lagrangian_on_the_driving_environment() {
 }
 
 #[test]
+fn bench_saves_rates_that_plan_estimates_with() {
+    let d = tempfile::tempdir().unwrap();
+    let rates = d.path().join("rates.json");
+    let rates_s = rates.to_str().unwrap();
+    let tiny = data("tiny.yaml");
+    let bench = |only: &str| {
+        run(&[
+            "--db",
+            d.path().join("bench.db").to_str().unwrap(),
+            "bench",
+            "--only",
+            only,
+            "--iters",
+            "2",
+            "--physics-seconds",
+            "0.05",
+            "--ppo-tasks",
+            "blocked-half-cheetah",
+            "--ppo-steps",
+            "1024",
+            "--spec",
+            tiny.to_str().unwrap(),
+            "--save-rates",
+            rates_s,
+        ])
+    };
+    // Without the sections the rates come from, nothing is written.
+    let o = bench("nn,physics");
+    assert!(!o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("--save-rates needs the nn, physics, ppo and runs sections"), "{}", text(&o));
+    assert!(!rates.exists());
+
+    let o = bench("nn,physics,ppo,runs");
+    assert!(o.status.success(), "{}", text(&o));
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&rates).unwrap()).unwrap();
+    let hc = &j["mujoco"]["blocked-half-cheetah"];
+    for (v, what) in [
+        (&hc["train_steps_per_s"], "HC training rate"),
+        (&hc["rollout_steps_per_s"], "HC step rate"),
+        (&j["gridworld_seconds_per_iteration"], "Gridworld seconds per iteration"),
+        (&j["network_train_per_s"], "network training rate"),
+        (&j["network_forward_per_s"], "network forward rate"),
+    ] {
+        assert!(v.as_f64().is_some_and(|x| x > 0.0), "{what}: {j}");
+    }
+    assert_eq!(hc["inputs"], 24, "{j}");
+    assert!(j["source"].as_str().unwrap().contains("--ppo-tasks blocked-half-cheetah"), "{j}");
+    assert_eq!(j["mujoco"].as_object().unwrap().len(), 1, "{j}");
+
+    // `plan --estimate` prices a spec at the saved rates.
+    let spec = data("mujoco-tiny.yaml");
+    let none = d.path().join("none.db");
+    let o = run(&[
+        "--db",
+        none.to_str().unwrap(),
+        "plan",
+        spec.to_str().unwrap(),
+        "--estimate",
+        "--rates",
+        rates_s,
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = text(&o);
+    assert!(out.contains("core-hours estimated"), "{out}");
+    // The saved file's rates, not the built-in ones.
+    assert!(out.contains("rates: mmicrl-bench bench --only nn,physics,ppo,runs --ppo-tasks blocked-half-cheetah --ppo-steps 1024"), "{out}");
+}
+
+#[test]
 fn ctrl_c_keeps_finished_runs_and_marks_running_ones_interrupted() {
     stop_signal_keeps_finished_runs_and_marks_running_ones_interrupted("INT", 130);
 }

@@ -183,7 +183,7 @@ fn bad_driving_data_is_a_located_error_at_plan_time() {
 }
 
 #[test]
-fn a_collision_that_ends_the_episode_is_the_default_and_absorbing_is_another_run() {
+fn a_collision_that_keeps_its_cost_is_the_default_and_ending_the_episode_keeps_the_former_ids() {
     let d = tempfile::tempdir().unwrap();
     let data = d.path().join("data");
     write_data(&data);
@@ -202,13 +202,21 @@ fn a_collision_that_ends_the_episode_is_the_default_and_absorbing_is_another_run
             .as_array()
             .unwrap()
             .iter()
-            .map(|r| r["id"].as_str().unwrap().to_string())
+            .map(|r| {
+                // The environment's config: `collision` is written only for `absorb`.
+                let env = &r["config"]["env"];
+                let c = env.get("driving").unwrap_or(env).get("collision");
+                format!("{} {}", r["id"].as_str().unwrap(), c.map_or("-".into(), |c| c.to_string()))
+            })
             .collect())
     };
     let default = ids("").unwrap();
-    assert_eq!(ids(", collision: end").unwrap(), default);
-    let absorb = ids(", collision: absorb").unwrap();
-    assert!(absorb.iter().all(|id| !default.contains(id)), "{absorb:?}");
+    assert!(default.iter().all(|x| x.ends_with(" \"absorb\"")), "{default:?}");
+    assert_eq!(ids(", collision: absorb").unwrap(), default);
+    // `end` is the key's absence in the run config, the runs from before it.
+    let end = ids(", collision: end").unwrap();
+    assert!(end.iter().all(|x| x.ends_with(" -")), "{end:?}");
+    assert!(end.iter().all(|id| !default.contains(id)), "{end:?}");
     let e = ids(", collision: crash").unwrap_err();
     assert!(e.contains("c.yaml") && e.contains("absorb"), "{e}");
 }

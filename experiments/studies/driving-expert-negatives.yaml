@@ -13,13 +13,15 @@
 # policy closes in below its experts' gaps, so both boundaries should move to
 # their d_z. It changes only methods with several codes (the single-constraint
 # baselines have no other codes' demonstrations).
+# Measured with a collision that ends the episode, the default then
+# (`collision: end`; docs/deviations.md item 59).
 name: driving-expert-negatives
 seeds: [1, 2, 3]
 profile: quick
 eval_episodes: 10
 environments:
-  - driving: {data: ../../data/driving, recordings: ["01"]}
-  - driving: {name: driving-02, data: ../../data/driving, recordings: ["02"]}
+  - driving: {data: ../../data/driving, recordings: ["01"], collision: end}
+  - driving: {name: driving-02, data: ../../data/driving, recordings: ["02"], collision: end}
 methods:
   - mmicrl
   - {method: mmicrl, label: mmicrl-no-expert-negatives, expert_negatives: 0.0}

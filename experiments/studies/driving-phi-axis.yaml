@@ -15,13 +15,15 @@
 # metres of its type's d_z on the seeds whose policies violate in training;
 # type 0's φ, with type 1's demonstrations (40 m and more) as negatives, may
 # also fall at large gaps. The same key goes to every method.
+# Measured with a collision that ends the episode, the default then
+# (`collision: end`; docs/deviations.md item 59).
 name: driving-phi-axis
 seeds: [1, 2, 3]
 profile: quick
 eval_episodes: 10
 environments:
-  - driving: {data: ../../data/driving, recordings: ["01"]}
-  - driving: {name: driving-02, data: ../../data/driving, recordings: ["02"]}
+  - driving: {data: ../../data/driving, recordings: ["01"], collision: end}
+  - driving: {name: driving-02, data: ../../data/driving, recordings: ["02"], collision: end}
 methods:
   - {method: mmicrl, label: mmicrl-axis, phi_inputs: axis}
   - {method: meicrl, label: meicrl-axis, phi_inputs: axis}

@@ -163,8 +163,12 @@ pub fn resolve(spec: &Spec, e: &DrivingEntry) -> Result<(EnvConfig, ExpertConfig
         frame_skip,
         accel,
         comfort,
-        // `end` is the default, written as its absence: one config, one id.
-        collision: e.collision.filter(|&c| c != Collision::default()),
+        // `absorb` is the default (docs/deviations.md item 59); `end` is
+        // written as the key's absence, as in the runs from before the key.
+        collision: match e.collision.unwrap_or(Collision::Absorb) {
+            Collision::End => None,
+            c => Some(c),
+        },
     };
     check_data(&cfg).map_err(data_error)?;
     let experts = ExpertConfig::Driving(DrivingExpert {

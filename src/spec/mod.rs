@@ -76,8 +76,8 @@ pub struct DrivingEntry {
     pub accel: Option<Spanned<[f64; 2]>>,
     /// Weight of the comfort term c (a − a_prev)² (default 0.05).
     pub comfort: Option<Spanned<f64>>,
-    /// What a collision does: `end` the episode (default) or `absorb` (the
-    /// ego stays crashed to the horizon, charged every step).
+    /// What a collision does: `absorb` (default: the ego stays crashed to
+    /// the horizon, charged every step) or `end` the episode.
     pub collision: Option<crate::envs::driving::Collision>,
     /// Demonstrations cut from the data per agent type at most (default 70).
     pub demos_per_type: Option<Spanned<usize>>,

@@ -152,7 +152,8 @@ pub fn shipped_specs(dir: &Path) -> Vec<(String, PathBuf)> {
     specs.sort();
     assert!(specs.len() >= 10, "{specs:?}");
     let data = dir.join("driving-data");
-    for (seed, recording) in [("0", "01"), ("1", "02")] {
+    // The default data's two recordings, and the held-out one of the collision study.
+    for (seed, recording) in [("0", "01"), ("1", "02"), ("2", "03")] {
         let o = run(&[
             "driving-data",
             data.to_str().unwrap(),

@@ -68,8 +68,9 @@ pub struct DrivingConfig {
     pub accel: [f64; 2],
     /// Weight c of the comfort term c (a − a_prev)².
     pub comfort: f64,
-    /// What a collision does; `None` (the default, `end`) is left out of the
-    /// run config, so the runs from before the key keep their ids.
+    /// What a collision does; `None` is `end`, left out of the run config so
+    /// that the runs from before the key keep their ids. A spec that does
+    /// not set the key gets `absorb`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub collision: Option<Collision>,
 }
