@@ -361,7 +361,8 @@ fn driving_scenes() -> Result<
         frame_skip: 5,
         accel: [-5.0, 3.0],
         comfort: 0.05,
-        collision: None,
+        // A spec's default.
+        collision: Some(driving::Collision::Absorb),
     };
     let scenes = std::sync::Arc::new(Scenes {
         frame_rate: rec.frame_rate,

@@ -14,10 +14,11 @@
 //! - the reward is progress minus a comfort term,
 //!   Δs / (v_ref dt) − c (a − a_prev)², v_ref = [`V_REF`], c = `comfort`;
 //! - the true cost of type k is 1 when gap' < `min_gaps[k]`;
-//! - a gap' ≤ 0 is a collision. It ends the episode (`collision: end`), or
-//!   the ego stays crashed to the horizon (`collision: absorb`): every later
-//!   step repeats the collision's observation, with no progress and every
-//!   type's true cost 1. The horizon truncates the episode.
+//! - a gap' ≤ 0 is a collision. The ego stays crashed to the horizon
+//!   (`collision: absorb`, what a spec gets by default): every later step
+//!   repeats the collision's observation, with no progress and every type's
+//!   true cost 1. Or it ends the episode (`collision: end`, the config's
+//!   `None`). The horizon truncates the episode.
 //!
 //! [`generate`] writes the default data, [`highd`] reads any highD recording.
 
