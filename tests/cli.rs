@@ -815,7 +815,11 @@ fn bench_saves_rates_that_plan_estimates_with() {
     // Without the sections the rates come from, nothing is written.
     let o = bench("nn,physics");
     assert!(!o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("--save-rates needs the nn, physics, ppo and runs sections"), "{}", text(&o));
+    assert!(
+        text(&o).contains("--save-rates needs the nn, physics, ppo and runs sections"),
+        "{}",
+        text(&o)
+    );
     assert!(!rates.exists());
 
     let o = bench("nn,physics,ppo,runs");
@@ -826,14 +830,23 @@ fn bench_saves_rates_that_plan_estimates_with() {
     for (v, what) in [
         (&hc["train_steps_per_s"], "HC training rate"),
         (&hc["rollout_steps_per_s"], "HC step rate"),
-        (&j["gridworld_seconds_per_iteration"], "Gridworld seconds per iteration"),
+        (
+            &j["gridworld_seconds_per_iteration"],
+            "Gridworld seconds per iteration",
+        ),
         (&j["network_train_per_s"], "network training rate"),
         (&j["network_forward_per_s"], "network forward rate"),
     ] {
         assert!(v.as_f64().is_some_and(|x| x > 0.0), "{what}: {j}");
     }
     assert_eq!(hc["inputs"], 24, "{j}");
-    assert!(j["source"].as_str().unwrap().contains("--ppo-tasks blocked-half-cheetah"), "{j}");
+    assert!(
+        j["source"]
+            .as_str()
+            .unwrap()
+            .contains("--ppo-tasks blocked-half-cheetah"),
+        "{j}"
+    );
     assert_eq!(j["mujoco"].as_object().unwrap().len(), 1, "{j}");
 
     // `plan --estimate` prices a spec at the saved rates.

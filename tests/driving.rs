@@ -206,12 +206,19 @@ fn a_collision_that_keeps_its_cost_is_the_default_and_ending_the_episode_keeps_t
                 // The environment's config: `collision` is written only for `absorb`.
                 let env = &r["config"]["env"];
                 let c = env.get("driving").unwrap_or(env).get("collision");
-                format!("{} {}", r["id"].as_str().unwrap(), c.map_or("-".into(), |c| c.to_string()))
+                format!(
+                    "{} {}",
+                    r["id"].as_str().unwrap(),
+                    c.map_or("-".into(), |c| c.to_string())
+                )
             })
             .collect())
     };
     let default = ids("").unwrap();
-    assert!(default.iter().all(|x| x.ends_with(" \"absorb\"")), "{default:?}");
+    assert!(
+        default.iter().all(|x| x.ends_with(" \"absorb\"")),
+        "{default:?}"
+    );
     assert_eq!(ids(", collision: absorb").unwrap(), default);
     // `end` is the key's absence in the run config, the runs from before it.
     let end = ids(", collision: end").unwrap();
