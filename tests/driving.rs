@@ -223,7 +223,12 @@ fn a_collision_that_keeps_its_cost_is_the_default_and_ending_the_episode_keeps_t
     // `end` is the key's absence in the run config, the runs from before it.
     let end = ids(", collision: end").unwrap();
     assert!(end.iter().all(|x| x.ends_with(" -")), "{end:?}");
-    assert!(end.iter().all(|id| !default.contains(id)), "{end:?}");
+    let id = |x: &String| x.split(' ').next().unwrap().to_string();
+    let default_ids: Vec<String> = default.iter().map(id).collect();
+    assert!(
+        end.iter().all(|x| !default_ids.contains(&id(x))),
+        "{end:?} {default:?}"
+    );
     let e = ids(", collision: crash").unwrap_err();
     assert!(e.contains("c.yaml") && e.contains("absorb"), "{e}");
 }
