@@ -4,7 +4,7 @@
 //! A run config's JSON has a schema version ([`CONFIG_SCHEMA`]), its first
 //! field. Schema 2 writes every field, so that an id changes only with the
 //! config or with a new schema version; an option added since (driving's
-//! `collision`) is written only when set, so the runs from before it keep
+//! `collision`, φ's `phi_scale`) is written only when set, so the runs from before it keep
 //! their ids. Schema 1 left out the fields that
 //! held their default and had no version field; [`schema1`] keeps its rules,
 //! so that the id a store holds for a schema-1 run can be recomputed and the

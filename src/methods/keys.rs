@@ -9,7 +9,7 @@ use super::grid_encoding::IdentifierEncoding;
 use super::kit::augment::{ContrastiveForm, ContrastiveScale};
 use super::kit::identify::{Assignment, IdentifierData, TrajectoryScore};
 use super::kit::loss::ConstraintLossKind;
-use super::params::{CostForm, IdentifierInputs, MethodParams, ParamError, PhiInputs};
+use super::params::{CostForm, IdentifierInputs, MethodParams, ParamError, PhiInputs, PhiScale};
 use crate::rl::forward::SolverKind;
 use crate::rl::ppo::DualRule;
 use serde::{Deserialize, Serialize};
@@ -249,6 +249,12 @@ declare_keys! {
     /// `axis` (dim 0 alone: the root x, or driving's gap).
     phi_inputs: PhiInputs, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.phi_inputs = v; }
+    }
+    /// The scale of what φ sees, `standardised` (by the experts' mean and
+    /// std, as every learned model; docs/deviations.md 35) or `raw` (the
+    /// reference's φ; docs/deviations.md 60).
+    phi_scale: PhiScale, Common, Continuous, |m, v| {
+        if let Some(c) = m.continuous.as_mut() { c.phi_scale = v; }
     }
     /// Minibatch size of the identifier's training (CFDE or classifier).
     identifier_batch: usize, Common, Continuous, |m, v| {

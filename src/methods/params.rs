@@ -236,6 +236,26 @@ pub enum PhiInputs {
     Axis,
 }
 
+/// The scale of the vectors φ sees on MuJoCo.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhiScale {
+    /// Standardised by the expert mixture's mean and std, as every other
+    /// learned model (docs/deviations.md 35).
+    #[default]
+    Standardised,
+    /// The raw observation and action, as the reference's φ: a dim's scale
+    /// is its own units (the root x in metres beside joint angles in radians).
+    Raw,
+}
+
+impl PhiScale {
+    /// The default, which a run config leaves out.
+    pub fn is_standardised(&self) -> bool {
+        *self == PhiScale::Standardised
+    }
+}
+
 /// What the identifier (CFDE or classifier) sees on MuJoCo.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -310,6 +330,10 @@ pub struct ContinuousParams {
     /// What φ sees.
     #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub phi_inputs: PhiInputs,
+    /// The scale of what φ sees; written only when set, so the runs from
+    /// before the key keep their ids.
+    #[serde(default, skip_serializing_if = "PhiScale::is_standardised")]
+    pub phi_scale: PhiScale,
     /// What the identifier sees.
     #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub identifier_inputs: IdentifierInputs,

@@ -538,6 +538,26 @@ fn what_phi_sees_is_a_method_key_on_mujoco_only() {
 }
 
 #[test]
+fn the_scale_phi_sees_is_a_method_key_on_mujoco_only() {
+    use crate::methods::params::PhiScale;
+    let base = plan(M).unwrap();
+    assert_eq!(continuous(&base).phi_scale, PhiScale::Standardised);
+    assert!(!base.runs[0].config.canonical_json().contains("phi_scale"));
+    let raw = plan(&M.replace("[meicrl]", "[{method: meicrl, phi_scale: raw}]")).unwrap();
+    assert_eq!(continuous(&raw).phi_scale, PhiScale::Raw);
+    assert_ne!(base.runs[0].config.id(), raw.runs[0].config.id());
+    let same = plan(&M.replace("[meicrl]", "[{method: meicrl, phi_scale: standardised}]")).unwrap();
+    assert_eq!(base.runs[0].config.id(), same.runs[0].config.id());
+    let e = plan(&M.replace("[meicrl]", "[{method: meicrl, phi_scale: unit}]"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("s.yaml:5") && e.contains("standardised"), "{e}");
+    let grid = "name: g\nseeds: [1]\nenvironments: [{gridworld: {setting: 1}}]\nmethods: [{method: mmicrl, phi_scale: raw}]\n";
+    let e = plan(grid).unwrap_err().to_string();
+    assert!(e.contains("`phi_scale` does not apply to Gridworld"), "{e}");
+}
+
+#[test]
 fn the_densitys_reinit_and_lr_decay_are_mmicrl_keys_on_mujoco_only() {
     let mm = M.replace("[meicrl]", "[mmicrl]");
     let density = |p: &Plan| multi(p).density.expect("MMICRL has a CFDE");

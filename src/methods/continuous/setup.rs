@@ -8,7 +8,7 @@ use crate::envs::{ActionSpace, Environment};
 use crate::experts::demos::DemoTrajectory;
 use crate::methods::kit::identify::Identifier;
 use crate::methods::params::{
-    ContinuousParams, IdentifierInputs, MethodParams, MultiParams, PhiInputs,
+    ContinuousParams, IdentifierInputs, MethodParams, MultiParams, PhiInputs, PhiScale,
 };
 use crate::methods::{MethodError, RunContext};
 use crate::nn::{Activation, MlpSpec};
@@ -126,7 +126,7 @@ impl<'a> Setup<'a> {
         let mut expert_x = expert_raw.clone();
         norm.apply(&mut expert_x);
         // φ's view of the same rows: every dim, the observation only, or dim 0.
-        let phi_norm = phi_view(&norm, cp.phi_inputs, obs_dim);
+        let phi_norm = phi_view(&norm, cp.phi_inputs, cp.phi_scale, obs_dim);
         let phi_expert_x = phi_norm.view(&expert_x).into_owned();
         let ident_norm = identifier_view(
             ctx,
@@ -256,11 +256,21 @@ fn identifier_view(
 }
 
 /// φ's view of standardised (observation, action) rows under `inputs`:
-/// every dim, the `obs_dim` observation dims, or dim 0 (the constraint axis).
-pub fn phi_view(norm: &Standardiser, inputs: PhiInputs, obs_dim: usize) -> Standardiser {
-    match inputs {
+/// every dim, the `obs_dim` observation dims, or dim 0 (the constraint axis),
+/// standardised or, under `scale: raw`, unscaled back to the raw vectors.
+pub fn phi_view(
+    norm: &Standardiser,
+    inputs: PhiInputs,
+    scale: PhiScale,
+    obs_dim: usize,
+) -> Standardiser {
+    let view = match inputs {
         PhiInputs::StateAction => norm.clone(),
         PhiInputs::State => norm.zeroing_from(obs_dim),
         PhiInputs::Axis => norm.zeroing_from(1),
+    };
+    match scale {
+        PhiScale::Standardised => view,
+        PhiScale::Raw => view.unscaled(),
     }
 }

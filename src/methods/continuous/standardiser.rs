@@ -27,6 +27,11 @@ pub struct Standardiser {
     /// between_trajectories`: those it does not keep). Absent when none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub zeroed_dims: Option<Vec<usize>>,
+    /// The rows a model sees are the raw vectors, not standardised
+    /// (`phi_scale: raw`: the reference's φ); `mean` and `std` are still the
+    /// experts' and undo the shared standardisation in [`Standardiser::view`].
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub raw: bool,
 }
 
 impl Standardiser {
@@ -54,6 +59,7 @@ impl Standardiser {
             zeroed_from: None,
             zeroed_span: None,
             zeroed_dims: None,
+            raw: false,
         }
     }
 
@@ -74,6 +80,15 @@ impl Standardiser {
         }
     }
 
+    /// The same view on the raw vectors: [`Standardiser::apply`] leaves rows
+    /// unscaled and [`Standardiser::view`] undoes the standardisation.
+    pub fn unscaled(&self) -> Standardiser {
+        Standardiser {
+            raw: true,
+            ..self.clone()
+        }
+    }
+
     /// The same standardisation with the dims `[a, b)` set to 0.
     pub fn zeroing_span(&self, a: usize, b: usize) -> Standardiser {
         Standardiser {
@@ -83,12 +98,26 @@ impl Standardiser {
     }
 
     /// A model's view of already standardised rows: the rows themselves when
-    /// no dim is zeroed (no copy at the default), else a masked copy.
+    /// no dim is zeroed and the model sees standardised rows (no copy at the
+    /// default), else a copy, unscaled back to the raw vectors when `raw`,
+    /// then masked.
     pub fn view<'a>(&self, rows: &'a [f32]) -> std::borrow::Cow<'a, [f32]> {
-        match (self.zeroed_from, self.zeroed_span, &self.zeroed_dims) {
-            (None, None, None) => std::borrow::Cow::Borrowed(rows),
+        match (
+            self.zeroed_from,
+            self.zeroed_span,
+            &self.zeroed_dims,
+            self.raw,
+        ) {
+            (None, None, None, false) => std::borrow::Cow::Borrowed(rows),
             _ => {
                 let mut v = rows.to_vec();
+                if self.raw {
+                    for r in v.chunks_mut(self.dim().max(1)) {
+                        for ((x, m), s) in r.iter_mut().zip(&self.mean).zip(&self.std) {
+                            *x = *x * s + m;
+                        }
+                    }
+                }
                 self.mask(&mut v);
                 std::borrow::Cow::Owned(v)
             }
@@ -124,8 +153,12 @@ impl Standardiser {
         self.mean.len()
     }
 
-    /// Standardises rows in place.
+    /// Standardises rows in place (only masks them when `raw`).
     pub fn apply(&self, rows: &mut [f32]) {
+        if self.raw {
+            self.mask(rows);
+            return;
+        }
         for r in rows.chunks_mut(self.dim().max(1)) {
             for ((v, m), s) in r.iter_mut().zip(&self.mean).zip(&self.std) {
                 *v = (*v - m) / s;

@@ -7,7 +7,7 @@ use super::episode::*;
 use super::phi::*;
 use super::*;
 use crate::methods::kit::loss::StepBatch;
-use crate::methods::params::{ConstraintParams, CostForm, PhiInputs};
+use crate::methods::params::{ConstraintParams, CostForm, PhiInputs, PhiScale};
 use crate::nn::{Activation, Adam, AdamConfig, MlpSpec, NativeMlp};
 use crate::rl::ppo::CostFn as _;
 
@@ -170,13 +170,52 @@ fn phis_views_keep_every_dim_the_observation_or_the_axis_alone() {
         zeroed_from: None,
         zeroed_span: None,
         zeroed_dims: None,
+        raw: false,
     };
     // Two rows of (gap, speed, action): two observation dims and one action.
     let rows = [30.0f32, 25.0, 0.5, 12.0, 20.0, -1.0];
-    let view = |i| phi_view(&norm, i, 2).view(&rows).into_owned();
+    let view = |i| {
+        phi_view(&norm, i, PhiScale::Standardised, 2)
+            .view(&rows)
+            .into_owned()
+    };
     assert_eq!(view(PhiInputs::StateAction), rows);
     assert_eq!(view(PhiInputs::State), [30.0, 25.0, 0.0, 12.0, 20.0, 0.0]);
     assert_eq!(view(PhiInputs::Axis), [30.0, 0.0, 0.0, 12.0, 0.0, 0.0]);
+}
+
+#[test]
+fn a_raw_phi_sees_the_raw_vectors_whichever_way_its_rows_arrive() {
+    use super::setup::phi_view;
+    // Raw rows of (x, speed, action), standardised by their own fit.
+    let raw = [-300.0f32, 5.0, 0.5, 200.0, -7.0, -1.0, 40.0, 1.0, 0.0];
+    let norm = Standardiser::fit(&raw, 3);
+    let mut std_rows = raw;
+    norm.apply(&mut std_rows);
+    assert!(std_rows.iter().all(|v| v.abs() < 2.0), "{std_rows:?}");
+    let close = |a: &[f32], b: &[f32]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-3);
+    // The run's rows are standardised: the raw view undoes the scaling.
+    let full = phi_view(&norm, PhiInputs::StateAction, PhiScale::Raw, 2);
+    assert!(
+        close(&full.view(&std_rows), &raw),
+        "{:?}",
+        full.view(&std_rows)
+    );
+    // A cost's rows arrive raw: `apply` leaves them as they are.
+    let mut again = raw;
+    full.apply(&mut again);
+    assert_eq!(again, raw);
+    assert!(close(&full.row(&[-300.0, 5.0], &[0.5]), &raw[..3]));
+    // Masks still apply, in raw units.
+    let state = phi_view(&norm, PhiInputs::State, PhiScale::Raw, 2);
+    let v = state.view(&std_rows);
+    assert!(
+        close(&v, &[-300.0, 5.0, 0.0, 200.0, -7.0, 0.0, 40.0, 1.0, 0.0]),
+        "{v:?}"
+    );
+    // The default view stays the standardised rows.
+    let def = phi_view(&norm, PhiInputs::StateAction, PhiScale::Standardised, 2);
+    assert_eq!(&*def.view(&std_rows), &std_rows);
 }
 
 #[test]
@@ -212,6 +251,7 @@ fn a_state_only_phi_cannot_separate_experts_from_nominal_steps_by_their_actions(
             zeroed_from: None,
             zeroed_span: None,
             zeroed_dims: None,
+            raw: false,
         };
         let norm = match inputs {
             PhiInputs::StateAction => norm,
@@ -275,6 +315,7 @@ fn obs_and_action_norm() -> Standardiser {
         zeroed_from: None,
         zeroed_span: None,
         zeroed_dims: None,
+        raw: false,
     }
 }
 

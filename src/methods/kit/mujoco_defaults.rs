@@ -5,7 +5,7 @@
 use crate::envs::EnvConfig;
 use crate::methods::params::{
     ConstraintParams, ContinuousParams, CostForm, DensityParams, IdentifierInputs,
-    ImportanceParams, MethodParams, ParamError, PhiInputs,
+    ImportanceParams, MethodParams, ParamError, PhiInputs, PhiScale,
 };
 use crate::profile::Profile;
 use crate::rl::ppo::PpoConfig;
@@ -297,6 +297,7 @@ pub fn mujoco_defaults(profile: Profile, task: Task) -> MethodParams {
             identifier_batch: 256,
             expert_budget: false,
             phi_inputs: PhiInputs::StateAction,
+            phi_scale: PhiScale::Standardised,
             // The identifying methods take the environment's own
             // (`identification_defaults`); the others have no identifier.
             identifier_inputs: IdentifierInputs::All,
