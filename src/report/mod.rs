@@ -11,6 +11,7 @@ pub mod iqm;
 pub mod markdown;
 pub mod model;
 pub mod names;
+pub mod paper_table2;
 pub mod render;
 pub mod table;
 pub mod table2;

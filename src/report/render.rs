@@ -383,13 +383,16 @@ fn continuous(w: &mut Writer, c: &ContinuousReport, experiment: &str) -> Result<
     let caption = format!(
         "{experiment}: MuJoCo testing performance. Feasible cumulative reward and constraint \
          violation rate of agents z0 / z1 at the final iteration (mean and standard deviation \
-         over seeds). The best performance is in bold."
+         over seeds). The best performance is in bold. The columns under \"paper (self-reported, \
+         quoted)\" are the paper's own Table 2, quoted, not measured."
     );
     w.table(
         "Table 2: MuJoCo testing performance",
         "Feasible cumulative reward and constraint violation rate per agent type (z0 / z1) at \
          the final iteration, mean ± std over seeds; the best method per environment and type \
-         is in bold (highest reward, lowest violation).",
+         is in bold (highest reward, lowest violation). The columns marked \"paper, \
+         self-reported\" quote the paper's own Table 2 (its mean over 100 runs; it gives no \
+         spread for the reward): they are not measured here, and never bold.",
         "table2",
         &table2::markdown(c),
         &[

@@ -2,12 +2,15 @@
 //! per method in two groups (feasible cumulative rewards, then constraint violation
 //! rate), a column per environment, each cell "z0 / z1" (mean ± std over seeds at
 //! the final iteration). The best method per environment, type and group is in bold.
+//! A second column group, "paper (self-reported)", quotes the paper's own Table 2
+//! for the environments and methods it has (`paper_table2`); it is never bold.
 
 use std::collections::BTreeMap;
 
 use super::markdown::pipe_table;
-use super::model::{ContinuousReport, ContinuousRow, Stat};
+use super::model::{ContinuousReport, ContinuousRow, MujocoEnv, Stat};
 use super::names::method_title;
+use super::paper_table2::{self, Quoted};
 use super::render::ReportError;
 use super::table::{csv_text, fixed, has_value, latex_escape, md_escape};
 
@@ -197,6 +200,45 @@ fn type_list(n: usize, f: impl Fn(usize) -> String) -> String {
     (0..n).map(f).collect::<Vec<_>>().join(" / ")
 }
 
+/// The environments the paper's Table 2 has, in the report's order: the
+/// columns of the quoted group.
+fn quoted_envs(report: &ContinuousReport) -> Vec<&MujocoEnv> {
+    report
+        .envs
+        .iter()
+        .filter(|e| paper_table2::has_env(&e.label))
+        .collect()
+}
+
+/// A quoted cell, "z0 / z1" as the paper prints it (the reward without a
+/// spread, which the paper does not give); "–" where the paper has no such
+/// method, "n/a" for a type it does not report.
+fn quoted_cell(group: Group, env: &MujocoEnv, method: &str, pct: &str) -> String {
+    let vals: Vec<Option<Quoted>> = (0..env.n_types)
+        .map(|k| paper_table2::quoted(&env.label, method, k))
+        .collect();
+    if vals.iter().all(Option::is_none) {
+        return "–".into();
+    }
+    vals.iter()
+        .map(|q| match (q, group) {
+            (None, _) => "n/a".to_string(),
+            (Some(q), Group::Reward) => sci(q.feasible_reward),
+            (Some(q), Group::Violation) => format!(
+                "{}{pct} ± {}{pct}",
+                fixed(q.violation_mean * 100.0, 0),
+                fixed(q.violation_std * 100.0, 0)
+            ),
+        })
+        .collect::<Vec<_>>()
+        .join(" / ")
+}
+
+/// The quoted group's header of an environment.
+fn quoted_title(e: &MujocoEnv) -> String {
+    format!("{} (paper, self-reported)", e.title)
+}
+
 fn max_types(report: &ContinuousReport) -> usize {
     report.envs.iter().map(|e| e.n_types).max().unwrap_or(2)
 }
@@ -204,14 +246,16 @@ fn max_types(report: &ContinuousReport) -> usize {
 /// The Markdown table.
 pub fn markdown(report: &ContinuousReport) -> String {
     let layout = Layout::new(report);
+    let quoted = quoted_envs(report);
     let mut rows = vec![std::iter::once("Method".to_string())
         .chain(report.envs.iter().map(|e| md_escape(&e.title)))
+        .chain(quoted.iter().map(|e| md_escape(&quoted_title(e))))
         .collect::<Vec<_>>()];
     let pct = |g: Group| if g == Group::Violation { "%" } else { "" };
     for (g, group) in Group::ALL.iter().enumerate() {
         let types = type_list(max_types(report), |k| format!("z{k}"));
         rows.push(vec![format!("*{} ({types})*", group.title())]);
-        for (title, cells) in layout.rows(g) {
+        for (m, (title, cells)) in report.methods.iter().zip(layout.rows(g)) {
             let mut line = vec![md_escape(&title)];
             for cell in cells {
                 line.push(match cell {
@@ -234,6 +278,11 @@ pub fn markdown(report: &ContinuousReport) -> String {
                         .join(" / "),
                 });
             }
+            line.extend(
+                quoted
+                    .iter()
+                    .map(|e| quoted_cell(*group, e, m, pct(*group))),
+            );
             rows.push(line);
         }
     }
@@ -243,16 +292,25 @@ pub fn markdown(report: &ContinuousReport) -> String {
 /// A booktabs `table` (needs `\usepackage{booktabs}`).
 pub fn latex(report: &ContinuousReport, caption: &str) -> String {
     let layout = Layout::new(report);
-    let n_cols = report.envs.len() + 1;
+    let quoted = quoted_envs(report);
+    let n_cols = report.envs.len() + quoted.len() + 1;
     let mut out = String::new();
     out.push_str("\\begin{table}[t]\n\\centering\n\\small\n");
     out.push_str(&format!("\\caption{{{}}}\n", latex_escape(caption)));
     out.push_str(&format!(
         "\\begin{{tabular}}{{l{}}}\n\\toprule\n",
-        "c".repeat(report.envs.len())
+        "c".repeat(n_cols - 1)
     ));
+    if !quoted.is_empty() {
+        out.push_str(&format!(
+            " & \\multicolumn{{{}}}{{c}}{{measured}} & \\multicolumn{{{}}}{{c}}{{paper (self-reported, quoted)}} \\\\\n",
+            report.envs.len(),
+            quoted.len()
+        ));
+    }
     let header: Vec<String> = std::iter::once("Method".to_string())
         .chain(report.envs.iter().map(|e| latex_escape(&e.title)))
+        .chain(quoted.iter().map(|e| latex_escape(&e.title)))
         .collect();
     out.push_str(&format!("{} \\\\\n", header.join(" & ")));
     for (g, group) in Group::ALL.iter().enumerate() {
@@ -266,7 +324,7 @@ pub fn latex(report: &ContinuousReport, caption: &str) -> String {
         } else {
             ""
         };
-        for (title, cells) in layout.rows(g) {
+        for (m, (title, cells)) in report.methods.iter().zip(layout.rows(g)) {
             let mut line = vec![latex_escape(&title)];
             for cell in cells {
                 line.push(match cell {
@@ -292,6 +350,11 @@ pub fn latex(report: &ContinuousReport, caption: &str) -> String {
                         .join(" / "),
                 });
             }
+            line.extend(quoted.iter().map(|e| {
+                quoted_cell(*group, e, m, pct)
+                    .replace('±', "$\\pm$")
+                    .replace('–', "--")
+            }));
             out.push_str(&format!("{} \\\\\n", line.join(" & ")));
         }
     }
@@ -311,8 +374,13 @@ pub fn csv(report: &ContinuousReport) -> Result<String, ReportError> {
         "violation_rate_mean",
         "violation_rate_std",
         "n_seeds",
+        "paper_feasible_reward",
+        "paper_violation_rate_mean",
+        "paper_violation_rate_std",
     ])?;
     for r in &report.rows {
+        let q = paper_table2::quoted(&r.env, &r.method, r.agent_type);
+        let quoted = |f: fn(&Quoted) -> f64| q.as_ref().map_or(String::new(), |q| f(q).to_string());
         w.write_record([
             r.env.clone(),
             r.method.clone(),
@@ -322,6 +390,9 @@ pub fn csv(report: &ContinuousReport) -> Result<String, ReportError> {
             r.violation_rate.mean.to_string(),
             r.violation_rate.std.to_string(),
             r.feasible_reward.n.max(r.violation_rate.n).to_string(),
+            quoted(|q| q.feasible_reward),
+            quoted(|q| q.violation_mean),
+            quoted(|q| q.violation_std),
         ])?;
     }
     csv_text(w)
@@ -369,7 +440,25 @@ mod tests {
         let rows: Vec<Vec<String>> = md.lines().map(cells).collect();
         // Header, separator, 2 groups × (title + 3 methods).
         assert_eq!(rows.len(), 2 + 2 * 4, "{md}");
-        assert_eq!(rows[0], ["Method", "Blocked Half-Cheetah", "Blocked Ant"]);
+        assert_eq!(
+            rows[0],
+            [
+                "Method",
+                "Blocked Half-Cheetah",
+                "Blocked Ant",
+                "Blocked Half-Cheetah (paper, self-reported)",
+                "Blocked Ant (paper, self-reported)"
+            ]
+        );
+        // The quoted group: the paper's print, never bold, the reward without
+        // a spread.
+        assert_eq!(rows[3][3], "5.03E+1 / 2.12E+3");
+        assert_eq!(rows[5][4], "2.13E+4 / 2.17E+4");
+        assert_eq!(rows[7][3], "100% ± 0% / 67% ± 24%");
+        assert_eq!(rows[8][4], "0% ± 0% / 67% ± 24%");
+        assert!(rows
+            .iter()
+            .all(|r| r.iter().skip(3).all(|c| !c.contains("**"))));
         assert_eq!(rows[2][0], "*Feasible Cumulative Rewards (z0 / z1)*");
         assert_eq!(rows[6][0], "*Constraint Violation Rate (z0 / z1)*");
         assert!(rows[2][1].is_empty() && rows[6][2].is_empty());
@@ -399,6 +488,13 @@ mod tests {
         let md = markdown(&r);
         assert!(!md.contains("**"), "{md}");
         assert_eq!(md.lines().count(), 2 + 2 * 2);
+        // A label the paper does not have gets no quoted number.
+        r.rows
+            .iter_mut()
+            .for_each(|x| x.method = "mmicrl-raw".into());
+        r.methods = vec!["mmicrl-raw".into()];
+        let rows: Vec<Vec<String>> = markdown(&r).lines().map(cells).collect();
+        assert_eq!((rows[3][3].as_str(), rows[3][4].as_str()), ("–", "–"));
     }
 
     #[test]
@@ -406,29 +502,38 @@ mod tests {
         let r = sample_continuous();
         let tex = latex(&r, "MuJoCo testing performance (mean_std)");
         assert!(tex.contains("\\caption{MuJoCo testing performance (mean\\_std)}"));
-        assert!(tex.contains("\\begin{tabular}{lcc}"));
-        assert!(tex.contains("Method & Blocked Half-Cheetah & Blocked Ant \\\\"));
+        assert!(tex.contains("\\begin{tabular}{lcccc}"));
         assert!(tex.contains(
-            "\\multicolumn{3}{l}{\\textit{Feasible Cumulative Rewards} ($z_{0}$ / $z_{1}$)} \\\\"
+            " & \\multicolumn{2}{c}{measured} & \\multicolumn{2}{c}{paper (self-reported, quoted)} \\\\"
         ));
+        assert!(tex.contains(
+            "Method & Blocked Half-Cheetah & Blocked Ant & Blocked Half-Cheetah & Blocked Ant \\\\"
+        ));
+        assert!(tex.contains(
+            "\\multicolumn{5}{l}{\\textit{Feasible Cumulative Rewards} ($z_{0}$ / $z_{1}$)} \\\\"
+        ));
+        assert!(
+            tex.contains(" & 0\\% $\\pm$ 0\\% / 67\\% $\\pm$ 24\\% \\\\"),
+            "{tex}"
+        );
         assert!(tex.contains("MMICRL & \\textbf{6.12E+3 $\\pm$ 1.00E+2} / 3.06E+3 $\\pm$ 2.00E+2"));
         assert!(tex.contains("B2CL & 100\\% $\\pm$ 0\\% / 67\\% $\\pm$ 24\\%"));
-        assert!(tex.contains("MEICRL & ") && tex.contains(" & -- \\\\"));
+        assert!(tex.contains("MEICRL & ") && tex.contains(" & -- & "));
         for line in tex
             .lines()
             .filter(|l| l.ends_with("\\\\") && !l.contains("multicolumn"))
         {
-            assert_eq!(line.matches(" & ").count(), 2, "{line}");
+            assert_eq!(line.matches(" & ").count(), 4, "{line}");
         }
         let csv = csv(&r).expect("csv");
         let mut lines = csv.lines();
         assert_eq!(
             lines.next(),
-            Some("env,method,agent_type,feasible_reward_mean,feasible_reward_std,violation_rate_mean,violation_rate_std,n_seeds")
+            Some("env,method,agent_type,feasible_reward_mean,feasible_reward_std,violation_rate_mean,violation_rate_std,n_seeds,paper_feasible_reward,paper_violation_rate_mean,paper_violation_rate_std")
         );
         assert_eq!(
             lines.next(),
-            Some("blocked-half-cheetah,b2cl,0,50.3,1,1,0,3")
+            Some("blocked-half-cheetah,b2cl,0,50.3,1,1,0,3,50.3,1,0")
         );
         assert_eq!(csv.lines().count(), 1 + r.rows.len());
     }

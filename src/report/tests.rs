@@ -300,7 +300,13 @@ fn mujoco_table2_from_a_store_matches_snapshot() {
     let lines: Vec<&str> = md.lines().collect();
     assert_eq!(
         cells(lines[0]),
-        ["Method", "Blocked Half-Cheetah", "Blocked Swimmer"]
+        [
+            "Method",
+            "Blocked Half-Cheetah",
+            "Blocked Swimmer",
+            "Blocked Half-Cheetah (paper, self-reported)",
+            "Blocked Swimmer (paper, self-reported)"
+        ]
     );
     // MMICRL has the higher reward on every type, and the lower violation on z1.
     assert!(cells(lines[4])[1].starts_with("**"), "{}", lines[4]);
