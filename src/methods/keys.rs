@@ -256,6 +256,12 @@ declare_keys! {
     phi_scale: PhiScale, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.phi_scale = v; }
     }
+    /// Whether each iteration opens with the forward phase, `true` (the
+    /// reference's order), or closes with it after φ, the identifier and
+    /// the probing sets are fitted, `false` (Algorithm 2's; docs/deviations.md 61).
+    forward_first: bool, Common, Continuous, |m, v| {
+        if let Some(c) = m.continuous.as_mut() { c.forward_first = v; }
+    }
     /// Minibatch size of the identifier's training (CFDE or classifier).
     identifier_batch: usize, Common, Continuous, |m, v| {
         if let Some(c) = m.continuous.as_mut() { c.identifier_batch = v; }

@@ -249,6 +249,14 @@ pub enum PhiScale {
     Raw,
 }
 
+fn yes() -> bool {
+    true
+}
+
+fn is_yes(v: &bool) -> bool {
+    *v
+}
+
 impl PhiScale {
     /// The default, which a run config leaves out.
     pub fn is_standardised(&self) -> bool {
@@ -330,6 +338,12 @@ pub struct ContinuousParams {
     /// What φ sees.
     #[serde(default, skip_serializing_if = "crate::ids::schema1::is_default")]
     pub phi_inputs: PhiInputs,
+    /// Whether each iteration opens with the forward phase (the reference's
+    /// order) or closes with it, after φ and the probing sets are fitted to
+    /// this iteration's nominal steps (Algorithm 2's); written only when
+    /// false, so the runs from before the key keep their ids.
+    #[serde(default = "yes", skip_serializing_if = "is_yes")]
+    pub forward_first: bool,
     /// The scale of what φ sees; written only when set, so the runs from
     /// before the key keep their ids.
     #[serde(default, skip_serializing_if = "PhiScale::is_standardised")]

@@ -265,7 +265,9 @@ impl<'a, L: ConstraintLoss> Phases for Fit<'a, L> {
         Self: 'b;
     type State = FitState;
     type Output = Fitted;
-    const FORWARD_FIRST: bool = false;
+    fn forward_first(&self) -> bool {
+        false
+    }
 
     fn n_codes(&self) -> usize {
         1

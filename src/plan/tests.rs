@@ -558,6 +558,31 @@ fn the_scale_phi_sees_is_a_method_key_on_mujoco_only() {
 }
 
 #[test]
+fn the_order_of_the_forward_phase_is_a_method_key_on_mujoco_only() {
+    let base = plan(M).unwrap();
+    assert!(continuous(&base).forward_first);
+    assert!(!base.runs[0]
+        .config
+        .canonical_json()
+        .contains("forward_first"));
+    let last = plan(&M.replace("[meicrl]", "[{method: meicrl, forward_first: false}]")).unwrap();
+    assert!(!continuous(&last).forward_first);
+    assert!(last.runs[0]
+        .config
+        .canonical_json()
+        .contains("\"forward_first\":false"));
+    let same = plan(&M.replace("[meicrl]", "[{method: meicrl, forward_first: true}]")).unwrap();
+    assert_eq!(base.runs[0].config.id(), same.runs[0].config.id());
+    assert_ne!(base.runs[0].config.id(), last.runs[0].config.id());
+    let grid = "name: g\nseeds: [1]\nenvironments: [{gridworld: {setting: 1}}]\nmethods: [{method: mmicrl, forward_first: false}]\n";
+    let e = plan(grid).unwrap_err().to_string();
+    assert!(
+        e.contains("`forward_first` does not apply to Gridworld"),
+        "{e}"
+    );
+}
+
+#[test]
 fn the_densitys_reinit_and_lr_decay_are_mmicrl_keys_on_mujoco_only() {
     let mm = M.replace("[meicrl]", "[mmicrl]");
     let density = |p: &Plan| multi(p).density.expect("MMICRL has a CFDE");

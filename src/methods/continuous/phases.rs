@@ -1,6 +1,7 @@
 //! The continuous family's side of the engine: PPO-Lagrangian opens each
 //! iteration, training every code's policy under the costs and
-//! augmentation of the iteration before.
+//! augmentation of the iteration before (the reference's order), or, with
+//! `forward_first: false`, closes it under this iteration's (Algorithm 2's).
 
 use super::run::{no_model, Nominal, Run};
 use super::state::LoopState;
@@ -17,7 +18,9 @@ impl<'a, L: ConstraintLoss> Phases for Run<'a, L> {
         Self: 'b;
     type State = LoopState;
     type Output = RunOutput;
-    const FORWARD_FIRST: bool = true;
+    fn forward_first(&self) -> bool {
+        self.s.cp.forward_first
+    }
 
     fn n_codes(&self) -> usize {
         self.s.n_codes

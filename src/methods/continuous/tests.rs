@@ -372,3 +372,44 @@ fn leaving_out_contact_forces_needs_an_environment_that_has_them() {
         "{e}"
     );
 }
+
+#[test]
+fn forward_last_fits_phi_to_the_untrained_policies_and_resumes_exactly() {
+    let first = method("mmicrl", 2);
+    let mut last = first.clone();
+    last.params.continuous.as_mut().unwrap().forward_first = false;
+    // Forward first with no forward steps samples round 1's nominal data
+    // from the untrained policies, which is what forward last fits to.
+    let mut untrained = first.clone();
+    untrained.params.continuous.as_mut().unwrap().forward_steps = 0;
+    let metric = |o: &RunOutput, it: u32, name: &str| -> f64 {
+        o.metrics
+            .iter()
+            .find(|x| x.iteration == it && x.name == name)
+            .unwrap_or_else(|| panic!("{name}"))
+            .value
+    };
+    let (f, _) = run(&first, None, None);
+    let (l, saved) = run(&last, None, None);
+    let (u, _) = run(&untrained, None, None);
+    let (f, l, u) = (f.unwrap(), l.unwrap(), u.unwrap());
+    for name in [
+        "train/nominal_final_x/code0",
+        "density/nll",
+        "train/phi_nominal/code0",
+    ] {
+        assert_eq!(metric(&l, 1, name), metric(&u, 1, name), "{name}");
+        assert_ne!(metric(&l, 1, name), metric(&f, 1, name), "{name}");
+    }
+    // Its policies are then trained under that φ, and judged after.
+    assert_ne!(
+        metric(&l, 1, "solver/mean_cost/code0"),
+        metric(&u, 1, "solver/mean_cost/code0")
+    );
+    // Stopped after iteration 1 and resumed: the same run.
+    let (stopped, saved1) = run(&last, None, Some(1));
+    assert!(matches!(stopped, Err(MethodError::Interrupted)));
+    assert_eq!(saved1[0].1, saved[0].1);
+    let (resumed, _) = run(&last, Some(&saved1[0].1), None);
+    assert_eq!(resumed.unwrap().metrics, l.metrics);
+}

@@ -146,7 +146,8 @@ fn iteration<P: Phases>(
     m: &mut Metrics,
 ) -> Result<(), MethodError> {
     let mut clock = PhaseClock::start();
-    if P::FORWARD_FIRST {
+    let forward_first = p.forward_first();
+    if forward_first {
         p.forward(it, shared, m)?;
         clock.lap("forward");
     }
@@ -165,7 +166,7 @@ fn iteration<P: Phases>(
     clock.lap("phi");
     p.augment(&nom, m)?;
     clock.lap("augment");
-    if !P::FORWARD_FIRST {
+    if !forward_first {
         p.forward(it, shared, m)?;
         clock.lap("forward");
     }

@@ -43,7 +43,7 @@ pub trait Phases {
     /// policies train under the previous iteration's costs, and the
     /// evaluation judges them after this iteration's fit) or closes it (the
     /// exact tabular solver: solved under this iteration's costs, then judged).
-    const FORWARD_FIRST: bool;
+    fn forward_first(&self) -> bool;
 
     /// Codes (learned constraints and policies).
     fn n_codes(&self) -> usize;

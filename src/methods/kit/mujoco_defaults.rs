@@ -298,6 +298,7 @@ pub fn mujoco_defaults(profile: Profile, task: Task) -> MethodParams {
             expert_budget: false,
             phi_inputs: PhiInputs::StateAction,
             phi_scale: PhiScale::Standardised,
+            forward_first: true,
             // The identifying methods take the environment's own
             // (`identification_defaults`); the others have no identifier.
             identifier_inputs: IdentifierInputs::All,

@@ -577,7 +577,9 @@ impl<'a> Phases for Run<'a> {
         Self: 'b;
     type State = LoopState;
     type Output = RunOutput;
-    const FORWARD_FIRST: bool = false;
+    fn forward_first(&self) -> bool {
+        false
+    }
 
     fn n_codes(&self) -> usize {
         self.s.n_codes
