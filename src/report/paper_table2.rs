@@ -53,7 +53,14 @@ fn parse(text: &str) -> Result<Table, String> {
 
 fn table() -> &'static Table {
     static T: OnceLock<Table> = OnceLock::new();
-    T.get_or_init(|| parse(QUOTED).expect("the embedded quoted table parses (tested)"))
+    // The file is embedded and its test parses it; should an edit break
+    // it, the report loses the quoted group, not the measured one.
+    T.get_or_init(|| {
+        parse(QUOTED).unwrap_or_else(|e| {
+            tracing::error!("data/paper/table2.csv: {e}; the quoted column group is left out");
+            Table::new()
+        })
+    })
 }
 
 /// The paper's cell for an environment and method label, if it has one:
