@@ -192,3 +192,77 @@ fn plan_warns_when_the_file_leaves_constant_what_the_environment_fills() {
     assert!(o.status.success(), "{out}");
     assert!(!out.contains("constant in the file"), "{out}");
 }
+
+#[test]
+fn demos_skip_takes_the_next_slice_of_each_type_and_plan_refuses_one_the_file_cannot_give() {
+    let d = tempfile::tempdir().unwrap();
+    // Two trajectories per type, in the order type 0, 1, 0, 1.
+    let four = reference().take_balanced(4).unwrap();
+    assert_eq!(four.labels.as_deref(), Some(&[0, 1, 0, 1][..]));
+    std::fs::write(d.path().join("four.npz"), four.to_bytes().unwrap()).unwrap();
+    let spec_of = |rollouts: usize, keys: &str| {
+        write_spec(
+            d.path(),
+            &format!("name: k\nseeds: [1]\nexpert_rollouts: {rollouts}\nenvironments:\n  - mujoco: {{task: blocked-half-cheetah{keys}}}\nmethods: [b2cl]\n"),
+        )
+    };
+    let db = d.path().join("k.db");
+    let cli = |verb: &str, spec: &Path| {
+        run(&["--db", db.to_str().unwrap(), verb, spec.to_str().unwrap()])
+    };
+    // The learners get each type's second trajectory: `experts` shows them.
+    let o = cli("experts", &spec_of(2, ", demos: four.npz, demos_skip: 1"));
+    let out = text(&o);
+    assert!(o.status.success(), "{out}");
+    for (k, t) in [(0, &four.trajectories[2]), (1, &four.trajectories[3])] {
+        let line = out
+            .lines()
+            .find(|l| {
+                l.starts_with("blocked-half-cheetah")
+                    && l.split_whitespace().nth(1) == Some(&k.to_string())
+            })
+            .unwrap_or_else(|| panic!("no line for type {k}: {out}"));
+        assert!(line.contains(&format!("{:.2}", t.total_reward())), "{line}");
+        assert!(line.contains("(imported, 1 trajectories)"), "{line}");
+    }
+    // Another slice is another dataset, so other run ids.
+    let id = |o: std::process::Output| {
+        text(&o)
+            .lines()
+            .find(|l| l.contains("b2cl"))
+            .and_then(|l| l.split_whitespace().next().map(str::to_string))
+            .unwrap_or_else(|| panic!("no run line: {}", text(&o)))
+    };
+    let skipped = id(cli("plan", &spec_of(2, ", demos: four.npz, demos_skip: 1")));
+    let first = id(cli("plan", &spec_of(2, ", demos: four.npz")));
+    let zero = id(cli("plan", &spec_of(2, ", demos: four.npz, demos_skip: 0")));
+    assert_ne!(skipped, first);
+    assert_eq!(zero, first, "a skip of 0 is the key left out");
+    // Refused at plan time, exit 2, at the key's line.
+    for (rollouts, keys, want) in [
+        (
+            2,
+            ", demos: four.npz, demos_skip: 2",
+            "leaves none of type 0, which has 2",
+        ),
+        (
+            4,
+            ", demos: four.npz, demos_skip: 1",
+            "type 0 has only 1 of the 2 needed",
+        ),
+        (6, ", demos: four.npz", "type 0 has only 2 of the 3 needed"),
+        (
+            2,
+            ", demos_skip: 1",
+            "`demos_skip` passes over imported demonstrations, and this entry imports none",
+        ),
+    ] {
+        let o = cli("plan", &spec_of(rollouts, keys));
+        let out = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{want}: {out}");
+        assert!(
+            out.contains("spec.yaml:5:") && out.contains(want),
+            "{want}: {out}"
+        );
+    }
+}

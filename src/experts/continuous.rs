@@ -53,6 +53,15 @@ pub struct ImportedExpert {
     pub import: String,
     /// SHA-256 of the file's bytes: a changed file is a different dataset.
     pub sha256: String,
+    /// Trajectories of each agent type passed over, in file order, before
+    /// the learners' are taken (see [`DemoSet::skip_first`]); written only
+    /// when set, so the datasets and runs from before the key keep their ids.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub skip: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// The reference code's expert budgets (`paper`), or the `quick` fraction.
@@ -611,7 +620,8 @@ pub fn import(cfg: &ImportedExpert) -> Result<DemoSet, ExpertError> {
     };
     set.check_dims(env.obs_dim(), act_dim)
         .map_err(|e| ExpertError::Import(format!("{}: {e}", path.display())))?;
-    Ok(set)
+    set.skip_first(cfg.skip)
+        .map_err(|e| ExpertError::Import(e.to_string()))
 }
 
 #[cfg(test)]

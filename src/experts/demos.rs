@@ -278,6 +278,51 @@ impl DemoSet {
         })
     }
 
+    /// The set without its first `n` trajectories of each agent type, in the
+    /// set's order (a set without labels: without its first `n`), so that a
+    /// selection then takes another slice of the same file, e.g. demonstrations
+    /// held out from the ones a default was chosen on. Every type must keep
+    /// at least one trajectory.
+    pub fn skip_first(&self, n: usize) -> Result<DemoSet, DemoError> {
+        if n == 0 {
+            return Ok(self.clone());
+        }
+        let Some(labels) = &self.labels else {
+            if n >= self.len() {
+                return Err(self.invalid(format!(
+                    "skipping the first {n} trajectories leaves none of its {}",
+                    self.len()
+                )));
+            }
+            return Ok(DemoSet {
+                trajectories: self.trajectories[n..].to_vec(),
+                ..self.clone()
+            });
+        };
+        let k = self.n_types().unwrap_or(0);
+        let mut seen = vec![0usize; k];
+        let mut trajectories = Vec::new();
+        let mut kept = Vec::new();
+        for (t, &l) in self.trajectories.iter().zip(labels) {
+            seen[l] += 1;
+            if seen[l] > n {
+                trajectories.push(t.clone());
+                kept.push(l);
+            }
+        }
+        if let Some(t) = seen.iter().position(|&h| h <= n) {
+            return Err(self.invalid(format!(
+                "skipping the first {n} trajectories of each agent type leaves none of type {t}, which has {}",
+                seen[t]
+            )));
+        }
+        Ok(DemoSet {
+            trajectories,
+            labels: Some(kept),
+            ..self.clone()
+        })
+    }
+
     /// The first `n` trajectories in the set's order, for a set without
     /// labels (the reference's `load_expert_data` takes the first
     /// `expert_rollouts` files in the same way).
@@ -382,6 +427,35 @@ mod tests {
             s.take_balanced(2),
             Err(DemoError::NoLabels { .. })
         ));
+    }
+
+    #[test]
+    fn skip_first_passes_over_the_first_of_each_type_in_order() {
+        let s = set(&[1, 1, 0, 1, 0, 0]);
+        let k = s.skip_first(1).unwrap();
+        assert_eq!(k.labels, Some(vec![1, 1, 0, 0]));
+        let firsts: Vec<f32> = k.trajectories.iter().map(|t| t.obs[0]).collect();
+        assert_eq!(firsts, [10.0, 30.0, 40.0, 50.0]);
+        k.validate().unwrap();
+        // The selection after the skip is the next slice of each type.
+        let b = k.take_balanced(2).unwrap();
+        let firsts: Vec<f32> = b.trajectories.iter().map(|t| t.obs[0]).collect();
+        assert_eq!(firsts, [10.0, 40.0]);
+        assert_eq!(s.skip_first(0).unwrap(), s);
+        let e = s.skip_first(3).unwrap_err().to_string();
+        assert!(e.contains("leaves none of type 0, which has 3"), "{e}");
+        let mut u = set(&[1, 1, 0, 1, 0, 0]);
+        u.labels = None;
+        let firsts: Vec<f32> = u
+            .skip_first(4)
+            .unwrap()
+            .trajectories
+            .iter()
+            .map(|t| t.obs[0])
+            .collect();
+        assert_eq!(firsts, [40.0, 50.0]);
+        let e = u.skip_first(6).unwrap_err().to_string();
+        assert!(e.contains("leaves none of its 6"), "{e}");
     }
 
     #[test]

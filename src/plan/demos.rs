@@ -21,7 +21,12 @@ pub struct Imported {
 }
 
 /// Reads and checks the file a `demos:` key names (relative to the spec).
-pub fn import(spec: &Spec, d: &Spanned<String>, env: &MujocoConfig) -> Result<Imported, SpecError> {
+pub fn import(
+    spec: &Spec,
+    d: &Spanned<String>,
+    skip: Option<&Spanned<usize>>,
+    env: &MujocoConfig,
+) -> Result<Imported, SpecError> {
     let at = |msg: String, expected: &str| spec.error_at(&d.referenced, msg, expected);
     let base = spec.path.parent().unwrap_or(std::path::Path::new("."));
     let path = base.join(&d.value);
@@ -64,13 +69,44 @@ pub fn import(spec: &Spec, d: &Spanned<String>, env: &MujocoConfig) -> Result<Im
     warn_constant_dims(&file, &read.set, env, blocked);
     check_labels(&read.set, env)
         .map_err(|(msg, expected)| at(format!("demonstrations {file}: {msg}"), &expected))?;
+    let n_skip = skip.map_or(0, |k| k.value);
+    let left = read.set.skip_first(n_skip).map_err(|e| {
+        let expected = "fewer trajectories skipped than each agent type has in the file";
+        match skip {
+            Some(k) => spec.error_at(&k.referenced, e.to_string(), expected),
+            None => at(e.to_string(), expected),
+        }
+    })?;
+    check_enough(spec, &left, env)
+        .map_err(|(msg, expected)| at(format!("demonstrations {file}: {msg}"), &expected))?;
     Ok(Imported {
         labelled: read.set.labels.is_some(),
         experts: ImportedExpert {
             env: env.clone(),
             import: file,
             sha256: hex::encode(Sha256::digest(&bytes)),
+            skip: n_skip,
         },
+    })
+}
+
+/// The learners' selection (`expert_rollouts`, split equally over the agent
+/// types where the file has labels) must fit in what the file holds after
+/// `demos_skip`: otherwise every run would fail when it starts.
+fn check_enough(spec: &Spec, set: &DemoSet, env: &MujocoConfig) -> Result<(), (String, String)> {
+    let whole = EnvConfig::Mujoco(env.clone());
+    let Ok(n) = super::expand::expert_rollouts_for(&spec.file, &whole) else {
+        return Ok(());
+    };
+    let taken = match set.labels {
+        Some(_) => set.take_balanced(n).map(|_| ()),
+        None => set.take_first(n).map(|_| ()),
+    };
+    taken.map_err(|e| {
+        (
+            e.to_string(),
+            format!("at least {n} trajectories after `demos_skip` (`expert_rollouts` sets how many are taken)"),
+        )
     })
 }
 

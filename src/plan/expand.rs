@@ -70,7 +70,7 @@ pub fn expand(spec: &Spec) -> Result<Plan, SpecError> {
 /// The spec's count of expert trajectories for every environment, else each
 /// environment's own default: the reference config's on MuJoCo (HC 10, the
 /// others 50).
-fn expert_rollouts_for(f: &SpecFile, env: &EnvConfig) -> Result<usize, ParamError> {
+pub(super) fn expert_rollouts_for(f: &SpecFile, env: &EnvConfig) -> Result<usize, ParamError> {
     Ok(match (&f.expert_rollouts, env) {
         (Some(s), _) => s.value,
         (None, EnvConfig::Gridworld(_)) => DEFAULT_EXPERT_ROLLOUTS,

@@ -157,6 +157,13 @@ pub(super) fn resolve_mujoco(
         env.contact_forces = c.value;
     }
     let mut unlabelled = None;
+    if let (Some(k), None) = (&m.demos_skip, &m.demos) {
+        return Err(spec.error_at(
+            &k.referenced,
+            "`demos_skip` passes over imported demonstrations, and this entry imports none",
+            "`demos: file.npz` beside `demos_skip`, or no `demos_skip`",
+        ));
+    }
     let experts = if let Some(d) = &m.demos {
         if m.expert_steps.is_some()
             || m.expert_envs.is_some()
@@ -172,7 +179,7 @@ pub(super) fn resolve_mujoco(
                 "either `demos: file.npz` or the expert training keys",
             ));
         }
-        let imported = demos::import(spec, d, &env)?;
+        let imported = demos::import(spec, d, m.demos_skip.as_ref(), &env)?;
         if !imported.labelled {
             unlabelled = Some(d.value.clone());
         }

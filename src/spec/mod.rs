@@ -97,6 +97,9 @@ pub struct MujocoEntry {
     /// Demonstrations from a D4RL-style `.npz` (path relative to the spec
     /// file) instead of PPO-Lagrangian experts.
     pub demos: Option<Spanned<String>>,
+    /// Trajectories of each agent type in `demos` passed over, in file
+    /// order, before the learners' are taken (default 0).
+    pub demos_skip: Option<Spanned<usize>>,
     /// Training steps per agent type of the PPO-Lagrangian experts (default: the profile's).
     pub expert_steps: Option<Spanned<u64>>,
     /// Rollout length per environment of the experts' PPO (default 2048).
