@@ -51,6 +51,16 @@ fn the_authors_half_cheetah_file_holds_what_its_readme_says() {
     }
 }
 
+/// The line of `experts`' output for Half-Cheetah's agent type `k`.
+fn type_line(out: &str, k: usize) -> &str {
+    out.lines()
+        .find(|l| {
+            l.starts_with("blocked-half-cheetah")
+                && l.split_whitespace().nth(1) == Some(&k.to_string())
+        })
+        .unwrap_or_else(|| panic!("no line for type {k}: {out}"))
+}
+
 #[test]
 fn experts_shows_what_a_two_trajectory_slice_of_the_authors_file_holds() {
     let d = tempfile::tempdir().unwrap();
@@ -72,13 +82,7 @@ fn experts_shows_what_a_two_trajectory_slice_of_the_authors_file_holds() {
     let out = text(&o);
     assert!(o.status.success(), "{out}");
     for (k, t) in [(0, t0), (1, t1)] {
-        let line = out
-            .lines()
-            .find(|l| {
-                l.starts_with("blocked-half-cheetah")
-                    && l.split_whitespace().nth(1) == Some(&k.to_string())
-            })
-            .unwrap_or_else(|| panic!("no line for type {k}: {out}"));
+        let line = type_line(&out, k);
         assert!(line.contains(&format!("{:.2}", t.total_reward())), "{line}");
         assert!(line.contains(&format!("{:.2}", final_x(t, 18))), "{line}");
         assert!(
@@ -215,13 +219,7 @@ fn demos_skip_takes_the_next_slice_of_each_type_and_plan_refuses_one_the_file_ca
     let out = text(&o);
     assert!(o.status.success(), "{out}");
     for (k, t) in [(0, &four.trajectories[2]), (1, &four.trajectories[3])] {
-        let line = out
-            .lines()
-            .find(|l| {
-                l.starts_with("blocked-half-cheetah")
-                    && l.split_whitespace().nth(1) == Some(&k.to_string())
-            })
-            .unwrap_or_else(|| panic!("no line for type {k}: {out}"));
+        let line = type_line(&out, k);
         assert!(line.contains(&format!("{:.2}", t.total_reward())), "{line}");
         assert!(line.contains("(imported, 1 trajectories)"), "{line}");
     }
