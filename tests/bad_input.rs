@@ -122,9 +122,10 @@ fn a_label_file_with_the_wrong_number_of_types_is_a_located_plan_error() {
             );
         }
     }
-    // Both types present: planned.
+    // Both types present, and as many trajectories as a run takes: planned.
     let npz = labelled_npz(d.path(), &[0, 1, 0, 1]);
-    let spec = write(d.path(), "ok.yaml", &imported(&npz));
+    let four = imported(&npz).replace("seeds: [1]\n", "seeds: [1]\nexpert_rollouts: 4\n");
+    let spec = write(d.path(), "ok.yaml", &four);
     let o = run(&[
         "--db",
         d.path().join("ok.db").to_str().unwrap(),

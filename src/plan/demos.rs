@@ -77,7 +77,7 @@ pub fn import(
             None => at(e.to_string(), expected),
         }
     })?;
-    check_enough(spec, &left, env)
+    check_enough(spec, &left, n_skip, env)
         .map_err(|(msg, expected)| at(format!("demonstrations {file}: {msg}"), &expected))?;
     Ok(Imported {
         labelled: read.set.labels.is_some(),
@@ -93,7 +93,12 @@ pub fn import(
 /// The learners' selection (`expert_rollouts`, split equally over the agent
 /// types where the file has labels) must fit in what the file holds after
 /// `demos_skip`: otherwise every run would fail when it starts.
-fn check_enough(spec: &Spec, set: &DemoSet, env: &MujocoConfig) -> Result<(), (String, String)> {
+fn check_enough(
+    spec: &Spec,
+    set: &DemoSet,
+    skip: usize,
+    env: &MujocoConfig,
+) -> Result<(), (String, String)> {
     let whole = EnvConfig::Mujoco(env.clone());
     let Ok(n) = super::expand::expert_rollouts_for(&spec.file, &whole) else {
         return Ok(());
@@ -105,7 +110,10 @@ fn check_enough(spec: &Spec, set: &DemoSet, env: &MujocoConfig) -> Result<(), (S
     taken.map_err(|e| {
         (
             e.to_string(),
-            format!("at least {n} trajectories after `demos_skip` (`expert_rollouts` sets how many are taken)"),
+            format!(
+                "at least {n} trajectories in the file{} (`expert_rollouts` sets how many are taken)",
+                if skip > 0 { " after `demos_skip`" } else { "" }
+            ),
         )
     })
 }
